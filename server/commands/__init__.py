@@ -1,0 +1,1 @@
+"""One module per ``carga`` sub-command; each exposes ``register(subparsers)``."""
