@@ -1,0 +1,1 @@
+"""The REST and WebSocket API under ``/api/v1``."""
