@@ -46,3 +46,7 @@ class PlanningTimeout(PlanningError, TimeoutError):
 
 class RobotLinkError(CargaError, ConnectionError):
     """The link to the robot failed or was lost."""
+
+
+class InvalidOption(PlanningError, ValueError):
+    """A planning option is unknown to the chosen planner or out of its range."""
