@@ -208,13 +208,15 @@ class DiffDrivePlant:
             -m.max_rot_speed_radps, min(m.max_rot_speed_radps, w)
         )
 
-    def step(self, cmd: DriveCommand | WheelCommand, blocked: bool = False) -> Observation:
-        """Send ``cmd`` and advance one cycle; returns the SIP at the end of the cycle.
+    def stop_dead(self) -> None:
+        """A contact stopped the robot: wheels and firmware set-points drop to zero."""
+        s = self._s
+        s.v_set = s.w_set = s.left = s.right = 0.0
 
-        Args:
-            cmd: the command sent this cycle (used by the firmware after the latency).
-            blocked: the robot is against an obstacle: the wheels turn but it does not move
-                and the motors stall (set by a world model that checks collisions).
+    def step(self, cmd: DriveCommand | WheelCommand) -> Observation:
+        """Send ``cmd`` (used by the firmware after the latency) and advance one cycle.
+
+        Returns the SIP at the end of the cycle.
         """
         o, s, m = self.options, self._s, self.model
         s.pending.append(self._target(cmd))
@@ -232,7 +234,7 @@ class DiffDrivePlant:
             slip = o.slip_frac + (
                 self._rng.gauss(0.0, o.slip_noise_frac) if o.slip_noise_frac else 0.0
             )
-            keep = 0.0 if blocked else max(0.0, 1.0 - slip)
+            keep = max(0.0, 1.0 - slip)
             gl, gr = s.left * keep, s.right * keep
             v_true, w_true = wheels_to_body(gl, gr, m.track_m)
             s.true_pose = integrate_arc(s.true_pose, v_true, w_true, dt)
@@ -247,7 +249,6 @@ class DiffDrivePlant:
         s.t_s += o.cycle_s
         left_mps, right_mps = enc_left / o.cycle_s, enc_right / o.cycle_s
         v, w = wheels_to_body(left_mps, right_mps, m.track_m)
-        stalled = blocked and (abs(s.left) + abs(s.right)) > 0.02
         return Observation(
             t_s=s.t_s,
             pose=s.odom_pose,
@@ -255,6 +256,5 @@ class DiffDrivePlant:
             omega_radps=w,
             left_mps=left_mps,
             right_mps=right_mps,
-            stalled=stalled,
             battery_v=o.battery_v,
         )

@@ -81,12 +81,12 @@ def test_payload_lowers_the_achievable_acceleration() -> None:
         DiffDrivePlant(options=PlantOptions(payload_kg=20.0))
 
 
-def test_blocked_robot_stalls_and_does_not_move() -> None:
+def test_stop_dead_drops_wheels_and_set_points() -> None:
     plant = DiffDrivePlant()
     drive(plant, DriveCommand(0.3, 0.0), 2.0)
-    x = plant.true_pose.x
-    obs = [plant.step(DriveCommand(0.3, 0.0), blocked=True) for _ in range(5)]
-    assert plant.true_pose.x == x and obs[-1].stalled
+    plant.stop_dead()
+    obs = plant.step(DriveCommand(0.3, 0.0))
+    assert obs.v_mps < 0.05  # it starts again from rest, at the acceleration limit
 
 
 def test_bad_options_are_refused() -> None:
