@@ -1,0 +1,273 @@
+"""Grid A* with 8, 16 or 32 directions (the thesis' connection distance 1, 2, 3).
+
+* Moves join cell centres; a move costs its Euclidean length, so the path found is the
+  shortest polyline through cell centres made of those moves.
+* No corner cutting: a move is allowed only if every cell its closed segment meets is free
+  (:func:`core.planning.collision.swept_cells`; for 8 directions this is Moving AI's rule: a
+  diagonal needs both side cells free).
+* Heuristic: octile distance for 8 directions, Euclidean for 16 and 32; both are admissible
+  and consistent, so the first time the goal leaves the queue its cost is optimal.
+* Ties: equal f pops the larger g first (fewer expansions), and among parents of equal cost a
+  cell keeps the one it reaches without turning, so equal-length paths come out straight.
+
+The kernel is resumable: all state lives in arrays owned by the caller, and it returns after
+``max_expansions`` so the caller can check the wall clock.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from core.errors import NoPath, PlanningTimeout
+from core.geometry import Pose
+from core.maps.grid import OccupancyGrid
+from core.planning.base import PlanOptions, PlanResult, poses_from_points
+from core.planning.collision import move_offsets, swept_cells
+
+RUNNING, FOUND, EXHAUSTED = 0, 1, 2
+_CHUNK = 400_000  # expansions between wall-clock checks
+_SQRT2 = math.sqrt(2.0)
+
+
+class MoveTable:
+    """Moves of one connection distance, flattened for the kernel (offsets in cells)."""
+
+    def __init__(self, connect: int) -> None:
+        moves = move_offsets(connect)
+        self.connect = connect
+        self.dx = np.array([m[0] for m in moves], dtype=np.int64)
+        self.dy = np.array([m[1] for m in moves], dtype=np.int64)
+        self.cost = np.hypot(self.dx, self.dy).astype(np.float64)
+        sweeps = [[c for c in swept_cells(*m) if c != (0, 0)] for m in moves]
+        self.sweep_ptr = np.cumsum([0] + [len(s) for s in sweeps]).astype(np.int64)
+        self.sweep_dx = np.array([c[0] for s in sweeps for c in s], dtype=np.int64)
+        self.sweep_dy = np.array([c[1] for s in sweeps for c in s], dtype=np.int64)
+
+
+@njit(cache=True)
+def _less(a: int, b: int, f: NDArray[np.float64], g: NDArray[np.float64]) -> bool:
+    if f[a] < f[b] - 1e-9:
+        return True
+    return f[a] <= f[b] + 1e-9 and g[a] > g[b]
+
+
+@njit(cache=True)
+def _sift_up(heap: NDArray[np.int64], pos: NDArray[np.int64], i: int, f, g) -> None:  # type: ignore[no-untyped-def]
+    node = heap[i]
+    while i > 0:
+        parent = (i - 1) >> 1
+        if not _less(node, heap[parent], f, g):
+            break
+        heap[i] = heap[parent]
+        pos[heap[i]] = i
+        i = parent
+    heap[i] = node
+    pos[node] = i
+
+
+@njit(cache=True)
+def _sift_down(heap: NDArray[np.int64], pos: NDArray[np.int64], n: int, f, g) -> None:  # type: ignore[no-untyped-def]
+    i = 0
+    node = heap[0]
+    while True:
+        c = 2 * i + 1
+        if c >= n:
+            break
+        if c + 1 < n and _less(heap[c + 1], heap[c], f, g):
+            c += 1
+        if not _less(heap[c], node, f, g):
+            break
+        heap[i] = heap[c]
+        pos[heap[i]] = i
+        i = c
+    heap[i] = node
+    pos[node] = i
+
+
+@njit(cache=True)
+def _astar_kernel(  # type: ignore[no-untyped-def]
+    blocked,  # (ny, nx) uint8
+    mdx,
+    mdy,
+    mcost,
+    sptr,
+    sdx,
+    sdy,
+    goal: int,  # flat index, or -1 for a full Dijkstra
+    octile: bool,
+    g,  # float64[n], inf = unseen
+    f,
+    parent,  # int64[n]
+    pdir,  # int64[n], move index that reached the cell
+    closed,  # uint8[n]
+    heap,  # int64[n]
+    pos,  # int64[n], -1 = not queued
+    state,  # int64[2]: heap size, expansions so far
+    max_expansions: int,
+) -> int:
+    ny, nx = blocked.shape
+    gx, gy = (goal % nx, goal // nx) if goal >= 0 else (0, 0)
+    size = state[0]
+    done = 0
+    while size > 0:
+        if done >= max_expansions:
+            state[0] = size
+            state[1] += done
+            return RUNNING
+        u = heap[0]
+        size -= 1
+        pos[u] = -1
+        if size > 0:
+            heap[0] = heap[size]
+            pos[heap[0]] = 0
+            _sift_down(heap, pos, size, f, g)
+        closed[u] = 1
+        done += 1
+        if u == goal:
+            state[0] = size
+            state[1] += done
+            return FOUND
+        ux, uy = u % nx, u // nx
+        for m in range(mdx.shape[0]):
+            vx, vy = ux + mdx[m], uy + mdy[m]
+            if vx < 0 or vy < 0 or vx >= nx or vy >= ny or blocked[vy, vx] != 0:
+                continue
+            ok = True
+            for k in range(sptr[m], sptr[m + 1]):
+                cx, cy = ux + sdx[k], uy + sdy[k]
+                if cx < 0 or cy < 0 or cx >= nx or cy >= ny or blocked[cy, cx] != 0:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            v = vy * nx + vx
+            if closed[v]:
+                continue
+            ng = g[u] + mcost[m]
+            if ng < g[v] - 1e-9 * (1.0 + ng):
+                g[v] = ng
+                parent[v] = u
+                pdir[v] = m
+                h = 0.0
+                if goal >= 0:
+                    ddx, ddy = abs(vx - gx), abs(vy - gy)
+                    if octile:
+                        h = ddx + ddy + (math.sqrt(2.0) - 2.0) * min(ddx, ddy)
+                    else:
+                        h = math.sqrt(ddx * ddx + ddy * ddy)
+                f[v] = ng + h
+                if pos[v] < 0:
+                    heap[size] = v
+                    pos[v] = size
+                    size += 1
+                _sift_up(heap, pos, pos[v], f, g)
+            elif ng <= g[v] + 1e-9 * (1.0 + ng) and pdir[u] == m and pdir[v] != m:
+                parent[v] = u  # same cost, no turn: prefer it
+                pdir[v] = m
+    state[0] = size
+    state[1] += done
+    return EXHAUSTED
+
+
+class _Search:
+    """The arrays of one search, and the loop that runs the kernel under a time limit."""
+
+    def __init__(self, blocked: NDArray[np.uint8], table: MoveTable, sources: list[int]) -> None:
+        n = blocked.size
+        self.blocked, self.table = blocked, table
+        self.g = np.full(n, np.inf)
+        self.f = np.full(n, np.inf)
+        self.parent = np.full(n, -1, dtype=np.int64)
+        self.pdir = np.full(n, -1, dtype=np.int64)
+        self.closed = np.zeros(n, dtype=np.uint8)
+        self.heap = np.zeros(n, dtype=np.int64)
+        self.pos = np.full(n, -1, dtype=np.int64)
+        for i, s in enumerate(sources):
+            self.g[s], self.f[s], self.heap[i], self.pos[s] = 0.0, 0.0, s, i
+        self.state = np.array([len(sources), 0], dtype=np.int64)
+
+    def run(self, goal: int, deadline: float) -> int:
+        t = self.table
+        while True:
+            status = _astar_kernel(
+                self.blocked, t.dx, t.dy, t.cost, t.sweep_ptr, t.sweep_dx, t.sweep_dy, goal,
+                t.connect == 1, self.g, self.f, self.parent, self.pdir, self.closed, self.heap,
+                self.pos, self.state, _CHUNK,
+            )  # fmt: skip
+            if status != RUNNING:
+                return int(status)
+            if time.perf_counter() > deadline:
+                raise PlanningTimeout(
+                    f"A* stopped after {int(self.state[1])} expansions at the time limit; "
+                    "raise time_limit_s or use a coarser map"
+                )
+
+
+def distance_field_cells(
+    blocked: NDArray[np.uint8], sources: list[int], connect: int = 2
+) -> NDArray[np.float64]:
+    """Shortest no-corner-cutting path length (cells) from the sources to every cell.
+
+    Cells cut off from every source stay at inf.
+
+    A Dijkstra run of the A* kernel; Hybrid A* uses it as its holonomic-with-obstacles heuristic.
+    """
+    search = _Search(np.ascontiguousarray(blocked, dtype=np.uint8), MoveTable(connect), sources)
+    search.run(-1, math.inf)
+    return search.g.reshape(blocked.shape)
+
+
+class AStarPlanner:
+    """Grid A* on cell centres; options: ``connect`` (1, 2, 3), ``time_limit_s``."""
+
+    name = "astar"
+    options_used = frozenset({"connect"})
+
+    def plan(
+        self, grid: OccupancyGrid, start: Pose, goal: Pose, options: PlanOptions
+    ) -> PlanResult:
+        t0 = time.perf_counter()
+        blocked = np.ascontiguousarray(grid.occupied(), dtype=np.uint8)
+        ny, nx = blocked.shape
+        sx, sy = grid.world_to_cell(start.x, start.y)
+        gx, gy = grid.world_to_cell(goal.x, goal.y)
+        s, gidx = sy * nx + sx, gy * nx + gx
+        table = MoveTable(options.connect)
+        search = _Search(blocked, table, [s])
+        limit = options.time_limit_s if options.time_limit_s is not None else math.inf
+        status = search.run(gidx, t0 + limit)
+        expansions = int(search.state[1])
+        if status != FOUND:
+            raise NoPath(
+                f"no path from cell ({sx}, {sy}) to cell ({gx}, {gy}) with {len(table.dx)} "
+                f"directions after {expansions} expansions: the goal is walled off; "
+                "lower inflate_m or check the map"
+            )
+        cells = [gidx]
+        while cells[-1] != s:
+            cells.append(int(search.parent[cells[-1]]))
+        cells.reverse()
+        flat = np.array(cells, dtype=np.int64)
+        r = grid.resolution_m
+        pts = np.column_stack(
+            (
+                grid.origin_xy[0] + (flat % nx + 0.5) * r,
+                grid.origin_xy[1] + (flat // nx + 0.5) * r,
+            )
+        )
+        return PlanResult(
+            poses=poses_from_points(pts, goal.theta),
+            length_m=float(search.g[gidx]) * r,
+            planner=self.name,
+            stats={
+                "expansions": expansions,
+                "directions": len(table.dx),
+                "cost_cells": float(search.g[gidx]),
+            },
+            time_s=time.perf_counter() - t0,
+        )
