@@ -1,0 +1,241 @@
+"""Time-parameterization of a planned path into a :class:`Reference` under the robot's limits.
+
+Replaces the thesis' "number of points × 0.1 s". Along arc length s the speed profile v(s) is
+the largest one that respects, everywhere:
+
+* |v| ≤ max speed; |dv/dt| ≤ the acceleration limit (forward then backward pass over s, with
+  constant acceleration between knots at most ``knot_spacing_m`` apart);
+* curvature limits with κ = dθ/ds: lateral acceleration v²|κ| ≤ a_lat, turn rate |v κ| ≤ ω_max,
+  and wheel speed |v| (1 + |κ| track / 2) ≤ the wheel limit (differential drive);
+* v = 0 at both ends, at cusps (where the direction of travel flips) and at corners: a vertex
+  whose heading changes by more than ``corner_angle_rad`` (a polyline's corner) is turned on
+  the spot under ω_max and the rotational acceleration limit, as a differential drive can.
+
+The heading follows the path tangent (tangent + π while reversing) and is interpolated linearly
+along each segment between vertex headings (the bisectors of the adjacent segments).
+The angular acceleration implied by changes of curvature is not limited.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from core.geometry import wrap_angle, wrap_angles
+from core.robot import P3DX, RobotModel
+from core.trajectory.reference import Reference, ReferenceSample
+
+
+def _rotation_time_s(angle_rad: float, w_max: float, alpha: float) -> float:
+    """Time of a rest-to-rest turn by ``angle`` under ω_max and α (trapezoid or triangle)."""
+    a = abs(angle_rad)
+    if a <= w_max * w_max / alpha:
+        return 2.0 * math.sqrt(a / alpha)
+    return a / w_max + w_max / alpha
+
+
+def _rotation_at(angle_rad: float, tau: float, w_max: float, alpha: float) -> tuple[float, float]:
+    """(angle turned so far, ω) at time ``tau`` into a rest-to-rest turn."""
+    a, sgn = abs(angle_rad), math.copysign(1.0, angle_rad)
+    peak = min(w_max, math.sqrt(a * alpha))
+    t_acc = peak / alpha
+    total = _rotation_time_s(a, w_max, alpha)
+    tau = min(max(tau, 0.0), total)
+    if tau < t_acc:
+        return sgn * 0.5 * alpha * tau * tau, sgn * alpha * tau
+    t_dec = total - t_acc
+    if tau <= t_dec:
+        return sgn * (0.5 * alpha * t_acc * t_acc + peak * (tau - t_acc)), sgn * peak
+    rest = total - tau
+    return sgn * (a - 0.5 * alpha * rest * rest), sgn * alpha * rest
+
+
+@dataclass(frozen=True, eq=False)
+class PathReference(Reference):
+    """A path with a speed profile; build it with :func:`time_parameterize`.
+
+    Knot arrays (K knots, K − 1 pieces): ``points`` (K, 2) positions; ``speed`` (K,) |v| at
+    each knot; ``arrive`` / ``depart`` (K,) times (they differ where the robot turns on the
+    spot); ``turn`` (K,) the on-the-spot turn there; ``heading_in`` / ``heading_out`` (K,);
+    per piece ``direction`` (±1) and ``length`` (m).
+    """
+
+    points: NDArray[np.float64]
+    speed: NDArray[np.float64]
+    arrive: NDArray[np.float64]
+    depart: NDArray[np.float64]
+    turn: NDArray[np.float64]
+    heading_in: NDArray[np.float64]
+    heading_out: NDArray[np.float64]
+    direction: NDArray[np.float64]
+    length: NDArray[np.float64]
+    max_rot_speed_radps: float
+    rot_accel_radps2: float
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.depart[-1])
+
+    def _rest(self, k: int, theta: float, t_s: float, omega: float = 0.0) -> ReferenceSample:
+        x, y = self.points[k]
+        return ReferenceSample(
+            t_s, float(x), float(y), 0.0, 0.0, 0.0, 0.0, float(theta), 0.0, float(omega)
+        )
+
+    def sample(self, t_s: float) -> ReferenceSample:
+        t = min(max(t_s, 0.0), self.duration_s)
+        k = int(np.searchsorted(self.arrive, t, side="right")) - 1
+        k = min(max(k, 0), len(self.points) - 1)
+        if t < self.depart[k] or k == len(self.points) - 1:
+            if self.turn[k] == 0.0:
+                return self._rest(k, float(self.heading_out[k]), t_s)
+            turned, omega = _rotation_at(
+                float(self.turn[k]), t - self.arrive[k], self.max_rot_speed_radps,
+                self.rot_accel_radps2,
+            )  # fmt: skip
+            return self._rest(k, wrap_angle(float(self.heading_in[k]) + turned), t_s, omega)
+        ds = float(self.length[k])
+        v0, v1 = float(self.speed[k]), float(self.speed[k + 1])
+        acc = (v1 * v1 - v0 * v0) / (2.0 * ds)
+        tau = t - float(self.depart[k])
+        s = min(v0 * tau + 0.5 * acc * tau * tau, ds)
+        v = max(math.sqrt(max(v0 * v0 + 2.0 * acc * s, 0.0)), 0.0)
+        p0, p1 = self.points[k], self.points[k + 1]
+        ux, uy = (p1[0] - p0[0]) / ds, (p1[1] - p0[1]) / ds  # travel direction
+        dth = wrap_angle(float(self.heading_in[k + 1]) - float(self.heading_out[k]))
+        kappa = dth / ds  # heading change per metre travelled
+        theta = wrap_angle(float(self.heading_out[k]) + kappa * s)
+        # centripetal acceleration along the left normal of the travel direction
+        ax, ay = acc * ux - v * v * kappa * uy, acc * uy + v * v * kappa * ux
+        return ReferenceSample(
+            t_s,
+            float(p0[0] + ux * s),
+            float(p0[1] + uy * s),
+            v * ux,
+            v * uy,
+            ax,
+            ay,
+            theta,
+            float(self.direction[k]) * v,
+            v * kappa,
+        )
+
+
+def _knots(poses: NDArray[np.float64], spacing_m: float) -> tuple[NDArray[np.float64], ...]:
+    """Drop repeated points; return vertices, their headings, and per segment the travel
+    direction (±1) and the robot heading (tangent, + π when reversing)."""
+    keep = np.concatenate(([True], np.hypot(*np.diff(poses[:, :2], axis=0).T) > 1e-9))
+    p = poses[keep]
+    d = np.diff(p[:, :2], axis=0)
+    tangent = np.arctan2(d[:, 1], d[:, 0])
+    # reversing where the pose headings point against the direction of travel
+    along = np.cos(tangent - p[:-1, 2]) + np.cos(tangent - p[1:, 2])
+    direction = np.where(along < 0, -1.0, 1.0)
+    heading = wrap_angles(np.where(direction < 0, tangent + np.pi, tangent))
+    return p, heading, direction, np.hypot(d[:, 0], d[:, 1])
+
+
+def time_parameterize(
+    poses: ArrayLike,
+    robot: RobotModel = P3DX,
+    *,
+    max_speed_mps: float | None = None,
+    max_lateral_accel_mps2: float | None = None,
+    corner_angle_rad: float = 0.5,
+    knot_spacing_m: float = 0.05,
+) -> PathReference:
+    """Turn (N, 3) path poses ``[x_m, y_m, theta_rad]`` into a time-optimal-under-limits reference.
+
+    Args:
+        poses: the path (a :class:`core.planning.PlanResult`'s ``poses``); a heading pointing
+            against the direction of travel marks a reverse segment.
+        robot: speed, acceleration, wheel-speed, turn-rate and track limits.
+        max_speed_mps: a lower speed cap than the robot's (None = the robot's).
+        max_lateral_accel_mps2: v²κ cap (None = the robot's acceleration limit).
+        corner_angle_rad: heading changes at a vertex above this are turned on the spot.
+        knot_spacing_m: longest piece of constant acceleration.
+    """
+    arr = np.asarray(poses, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
+        raise ValueError(f"poses must be an (N, 3) array of [x, y, theta]; got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError("poses contain NaN or infinite values")
+    v_cap = robot.max_speed_mps if max_speed_mps is None else max_speed_mps
+    a_lat = robot.accel_mps2 if max_lateral_accel_mps2 is None else max_lateral_accel_mps2
+    if not (v_cap > 0 and a_lat > 0 and knot_spacing_m > 0 and corner_angle_rad > 0):
+        raise ValueError("speed, lateral acceleration, knot spacing and corner angle must be > 0")
+    p, heading, direction, seg_len = _knots(arr, knot_spacing_m)
+    w_max, alpha = robot.max_rot_speed_radps, robot.rot_accel_radps2
+    n_seg = len(seg_len)
+    if n_seg == 0:
+        z = np.zeros(1)
+        th = np.array([arr[-1, 2]])
+        return PathReference(p[:1, :2], z, z, z, z, th, th, np.zeros(0), np.zeros(0), w_max, alpha)
+    # vertex headings: bisectors at smooth vertices; on-the-spot turns at corners and the ends
+    h_in = np.empty(n_seg + 1)
+    h_out = np.empty(n_seg + 1)
+    stop = np.zeros(n_seg + 1, dtype=bool)
+    stop[[0, -1]] = True
+    h_in[0], h_out[0] = p[0, 2], heading[0]
+    h_in[-1], h_out[-1] = heading[-1], p[-1, 2]
+    for k in range(1, n_seg):
+        turn = wrap_angle(float(heading[k] - heading[k - 1]))
+        if direction[k] != direction[k - 1] or abs(turn) > corner_angle_rad:
+            stop[k] = True
+            h_in[k], h_out[k] = heading[k - 1], heading[k]
+        else:
+            h_in[k] = h_out[k] = wrap_angle(float(heading[k - 1]) + 0.5 * turn)
+    # subdivide segments into knots
+    pts, kin, kout, kdir, klen, kstop = [p[0, :2]], [h_in[0]], [h_out[0]], [], [], [True]
+    for k in range(n_seg):
+        m = max(1, math.ceil(seg_len[k] / knot_spacing_m))
+        dth = wrap_angle(float(h_in[k + 1] - h_out[k]))
+        for j in range(1, m + 1):
+            f = j / m
+            pts.append(p[k, :2] + f * (p[k + 1, :2] - p[k, :2]))
+            last = j == m
+            hv = wrap_angle(float(h_out[k]) + f * dth)
+            kin.append(h_in[k + 1] if last else hv)
+            kout.append(h_out[k + 1] if last else hv)
+            kstop.append(bool(stop[k + 1]) if last else False)
+            kdir.append(direction[k])
+            klen.append(seg_len[k] / m)
+    points, lengths = np.array(pts), np.array(klen)
+    hin, hout = np.array(kin), np.array(kout)
+    kappa = np.abs(wrap_angles(hin[1:] - hout[:-1])) / lengths
+    with np.errstate(divide="ignore"):
+        piece_cap = np.minimum.reduce(
+            [
+                np.full_like(kappa, v_cap),
+                np.sqrt(a_lat / kappa),
+                w_max / kappa,
+                robot.max_wheel_speed_mps / (1.0 + kappa * robot.track_m / 2.0),
+            ]
+        )
+    cap = np.full(len(points), v_cap)
+    cap[:-1] = np.minimum(cap[:-1], piece_cap)
+    cap[1:] = np.minimum(cap[1:], piece_cap)
+    cap[np.array(kstop)] = 0.0
+    v = cap.copy()
+    acc = robot.accel_mps2
+    for k in range(len(lengths)):
+        v[k + 1] = min(v[k + 1], math.sqrt(v[k] ** 2 + 2 * acc * lengths[k]))
+    for k in range(len(lengths) - 1, -1, -1):
+        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2 * acc * lengths[k]))
+    turns = np.where(np.array(kstop), wrap_angles(hout - hin), 0.0)
+    rot = np.array([_rotation_time_s(a, w_max, alpha) if a != 0 else 0.0 for a in turns])
+    dt = 2.0 * lengths / (v[:-1] + v[1:])
+    arrive, depart = np.empty(len(points)), np.empty(len(points))
+    t = 0.0
+    for k in range(len(points)):
+        arrive[k] = t
+        t += rot[k]
+        depart[k] = t
+        if k < len(dt):
+            t += dt[k]
+    return PathReference(
+        points, v, arrive, depart, turns, hin, hout, np.array(kdir), lengths, w_max, alpha
+    )
