@@ -7,11 +7,13 @@ corner of cell (0, 0), so the centre of cell (i_x, i_y) is ``origin + (i + ½)·
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
+
+from core.maps.raycast import cast_rays
 
 FREE: int = 0
 OCCUPIED: int = 1
@@ -28,6 +30,8 @@ class OccupancyGrid:
         origin_xy: world (x, y) in metres of the lower-left corner of cell (0, 0).
         stations: named poses on the map, name → (x_m, y_m, theta_rad).
         name: a label (usually the file stem).
+        station_kinds: name → kind (``home``, ``dock``, ``pickup``, ``dropoff``, ``goal``) for
+            the stations whose kind is known (see ``core.maps.stations``).
     """
 
     cells: NDArray[np.uint8]
@@ -35,6 +39,7 @@ class OccupancyGrid:
     origin_xy: tuple[float, float] = (0.0, 0.0)
     stations: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     name: str = "map"
+    station_kinds: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.cells.ndim != 2 or self.cells.size == 0:
@@ -49,12 +54,20 @@ class OccupancyGrid:
         origin_xy: tuple[float, float] = (0.0, 0.0),
         stations: dict[str, tuple[float, float, float]] | None = None,
         name: str = "map",
+        station_kinds: dict[str, str] | None = None,
     ) -> OccupancyGrid:
         """Build a grid from a boolean array (True = occupied), row 0 at the lowest y."""
         occ = np.asarray(occupied, dtype=bool)
         cells = np.where(occ, OCCUPIED, FREE).astype(np.uint8)
         origin = (float(origin_xy[0]), float(origin_xy[1]))
-        return OccupancyGrid(cells, float(resolution_m), origin, dict(stations or {}), name)
+        return OccupancyGrid(
+            cells,
+            float(resolution_m),
+            origin,
+            dict(stations or {}),
+            name,
+            dict(station_kinds or {}),
+        )
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -126,6 +139,136 @@ class OccupancyGrid:
         dist = self.distance_to_obstacle_m(unknown_is_occupied)
         cells = self.cells.copy()
         cells[(dist <= radius_m) & (cells == FREE)] = OCCUPIED
-        return OccupancyGrid(
-            cells, self.resolution_m, self.origin_xy, dict(self.stations), self.name
+        return self.with_cells(cells)
+
+    def with_cells(self, cells: NDArray[np.uint8]) -> OccupancyGrid:
+        """A copy with other cells of the same shape (stations, origin and name kept)."""
+        if cells.shape != self.cells.shape:
+            raise ValueError(f"cells shape {cells.shape} differs from the grid's {self.shape}")
+        return replace(
+            self,
+            cells=np.ascontiguousarray(cells, dtype=np.uint8),
+            stations=dict(self.stations),
+            station_kinds=dict(self.station_kinds),
         )
+
+    def cost_layer(
+        self,
+        inscribed_m: float,
+        decay_per_m: float,
+        cutoff_m: float | None = None,
+        unknown_is_occupied: bool = True,
+    ) -> NDArray[np.float64]:
+        """Per-cell cost in [0, 1] that falls off with distance, like a costmap inflation layer.
+
+        Cost is 1 on blocked cells and wherever the distance d to the nearest blocked cell
+        (centre to centre, as in ``inflate``) is ≤ ``inscribed_m``; beyond it is
+        ``exp(-decay_per_m · (d - inscribed_m))``, and 0 beyond ``cutoff_m`` if given. This is
+        the shape of Nav2's inflation layer (cost_scaling_factor = ``decay_per_m``), scaled to 1.
+
+        Args:
+            inscribed_m: radius in metres within which a circular robot would collide.
+            decay_per_m: exponential decay rate in 1/m (≥ 0).
+            cutoff_m: distance in metres beyond which the cost is 0 (None: never cut).
+            unknown_is_occupied: whether UNKNOWN cells count as obstacles.
+        """
+        if not (math.isfinite(inscribed_m) and inscribed_m >= 0):
+            raise ValueError(f"inscribed_m must be a finite number ≥ 0; got {inscribed_m}")
+        if not (math.isfinite(decay_per_m) and decay_per_m >= 0):
+            raise ValueError(f"decay_per_m must be a finite number ≥ 0; got {decay_per_m}")
+        dist = self.distance_to_obstacle_m(unknown_is_occupied)
+        if not np.isfinite(dist).any():
+            return np.zeros(self.shape)  # no obstacle anywhere: nothing to keep away from
+        cost = np.exp(-decay_per_m * np.maximum(dist - inscribed_m, 0.0))
+        cost[dist <= inscribed_m] = 1.0
+        if cutoff_m is not None:
+            cost[dist > cutoff_m] = 0.0
+        return np.asarray(cost, dtype=np.float64)
+
+    def collides_circle(
+        self, x_m: float, y_m: float, radius_m: float, unknown_is_occupied: bool = True
+    ) -> bool:
+        """Whether a disc of ``radius_m`` centred at (x_m, y_m) overlaps a blocked cell.
+
+        Exact for the grid's square cells: a cell collides when its closest point lies closer
+        than ``radius_m`` to the centre, or contains the centre. Any part of the disc off the
+        grid collides (the map says nothing about it).
+        """
+        if not (math.isfinite(radius_m) and radius_m >= 0):
+            raise ValueError(f"radius_m must be a finite number ≥ 0; got {radius_m}")
+        r = self.resolution_m
+        # In cell units, the disc's centre and radius.
+        cx = (x_m - self.origin_xy[0]) / r
+        cy = (y_m - self.origin_xy[1]) / r
+        rc = radius_m / r
+        ny, nx = self.shape
+        x0, x1 = math.floor(cx - rc), math.floor(cx + rc)
+        y0, y1 = math.floor(cy - rc), math.floor(cy + rc)
+        if x0 < 0 or y0 < 0 or x1 >= nx or y1 >= ny:
+            return True
+        sub = self.cells[y0 : y1 + 1, x0 : x1 + 1]
+        window = (sub != FREE) if unknown_is_occupied else (sub == OCCUPIED)
+        if not window.any():
+            return False
+        ix = np.arange(x0, x1 + 1, dtype=np.float64)
+        iy = np.arange(y0, y1 + 1, dtype=np.float64)
+        # Distance from the centre to the nearest point of each cell square, per axis.
+        ddx = np.maximum(np.maximum(ix - cx, cx - (ix + 1)), 0.0)
+        ddy = np.maximum(np.maximum(iy - cy, cy - (iy + 1)), 0.0)
+        d2 = ddy[:, None] ** 2 + ddx[None, :] ** 2
+        if bool((window & (d2 < rc * rc)).any()):
+            return True
+        return not self.is_free(x_m, y_m, unknown_is_occupied)
+
+    def raycast(
+        self,
+        x_m: float,
+        y_m: float,
+        angle_rad: float,
+        max_range_m: float,
+        unknown_is_occupied: bool = True,
+        outside_blocked: bool = False,
+    ) -> float:
+        """Distance in metres along the ray to the first blocked cell, at most ``max_range_m``.
+
+        Exact grid traversal (Amanatides–Woo). 0 when the ray starts in a blocked cell. Leaving
+        the grid returns ``max_range_m`` (no echo), or the distance to the edge when
+        ``outside_blocked``.
+        """
+        return float(
+            self.raycast_many(
+                x_m, y_m, np.array([angle_rad]), max_range_m, unknown_is_occupied, outside_blocked
+            )[0]
+        )
+
+    def raycast_many(
+        self,
+        x_m: ArrayLike,
+        y_m: ArrayLike,
+        angles_rad: ArrayLike,
+        max_range_m: float,
+        unknown_is_occupied: bool = True,
+        outside_blocked: bool = False,
+    ) -> NDArray[np.float64]:
+        """``raycast`` for many rays in one compiled call; x, y and angles broadcast together.
+
+        Returns an array of the broadcast shape, in metres.
+        """
+        if not (math.isfinite(max_range_m) and max_range_m >= 0):
+            raise ValueError(f"max_range_m must be a finite number ≥ 0; got {max_range_m}")
+        xs, ys, angs = np.broadcast_arrays(
+            np.asarray(x_m, dtype=np.float64),
+            np.asarray(y_m, dtype=np.float64),
+            np.asarray(angles_rad, dtype=np.float64),
+        )
+        r = self.resolution_m
+        hits = cast_rays(
+            self.cells,
+            unknown_is_occupied,
+            ((xs - self.origin_xy[0]) / r).ravel(),
+            ((ys - self.origin_xy[1]) / r).ravel(),
+            angs.ravel(),
+            max_range_m / r,
+            outside_blocked,
+        )
+        return np.minimum(hits * r, max_range_m).reshape(xs.shape)
