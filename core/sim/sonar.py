@@ -1,0 +1,150 @@
+"""The P3-DX sonar ring: cone beams ray-cast against the true world, with a sonar's flaws.
+
+Each transducer's beam is a cone, cast as a fan of rays; it reports the nearest surface that
+returns an echo. A surface seen at grazing incidence reflects the pulse away (specular
+reflection) and gives no echo on that ray; readings carry range noise and occasional
+dropouts. Objects lower than the transducers (25 cm, the thesis' figure) are invisible: the
+caller passes a grid of what the sonars can see (see ``core.maps.world``).
+
+Sources: ranges up to 5 m (ARIA ``ArSonarDevice`` max range for current readings); a 30° cone
+(Stage's ``p3dxsonar`` definition, ``view [0.1 5.0 30]``). The grazing limit, noise and dropout
+rate are assumptions, configurable in :class:`SonarOptions`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from core.geometry import Pose
+from core.maps.grid import OccupancyGrid
+from core.robot import P3DX
+
+#: Height of the P3-DX's sonar rings above the floor: lower objects are not seen (thesis §2).
+SONAR_MIN_VISIBLE_HEIGHT_M = 0.25
+
+
+@dataclass(frozen=True)
+class SonarOptions:
+    """How the simulated sonar ring measures.
+
+    Args:
+        poses: (x_m, y_m, heading_rad) of each transducer in the robot frame.
+        max_range_m: longest range reported; no echo reads ``inf``.
+        cone_rad: full opening angle of each beam.
+        rays_per_cone: rays cast across each cone (odd, so one lies on the axis).
+        grazing_limit_rad: incidence (from the surface normal) beyond which a ray gets no echo.
+        noise_std_m: range noise, fixed part.
+        noise_frac: range noise, proportional part.
+        dropout_prob: chance that a transducer misses a whole reading.
+    """
+
+    poses: tuple[tuple[float, float, float], ...] = P3DX.front_sonar_poses
+    max_range_m: float = 5.0
+    cone_rad: float = math.radians(30.0)
+    rays_per_cone: int = 7
+    grazing_limit_rad: float = math.radians(70.0)
+    noise_std_m: float = 0.005
+    noise_frac: float = 0.01
+    dropout_prob: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.rays_per_cone < 1 or self.rays_per_cone % 2 == 0:
+            raise ValueError(f"rays_per_cone must be odd and ≥ 1; got {self.rays_per_cone}")
+        if not 0.0 <= self.dropout_prob < 1.0:
+            raise ValueError(f"dropout_prob must be in [0, 1); got {self.dropout_prob}")
+
+
+class SonarRing:
+    """A ring of sonars on a robot; :meth:`measure` gives one reading per transducer.
+
+    Args:
+        options: geometry and flaws of the ring.
+        seed: seed of the noise and dropouts.
+    """
+
+    def __init__(self, options: SonarOptions | None = None, seed: int = 0) -> None:
+        self.options = options or SonarOptions()
+        o = self.options
+        half = 0.5 * o.cone_rad
+        self._offsets = (
+            np.linspace(-half, half, o.rays_per_cone) if o.rays_per_cone > 1 else np.zeros(1)
+        )
+        self._poses = np.array(o.poses, dtype=np.float64).reshape(-1, 3)
+        self._rng = np.random.default_rng(seed)
+        self._normal_cache: tuple[int, NDArray[np.float64], NDArray[np.float64]] | None = None
+
+    @property
+    def count(self) -> int:
+        """Number of transducers."""
+        return len(self._poses)
+
+    def sensor_origins(self, pose: Pose) -> NDArray[np.float64]:
+        """(N, 3) world x, y and beam heading of each transducer with the robot at ``pose``."""
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        p = self._poses
+        out = np.empty_like(p)
+        out[:, 0] = pose.x + c * p[:, 0] - s * p[:, 1]
+        out[:, 1] = pose.y + s * p[:, 0] + c * p[:, 1]
+        out[:, 2] = pose.theta + p[:, 2]
+        return out
+
+    def exact_ranges(self, visible: OccupancyGrid, pose: Pose) -> NDArray[np.float64]:
+        """Noise-free cone ranges (m; ``inf`` for no echo), grazing rays discarded."""
+        o = self.options
+        origins = self.sensor_origins(pose)
+        angles = origins[:, 2:3] + self._offsets[None, :]
+        hits = visible.raycast_many(origins[:, 0:1], origins[:, 1:2], angles, o.max_range_m)
+        echo = hits < o.max_range_m
+        if o.grazing_limit_rad < math.pi / 2:
+            echo &= ~self._grazing(visible, origins, angles, hits)
+        ranges = np.where(echo, hits, np.inf).min(axis=1)
+        return np.asarray(ranges, dtype=np.float64)
+
+    def _normals(self, visible: OccupancyGrid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per cell, the unit surface normal (pointing out of obstacles), cached per grid."""
+        key = id(visible.cells)
+        if self._normal_cache is None or self._normal_cache[0] != key:
+            blocked = ndimage.gaussian_filter(visible.occupied().astype(np.float64), 1.0)
+            gy = -ndimage.sobel(blocked, axis=0)
+            gx = -ndimage.sobel(blocked, axis=1)
+            norm = np.maximum(np.hypot(gx, gy), 1e-12)
+            self._normal_cache = (key, gx / norm, gy / norm)
+        return self._normal_cache[1], self._normal_cache[2]
+
+    def _grazing(
+        self,
+        visible: OccupancyGrid,
+        origins: NDArray[np.float64],
+        angles: NDArray[np.float64],
+        hits: NDArray[np.float64],
+    ) -> NDArray[np.bool_]:
+        """Rays that meet their surface farther than the grazing limit from its normal."""
+        nx_field, ny_field = self._normals(visible)
+        cos_a, sin_a = np.cos(angles), np.sin(angles)
+        # the normal is read in the free cell just before the hit: inside a thin wall the
+        # smoothed occupancy is symmetric and its gradient vanishes
+        depth = -0.5 * visible.resolution_m
+        px = origins[:, 0:1] + (hits + depth) * cos_a - visible.origin_xy[0]
+        py = origins[:, 1:2] + (hits + depth) * sin_a - visible.origin_xy[1]
+        ny, nx = visible.shape
+        ix = np.clip((px / visible.resolution_m).astype(int), 0, nx - 1)
+        iy = np.clip((py / visible.resolution_m).astype(int), 0, ny - 1)
+        facing = -(nx_field[iy, ix] * cos_a + ny_field[iy, ix] * sin_a)  # cos of incidence
+        return np.asarray(facing < math.cos(self.options.grazing_limit_rad))
+
+    def measure(self, visible: OccupancyGrid, pose: Pose) -> tuple[float, ...]:
+        """One reading per transducer (m; ``inf`` for no echo), with noise and dropouts."""
+        o = self.options
+        ranges = self.exact_ranges(visible, pose)
+        finite = np.isfinite(ranges)
+        sigma = o.noise_std_m + o.noise_frac * np.where(finite, ranges, 0.0)
+        noise = self._rng.normal(0.0, 1.0, ranges.shape) * sigma
+        noisy = np.where(finite, np.clip(ranges + noise, 0.0, o.max_range_m), np.inf)
+        if o.dropout_prob:
+            noisy = np.where(self._rng.random(ranges.shape) < o.dropout_prob, np.inf, noisy)
+        return tuple(float(r) for r in noisy)
