@@ -22,10 +22,13 @@ from core.planning.curves import Segment, end_pose, sample_segments
 Word = Literal["LSL", "RSR", "LSR", "RSL", "RLR", "LRL"]
 WORDS: tuple[Word, ...] = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
 _TWO_PI = 2.0 * math.pi
+_TOL = 1e-10  # rounding slack at the borders where a word just exists (tangent circles)
 
 
 def _mod2pi(a: float) -> float:
-    return a % _TWO_PI
+    """Wrap to [0, 2π), snapping rounding noise just below 2π to 0 (no spurious full loops)."""
+    v = a % _TWO_PI
+    return 0.0 if v > _TWO_PI - 1e-10 else v
 
 
 @dataclass(frozen=True)
@@ -81,40 +84,46 @@ def _word_params(word: Word, d: float, a: float, b: float) -> tuple[float, float
     cab = math.cos(a - b)
     if word == "LSL":
         p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
-        if p2 < 0:
+        if p2 < -_TOL:
             return None
+        p2 = max(p2, 0.0)
         tmp = math.atan2(cb - ca, d + sa - sb)
         return _mod2pi(-a + tmp), math.sqrt(p2), _mod2pi(b - tmp)
     if word == "RSR":
         p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
-        if p2 < 0:
+        if p2 < -_TOL:
             return None
+        p2 = max(p2, 0.0)
         tmp = math.atan2(ca - cb, d - sa + sb)
         return _mod2pi(a - tmp), math.sqrt(p2), _mod2pi(tmp - b)
     if word == "LSR":
         p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
-        if p2 < 0:
+        if p2 < -_TOL:
             return None
+        p2 = max(p2, 0.0)
         p = math.sqrt(p2)
         tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
         return _mod2pi(tmp - a), p, _mod2pi(tmp - b)
     if word == "RSL":
         p2 = -2 + d * d + 2 * cab - 2 * d * (sa + sb)
-        if p2 < 0:
+        if p2 < -_TOL:
             return None
+        p2 = max(p2, 0.0)
         p = math.sqrt(p2)
         tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
         return _mod2pi(a - tmp), p, _mod2pi(b - tmp)
     if word == "RLR":
         c = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
-        if abs(c) > 1:
+        if abs(c) > 1 + _TOL:
             return None
+        c = min(max(c, -1.0), 1.0)
         p = _mod2pi(_TWO_PI - math.acos(c))
         t = _mod2pi(a - math.atan2(ca - cb, d - sa + sb) + p / 2)
         return t, p, _mod2pi(a - b - t + p)
     c = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8  # LRL
-    if abs(c) > 1:
+    if abs(c) > 1 + _TOL:
         return None
+    c = min(max(c, -1.0), 1.0)
     p = _mod2pi(_TWO_PI - math.acos(c))
     t = _mod2pi(-a + math.atan2(cb - ca, d + sa - sb) + p / 2)
     return t, p, _mod2pi(b - a - t + p)

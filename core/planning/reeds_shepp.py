@@ -55,9 +55,9 @@ def _lp_sp_lp(x: float, y: float, phi: float) -> Params | None:
 def _lp_sp_rp(x: float, y: float, phi: float) -> Params | None:
     xx, yy = x + math.sin(phi), y - 1 - math.cos(phi)
     u1 = xx * xx + yy * yy
-    if u1 < 4:
+    if u1 < 4 - 1e-10:
         return None
-    u = math.sqrt(u1 - 4)
+    u = math.sqrt(max(u1 - 4, 0.0))
     t = _mod_pi(math.atan2(yy, xx) + math.atan2(2.0, u))
     v = _mod_pi(t - phi)
     if t >= _ZERO and v >= _ZERO:
@@ -68,9 +68,9 @@ def _lp_sp_rp(x: float, y: float, phi: float) -> Params | None:
 def _lp_rm_l(x: float, y: float, phi: float) -> Params | None:
     xi, eta = x - math.sin(phi), y - 1 + math.cos(phi)
     u1 = math.hypot(xi, eta)
-    if u1 > 4:
+    if u1 > 4 + 1e-10:
         return None
-    u = -2 * math.asin(u1 / 4)
+    u = -2 * math.asin(min(u1 / 4, 1.0))
     t = _mod_pi(math.atan2(eta, xi) + 0.5 * u + _PI)
     v = _mod_pi(phi - t + u)
     if t >= _ZERO and u <= -_ZERO:

@@ -1,0 +1,77 @@
+"""RRT and RRT*: exact-free edges, exact ends, RRT* no longer than RRT, Dubins curvature."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from core.errors import PlanningTimeout
+from core.planning import plan
+from core.planning.collision import GridChecker
+from tests.core.planning.grids import poses_in_free_cells, rectangles_grid
+
+BOXES = [(3.0, 0.0, 0.6, 6.0), (6.5, 4.0, 0.6, 6.0), (1.0, 7.0, 1.5, 1.0)]
+FLOOR = rectangles_grid(BOXES, 10.0, 0.1)
+START, GOAL = (1.0, 1.0), (9.0, 9.0)
+
+
+@pytest.mark.parametrize("name", ["rrt", "rrtstar"])
+def test_straight_edges_are_free_and_the_path_ends_exactly(name: str) -> None:
+    r = plan(FLOOR, START, GOAL, planner=name, inflate_m=0.25, seed=3)
+    inflated = FLOOR.inflate(0.25)
+    assert GridChecker(inflated).polyline_free(r.poses)
+    assert r.poses[0, :2].tolist() == [1.0, 1.0]
+    assert r.poses[-1, :2].tolist() == [9.0, 9.0]
+    steps = np.hypot(*np.diff(r.poses[:, :2], axis=0).T)
+    assert steps.max() <= r.stats["max_connection_m"] + 1e-9
+
+
+def test_rrtstar_is_not_longer_than_rrt_on_average() -> None:
+    seeds = range(6)
+    rrt = [plan(FLOOR, START, GOAL, planner="rrt", seed=s, inflate_m=0.25).length_m for s in seeds]
+    star = [
+        plan(
+            FLOOR, START, GOAL, planner="rrtstar", seed=s, inflate_m=0.25, iterations=1500
+        ).length_m
+        for s in seeds
+    ]
+    assert np.mean(star) <= np.mean(rrt)
+    # and it is reasonably close to the shortest way around the walls (A* is an upper bound)
+    astar = plan(FLOOR, START, GOAL, inflate_m=0.25, connect=3).length_m
+    assert np.mean(star) < 1.15 * astar
+
+
+def test_same_seed_same_path() -> None:
+    a = plan(FLOOR, START, GOAL, planner="rrtstar", seed=11, iterations=300)
+    b = plan(FLOOR, START, GOAL, planner="rrtstar", seed=11, iterations=300)
+    assert np.array_equal(a.poses, b.poses)
+
+
+@pytest.mark.parametrize("name", ["rrt", "rrtstar"])
+def test_dubins_steering_respects_the_turning_radius(name: str) -> None:
+    r = plan(
+        FLOOR,
+        (1.0, 1.0, 0.0),
+        (9.0, 9.0, math.pi / 2),
+        planner=name,
+        steering="dubins",
+        turning_radius_m=0.5,
+        inflate_m=0.2,
+        seed=2,
+        iterations=2000,
+    )
+    p = r.poses
+    ds = np.hypot(*np.diff(p[:, :2], axis=0).T)
+    dth = np.abs(np.angle(np.exp(1j * np.diff(p[:, 2]))))
+    moving = ds > 1e-9
+    # a chord of an arc of radius ρ ≥ r turning by Δθ has length 2ρ sin(Δθ/2) ≥ 2r sin(Δθ/2)
+    assert np.all(2 * 0.5 * np.sin(dth[moving] / 2) <= ds[moving] + 1e-9)
+    assert p[-1].tolist() == pytest.approx([9.0, 9.0, math.pi / 2], abs=1e-9)
+    assert poses_in_free_cells(FLOOR.inflate(0.2), p)
+
+
+def test_budget_exhausted_is_a_timeout_with_advice() -> None:
+    with pytest.raises(PlanningTimeout, match="raise iterations or time_limit_s"):
+        plan(FLOOR, START, GOAL, planner="rrt", seed=0, iterations=5)
