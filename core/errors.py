@@ -50,3 +50,7 @@ class RobotLinkError(CargaError, ConnectionError):
 
 class InvalidOption(PlanningError, ValueError):
     """A planning option is unknown to the chosen planner or out of its range."""
+
+
+class InvalidParameter(CargaError, ValueError):
+    """A controller, plant, identification or design parameter is unknown or out of range."""

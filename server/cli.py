@@ -12,7 +12,12 @@ from core.errors import CargaError
 from server.commands._io import emit_json
 
 #: Sub-command modules; each defines ``register(subparsers)`` and sets ``run=`` on its parser.
-COMMANDS: tuple[str, ...] = ()
+COMMANDS: tuple[str, ...] = (
+    "track",
+    "experiment",
+    "ident",
+    "design",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,89 @@
+"""``carga experiment thesis``: the thesis' nine tests for every controller, beside its values."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from core.control.registry import CONTROLLERS
+from core.errors import InvalidParameter
+from core.experiment import TESTS_BY_NAME, THESIS_TESTS, plant_description, result_row, run_test
+from server.commands._io import add_json_flag, emit_json, log
+from server.commands._plant import add_plant_flags, plant_options
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``experiment`` sub-command."""
+    p = sub.add_parser(
+        "experiment",
+        help="run the thesis' tracking tests on the simulator",
+        description="Run the thesis' 9 tracking tests (digest §8) for every registered "
+        "controller on the simulated P3-DX and print them beside the thesis' errors. "
+        "Errors are odometric; 'steady' is 5 s ≤ t ≤ T.",
+    )
+    p.add_argument("suite", choices=["thesis"], help="the test suite")
+    p.add_argument(
+        "--controller",
+        action="append",
+        choices=sorted(CONTROLLERS),
+        help="run only these controllers (repeatable; default all)",
+    )
+    p.add_argument(
+        "--test",
+        action="append",
+        metavar="NAME",
+        help=f"run only these tests (repeatable): {', '.join(TESTS_BY_NAME)}",
+    )
+    p.add_argument("--plot-dir", default=None, help="write one three-panel PNG per run here")
+    add_plant_flags(p)
+    add_json_flag(p)
+    p.set_defaults(run=run)
+
+
+def _fmt(value: float) -> str:
+    return f"{value:7.4f}"
+
+
+def print_table(rows: list[dict[str, Any]]) -> None:
+    """A human table, one line per run, with the thesis' value and our/thesis ratio."""
+    head = f"{'test':15s} {'controller':14s} {'steady':>7s} {'max':>7s} {'rms':>7s} "
+    print(head + f"{'final':>7s} {'wheel':>6s}  thesis")
+    for r in rows:
+        thesis = r["thesis_error_m"]
+        ref = "" if thesis is None else "-".join(f"{v:g}" for v in sorted(set(thesis)))
+        print(
+            f"{r['test']:15s} {r['controller']:14s} {_fmt(r['steady_max_error_m'])} "
+            f"{_fmt(r['max_error_m'])} {_fmt(r['rms_error_m'])} {_fmt(r['final_error_m'])} "
+            f"{r['max_wheel_speed_mps']:6.3f}  {ref}"
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    options = plant_options(args)
+    controllers = args.controller or list(CONTROLLERS)
+    names = args.test or list(TESTS_BY_NAME)
+    unknown = [n for n in names if n not in TESTS_BY_NAME]
+    if unknown:
+        raise InvalidParameter(
+            f"unknown test(s) {', '.join(unknown)}; choose from {', '.join(TESTS_BY_NAME)}"
+        )
+    tests = [t for t in THESIS_TESTS if t.name in names]
+    plot_dir = Path(args.plot_dir) if args.plot_dir else None
+    if plot_dir:
+        plot_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for test in tests:
+        for name in controllers:
+            result = run_test(test, name, options)
+            rows.append(result_row(test, name, result))
+            if plot_dir:
+                from server.commands._plot import plot_run
+
+                plot_run(result, plot_dir / f"{test.name}-{name}.png", f"{test.name}, {name}")
+        log.debug("ran %s", test.name)
+    if args.json:
+        emit_json({"plant": plant_description(options), "rows": rows})
+        return 0
+    print_table(rows)
+    return 0
