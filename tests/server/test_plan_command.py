@@ -1,0 +1,87 @@
+"""``carga plan``: JSON on success, exit 2 with one stderr line and a typed kind on failure."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from server.cli import main
+
+
+@pytest.fixture()
+def room_png(tmp_path: Path) -> Path:
+    """A 6 × 4 m room at 0.05 m/pixel with a wall stub in the middle (black = occupied)."""
+    img = np.full((80, 120), 255, dtype=np.uint8)
+    img[:2, :] = img[-2:, :] = 0
+    img[:, :2] = img[:, -2:] = 0
+    img[:50, 58:62] = 0  # image row 0 is the top (high y): a wall from y = 4 m down to 1.5 m
+    path = tmp_path / "room.png"
+    Image.fromarray(img).save(path)
+    return path
+
+
+def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("planner", ["astar", "rrt", "rrtstar", "hybrid_astar"])
+def test_json_result(capsys: pytest.CaptureFixture[str], room_png: Path, planner: str) -> None:
+    code, out, _ = _run(
+        capsys, "plan", "--map", str(room_png), "--resolution", "0.05",
+        "--start", "1,3.5,0", "--goal", "5,3.5,0", "--planner", planner, "--seed", "2", "--json",
+    )  # fmt: skip
+    assert code == 0
+    doc = json.loads(out)
+    assert doc["ok"] is True and doc["planner"] == planner
+    poses = np.array(doc["poses"])
+    assert poses.shape[1] == 3
+    lengths = np.hypot(*np.diff(poses[:, :2], axis=0).T).sum()
+    assert doc["length_m"] == pytest.approx(lengths)
+    # it must pass below the inflated wall end at (2.65..3.35, 1.25)
+    assert doc["length_m"] > 2 * np.hypot(1.65, 2.25)
+    assert set(doc) == {"ok", "planner", "length_m", "poses", "time_s", "stats"}
+
+
+def test_start_in_the_inflation_is_exit_2_with_kind(
+    capsys: pytest.CaptureFixture[str], room_png: Path
+) -> None:
+    code, out, err = _run(
+        capsys, "plan", "--map", str(room_png), "--resolution", "0.05",
+        "--start", "0.15,2", "--goal", "5,3", "--json",
+    )  # fmt: skip
+    assert code == 2
+    doc = json.loads(out)
+    assert doc["ok"] is False and doc["kind"] == "StartOccupied"
+    assert "lower inflate_m" in doc["error"]
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_unreachable_and_outside(capsys: pytest.CaptureFixture[str], room_png: Path) -> None:
+    code, _, err = _run(
+        capsys, "plan", "--map", str(room_png), "--resolution", "0.05",
+        "--start", "1,1", "--goal", "9,1",
+    )  # fmt: skip
+    assert code == 2 and "outside the map" in err
+    code, out, _ = _run(
+        capsys, "plan", "--map", str(room_png), "--resolution", "0.05",
+        "--start", "1,1", "--goal", "5,1", "--inflate", "1.6", "--json",
+    )  # fmt: skip
+    assert code == 2 and json.loads(out)["kind"] in ("StartOccupied", "GoalOccupied", "NoPath")
+
+
+def test_plot_is_written(
+    capsys: pytest.CaptureFixture[str], room_png: Path, tmp_path: Path
+) -> None:
+    png = tmp_path / "plan.png"
+    code, out, _ = _run(
+        capsys, "plan", "--map", str(room_png), "--resolution", "0.05",
+        "--start", "1,3", "--goal", "5,3", "--smooth", "--plot", str(png),
+    )  # fmt: skip
+    assert code == 0 and out.startswith("astar: ")
+    assert png.stat().st_size > 5000
