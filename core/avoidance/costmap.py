@@ -7,8 +7,9 @@ the rest of its path against that layer and replans from where the robot is when
 blocked, and a collision monitor slows the robot near obstacles and stops it before a
 contact (the slow-down and stop zones of Nav2's collision monitor).
 
-ARIA's ``ArSonarDevice`` keeps cumulative readings within 3 m and forgets them after 15 s;
-those are the defaults of :class:`CostmapOptions`.
+ARIA's ``ArSonarDevice`` keeps cumulative readings within 3 m and forgets them after 15 s. We
+forget after 15 s too but mark only within 2 m: an echo is placed on the beam's axis while the
+object may lie anywhere in the 30° cone, and that smear grows with range.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from core.geometry import Pose
 from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
@@ -31,15 +33,28 @@ class CostmapOptions:
 
     Args:
         mark_range_m: echoes farther than this are not marked (sonar is unreliable far out).
-        forget_after_s: a mark not seen again for this long is dropped.
-        clear_margin_m: a beam clears the cells along its axis up to this short of its echo.
-        mark_radius_m: radius of the disc marked around each echo (the cone's spread).
+        forget_after_s: time constant with which evidence fades back to "unknown".
+        clear_margin_m: a cone counts as free up to this short of its echo.
+        mark_radius_m: how far from an echo cell a mapped obstacle explains it (see
+            the navigator's filter).
+        cone_rad: the sonar's beam opening.
+        clear_rays: rays that sample the cone.
+        occ_logodds: evidence added to the cells of an echo's arc.
+        free_logodds: evidence added to the cells a cone saw through (negative).
+        occupied_logodds: a cell at or above this counts as an obstacle.
+        clamp_logodds: evidence is kept within ± this, so the layer can change its mind.
     """
 
-    mark_range_m: float = 3.0
+    mark_range_m: float = 2.0
     forget_after_s: float = 15.0
     clear_margin_m: float = 0.15
     mark_radius_m: float = 0.10
+    cone_rad: float = math.radians(30.0)
+    clear_rays: int = 7
+    occ_logodds: float = 0.85
+    free_logodds: float = -0.4
+    occupied_logodds: float = 1.5
+    clamp_logodds: float = 4.0
 
 
 class ObstacleLayer:
@@ -53,24 +68,26 @@ class ObstacleLayer:
     def __init__(self, static: OccupancyGrid, options: CostmapOptions | None = None) -> None:
         self.static = static
         self.options = options or CostmapOptions()
-        self._seen_s = np.full(static.shape, -np.inf)
+        self._logodds = np.zeros(static.shape)  # log-odds of occupancy, 0 = unknown
         self._t_s = 0.0
         self.version = 0  # bumps whenever the set of marked cells may have changed
 
     def clear(self) -> None:
         """Forget every echo."""
-        self._seen_s[:] = -np.inf
+        self._logodds[:] = 0.0
         self.version += 1
 
-    def _cells_on_segment(
-        self, x0: float, y0: float, x1: float, y1: float
+    def _cells_on_rays(
+        self, ox: float, oy: float, headings: NDArray[np.float64], length_m: float
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Cells under rays of ``length_m`` from (ox, oy) at ``headings``."""
         g = self.static
-        n = max(2, int(math.hypot(x1 - x0, y1 - y0) / (0.5 * g.resolution_m)) + 1)
-        xs = np.linspace(x0, x1, n)
-        ys = np.linspace(y0, y1, n)
-        ix = np.floor((xs - g.origin_xy[0]) / g.resolution_m).astype(np.intp)
-        iy = np.floor((ys - g.origin_xy[1]) / g.resolution_m).astype(np.intp)
+        n = max(2, int(length_m / (0.5 * g.resolution_m)) + 1)
+        dist = np.linspace(0.0, length_m, n)
+        xs = ox + np.outer(np.cos(headings), dist)
+        ys = oy + np.outer(np.sin(headings), dist)
+        ix = np.floor((xs.ravel() - g.origin_xy[0]) / g.resolution_m).astype(np.intp)
+        iy = np.floor((ys.ravel() - g.origin_xy[1]) / g.resolution_m).astype(np.intp)
         ny, nx = g.shape
         ok = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
         return ix[ok], iy[ok]
@@ -83,43 +100,66 @@ class ObstacleLayer:
         sonar_poses: Sequence[tuple[float, float, float]],
         max_range_m: float = 5.0,
     ) -> None:
-        """Mark the echoes of one sonar reading and clear what the beams saw through."""
+        """Fold one sonar reading into the layer (log-odds occupancy, the sonar cone model).
+
+        A sonar reports the nearest echo anywhere in its cone: the cone nearer than the echo
+        is evidence of free space, and the arc at the echo's range evidence of an obstacle
+        somewhere on it. Arcs seen from several places agree only where the obstacle is, and
+        beams of neighbouring sonars see through the rest, so phantoms fade (Moravec and
+        Elfes 1985; Thrun, Burgard and Fox, *Probabilistic Robotics*, ch. 9).
+        """
         o, g = self.options, self.static
+        dt = max(0.0, t_s - self._t_s)
         self._t_s = t_s
-        r = g.resolution_m
-        mark_cells = max(0, round(o.mark_radius_m / r))
-        changed = False
+        if dt > 0:
+            self._logodds *= math.exp(-dt / o.forget_after_s)
+        offsets = np.linspace(-0.5 * o.cone_rad, 0.5 * o.cone_rad, o.clear_rays)
+        free_x: list[NDArray[np.intp]] = []
+        free_y: list[NDArray[np.intp]] = []
+        occ_x: list[NDArray[np.intp]] = []
+        occ_y: list[NDArray[np.intp]] = []
         for (sx, sy, sth), rng in zip(sonar_poses, ranges_m, strict=False):
             ox, oy = pose.transform_point(sx, sy)
-            heading = pose.theta + sth
-            reach = min(rng if math.isfinite(rng) else max_range_m, o.mark_range_m)
-            clear_to = max(0.0, reach - o.clear_margin_m)
-            ix, iy = self._cells_on_segment(
-                ox, oy, ox + clear_to * math.cos(heading), oy + clear_to * math.sin(heading)
-            )
-            if ix.size and np.isfinite(self._seen_s[iy, ix]).any():
-                self._seen_s[iy, ix] = -np.inf
-                changed = True
+            headings = pose.theta + sth + offsets
+            reach = min(rng if math.isfinite(rng) else max_range_m, o.mark_range_m + 0.5)
+            clear_to = reach - o.clear_margin_m
+            if clear_to > 0:
+                ix, iy = self._cells_on_rays(ox, oy, headings, clear_to)
+                free_x.append(ix)
+                free_y.append(iy)
             if math.isfinite(rng) and rng <= o.mark_range_m:
-                hx, hy = ox + rng * math.cos(heading), oy + rng * math.sin(heading)
-                cx, cy = g.world_to_cell(hx, hy)
-                y0, y1 = max(0, cy - mark_cells), min(g.shape[0], cy + mark_cells + 1)
-                x0, x1 = max(0, cx - mark_cells), min(g.shape[1], cx + mark_cells + 1)
-                if y0 < y1 and x0 < x1:
-                    was = np.isfinite(self._seen_s[y0:y1, x0:x1]).all()
-                    self._seen_s[y0:y1, x0:x1] = t_s
-                    changed = changed or not was
-        if changed:
+                hx = ox + rng * np.cos(headings)
+                hy = oy + rng * np.sin(headings)
+                ix = np.floor((hx - g.origin_xy[0]) / g.resolution_m).astype(np.intp)
+                iy = np.floor((hy - g.origin_xy[1]) / g.resolution_m).astype(np.intp)
+                ok = (ix >= 0) & (ix < g.shape[1]) & (iy >= 0) & (iy < g.shape[0])
+                occ_x.append(ix[ok])
+                occ_y.append(iy[ok])
+        before = self.marked()
+        for xs, ys, delta in ((free_x, free_y, o.free_logodds), (occ_x, occ_y, o.occ_logodds)):
+            if xs:
+                flat = np.unique(np.concatenate(ys) * g.shape[1] + np.concatenate(xs))
+                self._logodds.flat[flat] += delta
+        np.clip(self._logodds, -o.clamp_logodds, o.clamp_logodds, out=self._logodds)
+        if not np.array_equal(before, self.marked()):
             self.version += 1
 
     def marked(self) -> NDArray[np.bool_]:
-        """Cells holding an echo seen within ``forget_after_s``."""
-        return np.asarray(self._t_s - self._seen_s <= self.options.forget_after_s)
+        """Cells more likely occupied than the threshold says."""
+        return np.asarray(self._logodds >= self.options.occupied_logodds)
 
-    def combined(self) -> OccupancyGrid:
-        """The static map with the live echoes added as occupied cells."""
+    def combined(self, grow_m: float = 0.0) -> OccupancyGrid:
+        """The static map with the live echoes, grown by ``grow_m``, added as occupied cells.
+
+        Growing the echoes for planning, but not for the path check, gives hysteresis: a
+        new path keeps a margin from the echoes that made the old one blocked.
+        """
+        marked = self.marked()
+        if grow_m > 0 and marked.any():
+            free_dist = ndimage.distance_transform_edt(~marked) * self.static.resolution_m
+            marked = free_dist <= grow_m
         cells = self.static.cells.copy()
-        cells[self.marked() & (cells == FREE)] = OCCUPIED
+        cells[marked & (cells == FREE)] = OCCUPIED
         return self.static.with_cells(cells)
 
 

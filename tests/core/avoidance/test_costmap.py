@@ -23,26 +23,33 @@ def ranges_with(index: int, value: float) -> list[float]:
     return r
 
 
-def test_an_echo_is_marked_where_the_beam_ends_and_forgotten_later() -> None:
-    layer = ObstacleLayer(EMPTY)
-    layer.update(0.0, Pose(2.0, 5.0, 0.0), ranges_with(3, 1.0), FRONT)
-    sx, sy, th = FRONT[3]
-    hx = 2.0 + sx + 1.0 * math.cos(th)
-    hy = 5.0 + sy + 1.0 * math.sin(th)
-    assert not layer.combined().is_free(hx, hy)
-    layer.update(20.0, Pose(2.0, 5.0, 0.0), [math.inf] * 8, [])
-    assert layer.combined().is_free(hx, hy)
+def hit_point(pose: Pose, sensor: int, range_m: float) -> tuple[float, float]:
+    sx, sy, th = FRONT[sensor]
+    return pose.transform_point(sx + range_m * math.cos(th), sy + range_m * math.sin(th))
 
 
-def test_a_beam_that_sees_farther_clears_an_old_mark() -> None:
+def test_repeated_echoes_mark_an_obstacle_that_fades_when_no_longer_seen() -> None:
     layer = ObstacleLayer(EMPTY)
-    layer.update(0.0, Pose(2.0, 5.0, 0.0), ranges_with(3, 1.0), FRONT)
+    pose = Pose(2.0, 5.0, 0.0)
+    layer.update(0.0, pose, ranges_with(3, 1.0), FRONT)
+    assert layer.combined().is_free(*hit_point(pose, 3, 1.0))  # one echo is not enough
+    for k in range(1, 4):
+        layer.update(0.1 * k, pose, ranges_with(3, 1.0), FRONT)
+    assert not layer.combined().is_free(*hit_point(pose, 3, 1.0))
+    layer.update(60.0, pose, [math.inf] * 8, [])
+    assert layer.combined().is_free(*hit_point(pose, 3, 1.0))
+
+
+def test_beams_that_see_farther_clear_an_obstacle_that_left() -> None:
+    layer = ObstacleLayer(EMPTY)
+    pose = Pose(2.0, 5.0, 0.0)
+    for k in range(4):
+        layer.update(0.1 * k, pose, ranges_with(3, 1.0), FRONT)
     v = layer.version
-    layer.update(1.0, Pose(2.0, 5.0, 0.0), ranges_with(3, 2.5), FRONT)
+    for k in range(4, 12):
+        layer.update(0.1 * k, pose, ranges_with(3, 2.5), FRONT)
     assert layer.version > v
-    assert layer.marked().sum() > 0  # the new echo at 2.5 m
-    sx, sy, th = FRONT[3]
-    assert layer.combined().is_free(2.0 + sx + math.cos(th), 5.0 + sy + math.sin(th))
+    assert layer.combined().is_free(*hit_point(pose, 3, 1.0))
 
 
 def test_far_echoes_are_not_marked() -> None:
