@@ -11,8 +11,9 @@ Assumptions (not in our sources, all configurable in :class:`PlantOptions`):
 
 * acceleration 300 mm/s² and 100 °/s² (ARIA's fallback without CONFIG is 1000 mm/s²);
 * wheel lag 0.25 s, from the thesis' identification (integrator plus a 0.23-0.26 s lag);
-* the motors accelerate the bare 9 kg robot at up to 1.5 m/s²; a payload scales that down
-  by robot mass / total mass (17 kg leaves about 0.52 m/s²).
+* the motors accelerate the bare 9 kg robot at up to 0.75 m/s²; a payload scales that down
+  by robot mass / total mass, so above about 14 kg it binds before the firmware's ramp
+  (17 kg leaves 0.26 m/s²).
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ class PlantOptions:
     rot_accel_radps2: float = math.radians(100.0)
     rot_decel_radps2: float = math.radians(100.0)
     wheel_lag_s: float = 0.25
-    motor_accel_mps2: float = 1.5
+    motor_accel_mps2: float = 0.75
     payload_kg: float = 0.0
     odom_noise_frac: float = 0.0
     slip_frac: float = 0.0
