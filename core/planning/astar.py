@@ -9,6 +9,8 @@
   and consistent, so the first time the goal leaves the queue its cost is optimal.
 * Ties: equal f pops the larger g first (fewer expansions), and among parents of equal cost a
   cell keeps the one it reaches without turning, so equal-length paths come out straight.
+* 8 directions run as Jump Point Search (:mod:`core.planning.jps`): the same optimum, and of
+  the equal-length paths the diagonal-first one, with far fewer queue operations.
 
 The kernel is resumable: all state lives in arrays owned by the caller, and it returns after
 ``max_expansions`` so the caller can check the wall clock.
@@ -26,8 +28,10 @@ from numpy.typing import NDArray
 from core.errors import NoPath, PlanningTimeout
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
+from core.planning._heap import heap_pop, heap_push
 from core.planning.base import PlanOptions, PlanResult, poses_from_points
 from core.planning.collision import move_offsets, swept_cells
+from core.planning.jps import expand_jumps, jps_search
 
 RUNNING, FOUND, EXHAUSTED = 0, 1, 2
 _CHUNK = 400_000  # expansions between wall-clock checks
@@ -50,46 +54,6 @@ class MoveTable:
 
 
 @njit(cache=True)
-def _less(a: int, b: int, f: NDArray[np.float64], g: NDArray[np.float64]) -> bool:
-    if f[a] < f[b] - 1e-9:
-        return True
-    return f[a] <= f[b] + 1e-9 and g[a] > g[b]
-
-
-@njit(cache=True)
-def _sift_up(heap: NDArray[np.int64], pos: NDArray[np.int64], i: int, f, g) -> None:  # type: ignore[no-untyped-def]
-    node = heap[i]
-    while i > 0:
-        parent = (i - 1) >> 1
-        if not _less(node, heap[parent], f, g):
-            break
-        heap[i] = heap[parent]
-        pos[heap[i]] = i
-        i = parent
-    heap[i] = node
-    pos[node] = i
-
-
-@njit(cache=True)
-def _sift_down(heap: NDArray[np.int64], pos: NDArray[np.int64], n: int, f, g) -> None:  # type: ignore[no-untyped-def]
-    i = 0
-    node = heap[0]
-    while True:
-        c = 2 * i + 1
-        if c >= n:
-            break
-        if c + 1 < n and _less(heap[c + 1], heap[c], f, g):
-            c += 1
-        if not _less(heap[c], node, f, g):
-            break
-        heap[i] = heap[c]
-        pos[heap[i]] = i
-        i = c
-    heap[i] = node
-    pos[node] = i
-
-
-@njit(cache=True)
 def _astar_kernel(  # type: ignore[no-untyped-def]
     blocked,  # (ny, nx) uint8
     mdx,
@@ -100,13 +64,14 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
     sdy,
     goal: int,  # flat index, or -1 for a full Dijkstra
     octile: bool,
-    g,  # float64[n], inf = unseen
-    f,
+    g,  # float64[n]
+    hf,  # float64[n], heap keys f
+    hg,  # float64[n], heap keys g
     parent,  # int64[n]
     pdir,  # int64[n], move index that reached the cell
-    closed,  # uint8[n]
+    status,  # uint8[n]: 0 unseen (other arrays unset), 1 queued, 2 closed
     heap,  # int64[n]
-    pos,  # int64[n], -1 = not queued
+    pos,  # int64[n], slot in the heap while queued
     state,  # int64[2]: heap size, expansions so far
     max_expansions: int,
 ) -> int:
@@ -120,13 +85,8 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
             state[1] += done
             return RUNNING
         u = heap[0]
-        size -= 1
-        pos[u] = -1
-        if size > 0:
-            heap[0] = heap[size]
-            pos[heap[0]] = 0
-            _sift_down(heap, pos, size, f, g)
-        closed[u] = 1
+        size = heap_pop(hf, hg, heap, pos, size)
+        status[u] = 2
         done += 1
         if u == goal:
             state[0] = size
@@ -146,10 +106,12 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
             if not ok:
                 continue
             v = vy * nx + vx
-            if closed[v]:
+            seen = status[v]
+            if seen == 2:
                 continue
             ng = g[u] + mcost[m]
-            if ng < g[v] - 1e-9 * (1.0 + ng):
+            if seen == 0 or ng < g[v] - 1e-9 * (1.0 + ng):
+                status[v] = 1
                 g[v] = ng
                 parent[v] = u
                 pdir[v] = m
@@ -160,12 +122,8 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
                         h = ddx + ddy + (math.sqrt(2.0) - 2.0) * min(ddx, ddy)
                     else:
                         h = math.sqrt(ddx * ddx + ddy * ddy)
-                f[v] = ng + h
-                if pos[v] < 0:
-                    heap[size] = v
-                    pos[v] = size
-                    size += 1
-                _sift_up(heap, pos, pos[v], f, g)
+                fv = ng + h
+                size = heap_push(hf, hg, heap, pos, size, v, seen == 0, fv, ng)
             elif ng <= g[v] + 1e-9 * (1.0 + ng) and pdir[u] == m and pdir[v] != m:
                 parent[v] = u  # same cost, no turn: prefer it
                 pdir[v] = m
@@ -175,20 +133,21 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
 
 
 class _Search:
-    """The arrays of one search, and the loop that runs the kernel under a time limit."""
+    """The arrays of one A* search, and the loop that runs the kernel under a time limit."""
 
     def __init__(self, blocked: NDArray[np.uint8], table: MoveTable, sources: list[int]) -> None:
         n = blocked.size
         self.blocked, self.table = blocked, table
-        self.g = np.full(n, np.inf)
-        self.f = np.full(n, np.inf)
-        self.parent = np.full(n, -1, dtype=np.int64)
-        self.pdir = np.full(n, -1, dtype=np.int64)
-        self.closed = np.zeros(n, dtype=np.uint8)
-        self.heap = np.zeros(n, dtype=np.int64)
-        self.pos = np.full(n, -1, dtype=np.int64)
+        # only ``status`` needs zeros (calloc'd lazily); the rest is read once a cell is seen
+        self.status = np.zeros(n, dtype=np.uint8)
+        self.g, self.hf, self.hg = np.empty(n), np.empty(n), np.empty(n)
+        self.parent = np.empty(n, dtype=np.int64)
+        self.pdir = np.empty(n, dtype=np.int64)
+        self.heap = np.empty(n, dtype=np.int64)
+        self.pos = np.empty(n, dtype=np.int64)
         for i, s in enumerate(sources):
-            self.g[s], self.f[s], self.heap[i], self.pos[s] = 0.0, 0.0, s, i
+            self.g[s], self.hf[i], self.hg[i], self.heap[i], self.pos[s] = 0.0, 0.0, 0.0, s, i
+            self.parent[s], self.pdir[s], self.status[s] = -1, -1, 1
         self.state = np.array([len(sources), 0], dtype=np.int64)
 
     def run(self, goal: int, deadline: float) -> int:
@@ -196,16 +155,17 @@ class _Search:
         while True:
             status = _astar_kernel(
                 self.blocked, t.dx, t.dy, t.cost, t.sweep_ptr, t.sweep_dx, t.sweep_dy, goal,
-                t.connect == 1, self.g, self.f, self.parent, self.pdir, self.closed, self.heap,
-                self.pos, self.state, _CHUNK,
+                t.connect == 1, self.g, self.hf, self.hg, self.parent, self.pdir, self.status,
+                self.heap, self.pos, self.state, _CHUNK,
             )  # fmt: skip
-            if status != RUNNING:
+            if status != RUNNING or time.perf_counter() > deadline:
                 return int(status)
-            if time.perf_counter() > deadline:
-                raise PlanningTimeout(
-                    f"A* stopped after {int(self.state[1])} expansions at the time limit; "
-                    "raise time_limit_s or use a coarser map"
-                )
+
+    def path(self, start: int, goal: int) -> list[int]:
+        cells = [goal]
+        while cells[-1] != start:
+            cells.append(int(self.parent[cells[-1]]))
+        return cells[::-1]
 
 
 def distance_field_cells(
@@ -213,17 +173,16 @@ def distance_field_cells(
 ) -> NDArray[np.float64]:
     """Shortest no-corner-cutting path length (cells) from the sources to every cell.
 
-    Cells cut off from every source stay at inf.
-
-    A Dijkstra run of the A* kernel; Hybrid A* uses it as its holonomic-with-obstacles heuristic.
+    Cells cut off from every source stay at inf. A Dijkstra run of the A* kernel; Hybrid A*
+    uses it as its holonomic-with-obstacles heuristic.
     """
     search = _Search(np.ascontiguousarray(blocked, dtype=np.uint8), MoveTable(connect), sources)
     search.run(-1, math.inf)
-    return search.g.reshape(blocked.shape)
+    return np.where(search.status == 2, search.g, np.inf).reshape(blocked.shape)
 
 
 class AStarPlanner:
-    """Grid A* on cell centres; options: ``connect`` (1, 2, 3), ``time_limit_s``."""
+    """Grid A* on cell centres (JPS for 8 directions); options: ``connect``, ``time_limit_s``."""
 
     name = "astar"
     options_used = frozenset({"connect"})
@@ -233,41 +192,50 @@ class AStarPlanner:
     ) -> PlanResult:
         t0 = time.perf_counter()
         blocked = np.ascontiguousarray(grid.occupied(), dtype=np.uint8)
-        ny, nx = blocked.shape
+        nx = blocked.shape[1]
         sx, sy = grid.world_to_cell(start.x, start.y)
         gx, gy = grid.world_to_cell(goal.x, goal.y)
         s, gidx = sy * nx + sx, gy * nx + gx
-        table = MoveTable(options.connect)
-        search = _Search(blocked, table, [s])
         limit = options.time_limit_s if options.time_limit_s is not None else math.inf
-        status = search.run(gidx, t0 + limit)
-        expansions = int(search.state[1])
+        directions = len(move_offsets(options.connect))
+        if options.connect == 1:
+            # 8 directions on a uniform grid: Jump Point Search finds the same optimum faster
+            status, jumps, cost, expansions = jps_search(blocked, s, gidx, t0 + limit, _CHUNK)
+            cells = expand_jumps(jumps, nx) if status == FOUND else np.zeros(0, dtype=np.int64)
+        else:
+            search = _Search(blocked, MoveTable(options.connect), [s])
+            status = search.run(gidx, t0 + limit)
+            expansions = int(search.state[1])
+            found = status == FOUND
+            cells = np.array(search.path(s, gidx) if found else [], dtype=np.int64)
+            cost = float(search.g[gidx]) if found else math.inf
+        if status == RUNNING:
+            raise PlanningTimeout(
+                f"A* stopped after {expansions} expansions at the time limit; "
+                "raise time_limit_s or use a coarser map"
+            )
         if status != FOUND:
             raise NoPath(
-                f"no path from cell ({sx}, {sy}) to cell ({gx}, {gy}) with {len(table.dx)} "
+                f"no path from cell ({sx}, {sy}) to cell ({gx}, {gy}) with {directions} "
                 f"directions after {expansions} expansions: the goal is walled off; "
                 "lower inflate_m or check the map"
             )
-        cells = [gidx]
-        while cells[-1] != s:
-            cells.append(int(search.parent[cells[-1]]))
-        cells.reverse()
-        flat = np.array(cells, dtype=np.int64)
         r = grid.resolution_m
         pts = np.column_stack(
             (
-                grid.origin_xy[0] + (flat % nx + 0.5) * r,
-                grid.origin_xy[1] + (flat // nx + 0.5) * r,
+                grid.origin_xy[0] + (cells % nx + 0.5) * r,
+                grid.origin_xy[1] + (cells // nx + 0.5) * r,
             )
         )
         return PlanResult(
             poses=poses_from_points(pts, goal.theta),
-            length_m=float(search.g[gidx]) * r,
+            length_m=cost * r,
             planner=self.name,
             stats={
                 "expansions": expansions,
-                "directions": len(table.dx),
-                "cost_cells": float(search.g[gidx]),
+                "directions": directions,
+                "cost_cells": cost,
+                "search": "jps" if options.connect == 1 else "astar",
             },
             time_s=time.perf_counter() - t0,
         )

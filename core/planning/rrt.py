@@ -70,25 +70,28 @@ class _Buckets:
                         out.append(i)
         return out
 
+    def _ring(self, kx: int, ky: int, ring: int) -> list[tuple[int, int]]:
+        """The buckets at Chebyshev distance ``ring`` from bucket (kx, ky)."""
+        if ring == 0:
+            return [(kx, ky)]
+        keys = [(bx, ky + s) for s in (-ring, ring) for bx in range(kx - ring, kx + ring + 1)]
+        keys += [(kx + s, by) for s in (-ring, ring) for by in range(ky - ring + 1, ky + ring)]
+        return keys
+
     def nearest(self, xs: list[float], ys: list[float], x: float, y: float) -> int:
         kx, ky = self.key(x, y)
         best, best_d2 = -1, math.inf
         ring = 0
         while True:
-            for bx in range(kx - ring, kx + ring + 1):
-                for by in range(ky - ring, ky + ring + 1):
-                    if max(abs(bx - kx), abs(by - ky)) != ring:
-                        continue
-                    for i in self.table.get((bx, by), ()):
-                        d2 = (xs[i] - x) ** 2 + (ys[i] - y) ** 2
-                        if d2 < best_d2:
-                            best, best_d2 = i, d2
-            # every node in ring + 1 or beyond is at least ring · cell away
+            for key in self._ring(kx, ky, ring):
+                for i in self.table.get(key, ()):
+                    d2 = (xs[i] - x) ** 2 + (ys[i] - y) ** 2
+                    if d2 < best_d2:
+                        best, best_d2 = i, d2
+            # every node beyond this ring is at least ring · cell away
             if best >= 0 and best_d2 <= (ring * self.cell) ** 2:
                 return best
             ring += 1
-            if best >= 0 and ring > 2 + math.sqrt(best_d2) / self.cell:
-                return best
 
 
 class _Tree:
@@ -249,6 +252,9 @@ class _Run:
         i = t.add(new, parent, cost, chosen)
         for j in near:
             if j == parent or j == 0:
+                continue
+            # no edge is shorter than the straight distance: skip hopeless rewires cheaply
+            if cost + math.hypot(t.x[j] - new.x, t.y[j] - new.y) >= t.cost[j] - 1e-12:
                 continue
             target = t.pose(j)
             length, edge = self._edge(i, target)
