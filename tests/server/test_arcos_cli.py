@@ -1,0 +1,98 @@
+"""`carga sim-server` and `carga robot-check` as processes: the acceptance check, and a
+simulator killed (SIGKILL) mid-motion."""
+
+import asyncio
+import json
+import re
+import signal
+import sys
+import time
+from collections.abc import AsyncIterator
+
+import pytest
+
+from server.arcos.client import ArcosClient, ClientOptions
+
+CARGA = [sys.executable, "-m", "server.cli"]
+
+
+async def start_sim_server(*args: str) -> tuple[asyncio.subprocess.Process, int]:
+    proc = await asyncio.create_subprocess_exec(
+        *CARGA, "sim-server", "--port", "0", *args, stderr=asyncio.subprocess.PIPE
+    )
+    assert proc.stderr is not None
+    async with asyncio.timeout(20):
+        while line := (await proc.stderr.readline()).decode():
+            if m := re.search(r"listening on tcp://127\.0\.0\.1:(\d+)", line):
+                return proc, int(m.group(1))
+    raise AssertionError("sim-server did not start")
+
+
+@pytest.fixture
+async def sim_server() -> AsyncIterator[tuple[asyncio.subprocess.Process, int]]:
+    proc, port = await start_sim_server("--speed", "8")
+    yield proc, port
+    if proc.returncode is None:
+        proc.kill()
+    await proc.wait()
+
+
+async def test_robot_check_against_sim_server_drives_0_2_m_within_5_mm(
+    sim_server: tuple[asyncio.subprocess.Process, int],
+) -> None:
+    _, port = sim_server
+    check = await asyncio.create_subprocess_exec(
+        *CARGA, "robot-check", "--robot", f"tcp://127.0.0.1:{port}", "--json",
+        stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.DEVNULL,
+    )  # fmt: skip
+    out, _ = await asyncio.wait_for(check.communicate(), 60)
+    assert check.returncode == 0
+    report = json.loads(out)
+    assert report["ok"] is True
+    assert (report["name"], report["subtype"]) == ("MobileSim", "p3dx")
+    assert report["battery_v"] == pytest.approx(13.0) and report["sonar_count"] == 16
+    assert abs(report["forward_m"] - 0.2) < 0.005 and abs(report["back_m"] - 0.2) < 0.005
+
+
+async def test_robot_check_with_no_robot_fails_with_a_json_error() -> None:
+    check = await asyncio.create_subprocess_exec(
+        *CARGA, "robot-check", "--robot", "tcp://127.0.0.1:1", "--json",
+        stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE,
+    )  # fmt: skip
+    out, err = await asyncio.wait_for(check.communicate(), 30)
+    assert check.returncode == 2
+    assert json.loads(out) == {
+        "ok": False,
+        "kind": "RobotLinkError",
+        "error": json.loads(out)["error"],
+    }
+    assert b"cannot connect to tcp://127.0.0.1:1" in err
+
+
+async def test_a_sim_server_killed_mid_motion(
+    sim_server: tuple[asyncio.subprocess.Process, int],
+) -> None:
+    proc, port = sim_server
+    client = ArcosClient(f"tcp://127.0.0.1:{port}", ClientOptions(loss_timeout_s=0.5))
+    await client.connect()
+    await client.enable_motors()
+    await client.drive(0.4, 0.0)
+    for _ in range(3):
+        await client.next_state()
+    proc.send_signal(signal.SIGKILL)
+    killed = time.monotonic()
+    async with asyncio.timeout(1.5):  # never hangs
+        async for event in client.events.subscribe():
+            if event.kind == "lost":
+                break
+    assert event.t_s - killed <= 0.5 + 0.2
+    assert not client.connected
+    await client.close()
+    proc2, port2 = await start_sim_server()
+    try:
+        again = ArcosClient(f"tcp://127.0.0.1:{port2}")
+        await again.connect()
+        await again.close()
+    finally:
+        proc2.kill()
+        await proc2.wait()
