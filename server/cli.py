@@ -13,6 +13,8 @@ from server.commands._io import emit_json
 
 #: Sub-command modules; each defines ``register(subparsers)`` and sets ``run=`` on its parser.
 COMMANDS: tuple[str, ...] = (
+    "sim_server",
+    "robot_check",
     "track",
     "experiment",
     "ident",
