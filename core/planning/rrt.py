@@ -5,6 +5,8 @@
 * Every edge is checked exactly against the inflated grid, segment or arcs
   (:mod:`core.planning.collision`), never by point sampling.
 * Near-neighbour queries use a grid of buckets one connection distance wide.
+* Straight edges run in one numba loop (:mod:`core.planning.rrt_kernel`); Dubins edges in the
+  Python loop below.
 * RRT stops at the first path. RRT* keeps sampling after the goal is reached until
   ``iterations`` samples (and, while no path exists, until 20× that or the time limit),
   choosing the cheapest parent and rewiring within
@@ -28,9 +30,11 @@ from core.planning import dubins
 from core.planning.base import PlanOptions, PlanResult, path_length_m, poses_from_points
 from core.planning.collision import GridChecker
 from core.planning.curves import collision_pieces
+from core.planning.rrt_kernel import rrt_kernel
 
 _REFERENCE_AREA_M2 = 400.0  # the 20 × 20 m map on which the thesis ran 3000 iterations at 0.9 m
 _DEFAULT_TIME_LIMIT_S = 30.0
+_CHUNK = 2000  # kernel iterations between wall-clock checks
 
 
 def default_max_connection_m(grid: OccupancyGrid) -> float:
@@ -150,11 +154,91 @@ class RRTPlanner:
     def plan(
         self, grid: OccupancyGrid, start: Pose, goal: Pose, options: PlanOptions
     ) -> PlanResult:
-        return _Run(grid, start, goal, options, self.star).solve()
+        if options.steering == "straight":
+            return _plan_straight(grid, start, goal, options, self.star)
+        return _DubinsRun(grid, start, goal, options, self.star).solve()
 
 
-class _Run:
-    """One planning run: the tree, the sampler and the edge model."""
+def _budget(grid: OccupancyGrid, opts: PlanOptions, star: bool) -> tuple[float, int, int, float]:
+    """(edge length, iterations, iteration cap, deadline) from the options and the map."""
+    step = opts.max_connection_m or default_max_connection_m(grid)
+    iterations = int(opts.iterations or default_iterations(grid, step, star))
+    cap = iterations * (20 if star else 1)
+    limit = opts.time_limit_s or _DEFAULT_TIME_LIMIT_S
+    return step, iterations, cap, time.perf_counter() + limit
+
+
+def _gamma(grid: OccupancyGrid, free_cells: int) -> float:
+    """Karaman & Frazzoli's γ for d = 2, from the free area."""
+    return 2.0 * math.sqrt(1.5) * math.sqrt(free_cells * grid.resolution_m**2 / math.pi)
+
+
+def _timeout(star: bool, why: str, nodes: int) -> PlanningTimeout:
+    return PlanningTimeout(
+        f"{'RRT*' if star else 'RRT'} found no path within its budget ({why}, {nodes} nodes); "
+        "raise iterations or time_limit_s, or max_connection_m"
+    )
+
+
+def _plan_straight(
+    grid: OccupancyGrid, start: Pose, goal: Pose, opts: PlanOptions, star: bool
+) -> PlanResult:
+    """Straight edges: the numba loop of :mod:`core.planning.rrt_kernel`, in timed chunks."""
+    t0 = time.perf_counter()
+    step, iterations, cap, deadline = _budget(grid, opts, star)
+    blocked = np.ascontiguousarray(grid.occupied(), dtype=np.uint8)
+    free = np.flatnonzero(blocked.ravel() == 0)
+    rand = np.random.default_rng(opts.seed).random((cap, 4))
+    n = cap + 2
+    xs, ys, cost = np.empty(n), np.empty(n), np.empty(n)
+    parent, child, sibling, nxt = (np.empty(n, dtype=np.int64) for _ in range(4))
+    nbx, nby = math.ceil(grid.width_m / step) + 1, math.ceil(grid.height_m / step) + 1
+    head = np.full(nbx * nby, -1, dtype=np.int64)
+    ox, oy = float(grid.origin_xy[0]), float(grid.origin_xy[1])
+    xs[0], ys[0], cost[0], parent[0], child[0], sibling[0] = start.x, start.y, 0.0, -1, -1, -1
+    b = min(int((start.y - oy) / step), nby - 1) * nbx + min(int((start.x - ox) / step), nbx - 1)
+    head[b], nxt[0] = 0, -1
+    state = np.array([1, 0, -1, 0, -1], dtype=np.int64)
+    first = np.array([math.nan])
+    gamma = _gamma(grid, free.size)
+    while True:
+        found = state[2] >= 0
+        end = iterations if (star and found) else cap
+        if (found and not star) or state[1] >= end or time.perf_counter() > deadline:
+            break
+        rrt_kernel(
+            blocked, ox, oy, grid.resolution_m, star, step, gamma, opts.goal_bias, goal.x, goal.y,
+            free, rand, min(int(state[1]) + _CHUNK, end), xs, ys, cost, parent, child, sibling,
+            head, nxt, step, nbx, nby, state, first,
+        )  # fmt: skip
+    nodes, it, goal_node = int(state[0]), int(state[1]), int(state[2])
+    if goal_node < 0:
+        why = "time limit" if time.perf_counter() > deadline else f"{it} samples"
+        raise _timeout(star, why, nodes)
+    chain = [goal_node]
+    while parent[chain[-1]] >= 0:
+        chain.append(int(parent[chain[-1]]))
+    chain.reverse()
+    poses = poses_from_points(np.column_stack((xs[chain], ys[chain])), goal.theta)
+    return PlanResult(
+        poses=poses,
+        length_m=path_length_m(poses),
+        planner="rrtstar" if star else "rrt",
+        stats={
+            "iterations": it,
+            "nodes": nodes,
+            "edge_checks": int(state[3]),
+            "first_solution_iteration": int(state[4]),
+            "first_solution_length_m": float(first[0]),
+            "tree_cost_m": float(cost[goal_node]),
+            "max_connection_m": step,
+        },
+        time_s=time.perf_counter() - t0,
+    )
+
+
+class _DubinsRun:
+    """One Dubins-edge run in Python: the tree, the sampler, steering along Dubins curves."""
 
     def __init__(
         self, grid: OccupancyGrid, start: Pose, goal: Pose, opts: PlanOptions, star: bool
@@ -162,15 +246,11 @@ class _Run:
         self.t0 = time.perf_counter()
         self.grid, self.opts, self.star = grid, opts, star
         self.checker = GridChecker(grid)
-        self.dubins = opts.steering == "dubins"
         self.radius = opts.turning_radius_m
-        self.step = opts.max_connection_m or default_max_connection_m(grid)
-        self.iterations = int(opts.iterations or default_iterations(grid, self.step, star))
-        self.deadline = self.t0 + (opts.time_limit_s or _DEFAULT_TIME_LIMIT_S)
+        self.step, self.iterations, self.cap, self.deadline = _budget(grid, opts, star)
         self.rng = np.random.default_rng(opts.seed)
         self.free = np.flatnonzero(~grid.occupied())
-        free_area = self.free.size * grid.resolution_m**2
-        self.gamma = 2.0 * math.sqrt(1.5) * math.sqrt(free_area / math.pi)
+        self.gamma = _gamma(grid, self.free.size)
         if math.isnan(start.theta):  # free start heading: face the goal
             start = Pose(start.x, start.y, math.atan2(goal.y - start.y, goal.x - start.x))
         self.start, self.goal = start, goal
@@ -178,20 +258,11 @@ class _Run:
         self.goal_node = -1
         self.checks = 0
 
-    # -- edges ----------------------------------------------------------------------------
-    def _edge(self, a: int, b: Pose) -> tuple[float, dubins.DubinsPath | None]:
-        """Length of the edge from node ``a`` to pose ``b`` (straight or Dubins)."""
-        t = self.tree
-        if not self.dubins:
-            return math.hypot(b.x - t.x[a], b.y - t.y[a]), None
-        path = dubins.shortest_path(t.pose(a), b, self.radius)
-        return path.length_m, path
+    def _edge(self, a: int, b: Pose) -> dubins.DubinsPath:
+        return dubins.shortest_path(self.tree.pose(a), b, self.radius)
 
-    def _free(self, a: int, b: Pose, edge: dubins.DubinsPath | None) -> bool:
+    def _free(self, edge: dubins.DubinsPath) -> bool:
         self.checks += 1
-        t = self.tree
-        if edge is None:
-            return self.checker.segment_free(t.x[a], t.y[a], b.x, b.y)
         return bool(self.checker.pieces_free(collision_pieces(edge.start, edge.segments)).all())
 
     def _sample(self) -> Pose:
@@ -209,42 +280,28 @@ class _Run:
             (th - 0.5) * 2 * np.pi,
         )
 
-    def _steer(self, a: int, target: Pose) -> tuple[Pose, float, dubins.DubinsPath | None]:
-        t = self.tree
-        if not self.dubins:
-            d = math.hypot(target.x - t.x[a], target.y - t.y[a])
-            if d <= self.step:
-                return target, d, None
-            k = self.step / d
-            p = Pose(t.x[a] + k * (target.x - t.x[a]), t.y[a] + k * (target.y - t.y[a]))
-            return p, self.step, None
-        path = dubins.shortest_path(t.pose(a), target, self.radius).truncated(self.step)
-        return path.end, path.length_m, path
-
-    # -- the loop -------------------------------------------------------------------------
     def _try_goal(self, i: int) -> None:
         t, g = self.tree, self.goal
         if math.hypot(g.x - t.x[i], g.y - t.y[i]) > self.step:
             return
-        if not self.dubins:
-            edge: dubins.DubinsPath | None = None
-            length, target = math.hypot(g.x - t.x[i], g.y - t.y[i]), Pose(g.x, g.y, 0.0)
+        if math.isfinite(g.theta):
+            edge = dubins.shortest_path(t.pose(i), g, self.radius)
         else:
-            if math.isfinite(g.theta):
-                edge = dubins.shortest_path(t.pose(i), g, self.radius)
-            else:
-                edge = dubins.shortest_path_to_point(t.pose(i), g.x, g.y, self.radius)
-            length, target = edge.length_m, edge.end
-        if self._free(i, target, edge):
-            self.goal_node = t.add(Pose(g.x, g.y, target.theta), i, t.cost[i] + length, edge)
+            edge = dubins.shortest_path_to_point(t.pose(i), g.x, g.y, self.radius)
+        if self._free(edge):
+            end = edge.end
+            self.goal_node = t.add(Pose(g.x, g.y, end.theta), i, t.cost[i] + edge.length_m, edge)
 
     def _connect_star(self, new: Pose, near: Sequence[int]) -> int:
         """Choose the cheapest collision-free parent among ``near``; rewire the others."""
         t = self.tree
-        cands = sorted((t.cost[j] + e[0], j, e) for j in near for e in [self._edge(j, new)])
+        cands = sorted(
+            ((t.cost[j] + e.length_m, j, e) for j in near for e in [self._edge(j, new)]),
+            key=lambda c: c[0],
+        )
         parent = -1
-        for c, j, (length, edge) in cands:
-            if length <= 2.0 * self.step and self._free(j, new, edge):
+        for c, j, edge in cands:
+            if edge.length_m <= 2.0 * self.step and self._free(edge):
                 parent, cost, chosen = j, c, edge
                 break
         if parent < 0:
@@ -256,24 +313,23 @@ class _Run:
             # no edge is shorter than the straight distance: skip hopeless rewires cheaply
             if cost + math.hypot(t.x[j] - new.x, t.y[j] - new.y) >= t.cost[j] - 1e-12:
                 continue
-            target = t.pose(j)
-            length, edge = self._edge(i, target)
-            if cost + length < t.cost[j] - 1e-12 and self._free(i, target, edge):
-                t.reparent(j, i, cost + length, edge)
+            edge = self._edge(i, t.pose(j))
+            if cost + edge.length_m < t.cost[j] - 1e-12 and self._free(edge):
+                t.reparent(j, i, cost + edge.length_m, edge)
         return i
 
     def solve(self) -> PlanResult:
         t = self.tree
         first_iter, first_len = -1, math.nan
         it = 0
-        cap = self.iterations * (20 if self.star else 1)
-        while it < cap and not (self.star and it >= self.iterations and self.goal_node >= 0):
+        while it < self.cap and not (self.star and it >= self.iterations and self.goal_node >= 0):
             it += 1
             if time.perf_counter() > self.deadline:
                 break
             target = self._sample()
             a = t.buckets.nearest(t.x, t.y, target.x, target.y)
-            new, length, edge = self._steer(a, target)
+            edge = self._edge(a, target).truncated(self.step)
+            new = edge.end
             if self.star:
                 n = len(t) + 1
                 r = min(self.gamma * math.sqrt(math.log(n) / n), self.step)
@@ -282,21 +338,17 @@ class _Run:
                     near.append(a)
                 i = self._connect_star(new, near)
             else:
-                i = t.add(new, a, t.cost[a] + length, edge) if self._free(a, new, edge) else -1
-            if i < 0:
+                i = t.add(new, a, t.cost[a] + edge.length_m, edge) if self._free(edge) else -1
+            if i < 0 or self.goal_node >= 0:
                 continue
-            if self.goal_node < 0:
-                self._try_goal(i)
-                if self.goal_node >= 0:
-                    first_iter, first_len = it, t.cost[self.goal_node]
-                    if not self.star:
-                        break
+            self._try_goal(i)
+            if self.goal_node >= 0:
+                first_iter, first_len = it, t.cost[self.goal_node]
+                if not self.star:
+                    break
         if self.goal_node < 0:
             why = "time limit" if time.perf_counter() > self.deadline else f"{it} samples"
-            raise PlanningTimeout(
-                f"{'RRT*' if self.star else 'RRT'} found no path within its budget ({why}, "
-                f"{len(t)} nodes); raise iterations or time_limit_s, or max_connection_m"
-            )
+            raise _timeout(self.star, why, len(t))
         return self._result(it, first_iter, first_len)
 
     def _result(self, it: int, first_iter: int, first_len: float) -> PlanResult:
@@ -305,17 +357,13 @@ class _Run:
         while t.parent[chain[-1]] >= 0:
             chain.append(t.parent[chain[-1]])
         chain.reverse()
-        if not self.dubins:
-            pts = np.array([[t.x[i], t.y[i]] for i in chain])
-            poses = poses_from_points(pts, self.goal.theta)
-        else:
-            step = min(0.25 * self.radius, self.grid.resolution_m)
-            parts: list[NDArray[np.float64]] = [np.array([[t.x[0], t.y[0], t.th[0]]])]
-            for i in chain[1:]:
-                edge = t.edge[i]
-                assert edge is not None
-                parts.append(edge.sample(step)[1:])
-            poses = np.concatenate(parts)
+        step = min(0.25 * self.radius, self.grid.resolution_m)
+        parts: list[NDArray[np.float64]] = [np.array([[t.x[0], t.y[0], t.th[0]]])]
+        for i in chain[1:]:
+            edge = t.edge[i]
+            assert edge is not None
+            parts.append(edge.sample(step)[1:])
+        poses = np.concatenate(parts)
         return PlanResult(
             poses=poses,
             length_m=path_length_m(poses),

@@ -75,3 +75,21 @@ def test_dubins_steering_respects_the_turning_radius(name: str) -> None:
 def test_budget_exhausted_is_a_timeout_with_advice() -> None:
     with pytest.raises(PlanningTimeout, match="raise iterations or time_limit_s"):
         plan(FLOOR, START, GOAL, planner="rrt", seed=0, iterations=5)
+
+
+def test_bucket_nearest_neighbour_matches_brute_force() -> None:
+    from core.planning.rrt_kernel import _add, _nearest
+
+    rng = np.random.default_rng(5)
+    n, cell, nbx, nby, ox, oy = 400, 0.9, 13, 9, -2.0, 3.0
+    xs, ys, cost = np.empty(n), np.empty(n), np.empty(n)
+    parent, child, sibling, nxt = (np.empty(n, dtype=np.int64) for _ in range(4))
+    head = np.full(nbx * nby, -1, dtype=np.int64)
+    pts = rng.uniform((ox, oy), (ox + 11.0, oy + 7.5), size=(n, 2))
+    for i, (x, y) in enumerate(pts):
+        _add(i, x, y, -1, 0.0, xs, ys, cost, parent, child, sibling, head, nxt, cell, nbx, nby,
+             ox, oy)  # fmt: skip
+    for q in rng.uniform((ox, oy), (ox + 11.0, oy + 7.5), size=(200, 2)):
+        got = _nearest(xs, ys, head, nxt, cell, nbx, nby, ox, oy, q[0], q[1])
+        d = np.hypot(*(pts - q).T)
+        assert d[got] == pytest.approx(d.min(), abs=1e-12)
