@@ -53,7 +53,9 @@ def rooms(n: int, room: int, door: int, seed: int) -> NDArray[np.bool_]:
     for k in range(room, n, room + 1):
         for s in starts:
             e = min(s + room, n)
-            if e - s <= door:
+            if e - s <= door:  # a sliver of a room at the edge: open its whole wall piece
+                occ[k, s:e] = False
+                occ[s:e, k] = False
                 continue
             d = int(rng.integers(s, e - door))
             occ[k, d : d + door] = False  # door in the horizontal wall

@@ -43,9 +43,10 @@ def default_max_connection_m(grid: OccupancyGrid) -> float:
 
 
 def default_iterations(grid: OccupancyGrid, max_connection_m: float, star: bool) -> int:
-    """3000 samples (the thesis) per 20 × 20 m at 0.9 m edges, scaled by area / edge²."""
+    """Samples per 20 × 20 m at 0.9 m edges, scaled by area / edge²: 3000 for RRT* (the
+    thesis' budget), 100 000 for RRT, which stops at its first path anyway."""
     scale = (grid.width_m * grid.height_m / max_connection_m**2) / (_REFERENCE_AREA_M2 / 0.81)
-    base = 3000 if star else 30000
+    base = 3000 if star else 100_000
     return int(base * max(1.0, scale))
 
 
