@@ -13,6 +13,7 @@ from server.commands._io import emit_json
 
 #: Sub-command modules; each defines ``register(subparsers)`` and sets ``run=`` on its parser.
 COMMANDS: tuple[str, ...] = (
+    "plan",
     "sim_server",
     "robot_check",
     "track",
