@@ -20,6 +20,7 @@ COMMANDS: tuple[str, ...] = (
     "experiment",
     "ident",
     "design",
+    "serve",
 )
 
 

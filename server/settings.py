@@ -27,6 +27,15 @@ class Settings(BaseModel):
         database_url: ``sqlite:///path`` or ``postgresql://…`` for the jobs queue
             (``CARGA_DATABASE_URL``; default a SQLite file in the data directory).
         max_map_upload_bytes: the largest map file ``POST /maps`` accepts.
+        robot: ``sim`` (in process), ``tcp://host:port`` or ``serial:///dev/tty…``
+            (``CARGA_ROBOT``).
+        map_path: the map to start on (``CARGA_MAP``).
+        world_path: obstacles the map lacks, for the simulated robot (``CARGA_WORLD``).
+        sim_speed: simulated seconds per wall second (``CARGA_SIM_SPEED``).
+        loop_hz: navigation loop rate in robot time (``CARGA_LOOP_HZ``).
+        scene: serve the viser 3-D scene (``CARGA_SCENE``).
+        planning: plan in a worker ``process`` (default; the loop never waits for the
+            interpreter lock) or a ``thread`` (starts faster) (``CARGA_PLANNING``).
     """
 
     data_dir: Path = Path("data")
@@ -36,6 +45,13 @@ class Settings(BaseModel):
     cors_origins: list[str] = Field(default_factory=list)
     database_url: str = ""
     max_map_upload_bytes: int = Field(default=8 * 1024 * 1024, gt=0)
+    robot: str = "sim"
+    map_path: Path = Path(__file__).resolve().parents[1] / "maps" / "courtyard.yaml"
+    world_path: Path | None = Path(__file__).resolve().parents[1] / "maps" / "courtyard.world.yaml"
+    sim_speed: float = Field(default=1.0, gt=0, le=1000)
+    loop_hz: float = Field(default=10.0, ge=1, le=100)
+    scene: bool = True
+    planning: Literal["process", "thread"] = "process"
 
     @field_validator("tokens")
     @classmethod
@@ -55,6 +71,13 @@ class Settings(BaseModel):
             "CARGA_VISER_PORT": "viser_port",
             "CARGA_DATABASE_URL": "database_url",
             "CARGA_MAX_MAP_UPLOAD_BYTES": "max_map_upload_bytes",
+            "CARGA_ROBOT": "robot",
+            "CARGA_MAP": "map_path",
+            "CARGA_WORLD": "world_path",
+            "CARGA_SIM_SPEED": "sim_speed",
+            "CARGA_LOOP_HZ": "loop_hz",
+            "CARGA_SCENE": "scene",
+            "CARGA_PLANNING": "planning",
         }
         for var, field in names.items():
             if var in env:

@@ -152,8 +152,8 @@ class ControllerSpec:
         overrides: Mapping[str, object] | None = None,
     ) -> Controller:
         """A fresh controller for ``model`` stepped every ``cycle_s`` with ``overrides``."""
-        params: Any = parse_params(self.params_type, overrides or {})
         try:
+            params: Any = parse_params(self.params_type, overrides or {})
             return self.build(model, cycle_s, params)
         except ValueError as err:
             raise InvalidParameter(f"controller {self.name}: {err}") from None

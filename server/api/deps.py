@@ -9,6 +9,7 @@ from fastapi import Depends, HTTPException, Request, WebSocket, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from server.api.auth import Permission, Principal, TokenStore
+from server.runtime import Runtime
 from server.settings import Settings
 
 _bearer = HTTPBearer(auto_error=False)
@@ -18,6 +19,12 @@ def get_settings(request: Request) -> Settings:
     """The app's settings."""
     settings: Settings = request.app.state.settings
     return settings
+
+
+def get_runtime(request: Request) -> Runtime:
+    """The navigation runtime."""
+    runtime: Runtime = request.app.state.runtime
+    return runtime
 
 
 def _principal_for(token: str | None, settings: Settings, tokens: TokenStore) -> Principal | None:
@@ -71,6 +78,7 @@ def websocket_principal(websocket: WebSocket) -> Principal | None:
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
+RuntimeDep = Annotated[Runtime, Depends(get_runtime)]
 Reader = Annotated[Principal, Depends(require("read"))]
 Driver = Annotated[Principal, Depends(require("drive"))]
 JobsWriter = Annotated[Principal, Depends(require("jobs"))]

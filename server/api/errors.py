@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from core.errors import (
     CargaError,
     GoalOccupied,
+    InvalidOption,
+    InvalidParameter,
     MapFormatError,
     NoPath,
     OutOfMap,
@@ -22,6 +29,8 @@ STATUS_BY_ERROR: tuple[tuple[type[CargaError], int], ...] = (
     (GoalOccupied, 422),
     (OutOfMap, 422),
     (MapFormatError, 422),
+    (InvalidOption, 422),
+    (InvalidParameter, 422),
     (NoPath, 409),
     (PlanningTimeout, 504),
     (RobotLinkError, 503),
@@ -41,6 +50,25 @@ async def _carga_error_handler(_request: Request, err: Exception) -> JSONRespons
     return JSONResponse(status_code=status_for(err), content={"kind": err.kind, "detail": str(err)})
 
 
+def _json_safe(value: Any) -> Any:
+    """Non-finite floats as strings, so an error about a NaN can itself be sent as JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+async def _validation_handler(_request: Request, err: Exception) -> JSONResponse:
+    assert isinstance(err, RequestValidationError)
+    errors = _json_safe(jsonable_encoder(err.errors(), custom_encoder={float: lambda f: f}))
+    return JSONResponse(status_code=422, content={"kind": "ValidationError", "detail": errors})
+
+
 def install_error_handlers(app: FastAPI) -> None:
-    """Answer every ``CargaError`` with its status and ``{"kind", "detail"}``."""
+    """Answer every ``CargaError`` with its status and ``{"kind", "detail"}``, and request
+    validation errors with 422 (safe even when the bad input was a NaN)."""
     app.add_exception_handler(CargaError, _carga_error_handler)
+    app.add_exception_handler(RequestValidationError, _validation_handler)

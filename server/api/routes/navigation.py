@@ -1,0 +1,93 @@
+"""Navigation: go to a goal, run a formula trajectory, cancel, and read the state."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from fastapi import APIRouter
+
+from core.control.registry import make_controller
+from core.errors import InvalidOption, OutOfMap
+from core.trajectory import make_shape
+from server.api.deps import Driver, Reader, RuntimeDep
+from server.api.schemas import GoalRequest, NavigationPublic, TrajectoryRequest
+from server.runtime import Cancel, Follow, GoTo, Runtime
+
+router = APIRouter(prefix="/navigation", tags=["navigation"])
+
+
+def _check_controller(runtime: Runtime, name: str, params: dict[str, Any]) -> None:
+    """Refuse an unknown controller or parameter before the mission starts."""
+    make_controller(name, runtime.model, runtime.nav.cycle_s, params)
+
+
+def _overrides(body: GoalRequest) -> dict[str, Any]:
+    options = dict(body.options)
+    controller_params = options.pop("controller", {})
+    if not isinstance(controller_params, dict):
+        raise InvalidOption("options.controller must be an object of controller parameters")
+    inflate = options.pop("inflate_m", None)
+    out: dict[str, Any] = {
+        "planner": body.planner,
+        "controller": body.controller,
+        "avoid": body.avoid,
+        "planner_options": options,
+        "controller_params": controller_params,
+    }
+    if inflate is not None:
+        if not isinstance(inflate, (int, float)) or not math.isfinite(inflate) or inflate < 0:
+            raise InvalidOption(
+                f"options.inflate_m must be a number of metres ≥ 0; got {inflate!r}"
+            )
+        out["inflate_m"] = float(inflate)
+    return out
+
+
+@router.post("/goal", operation_id="navigate_to_goal", response_model=NavigationPublic)
+async def navigate_to_goal(body: GoalRequest, runtime: RuntimeDep, _: Driver) -> NavigationPublic:
+    """Plan to the goal (in a worker thread) and start driving; answers once the plan is made.
+
+    A goal in an obstacle, off the map or unreachable is answered with 422 or 409 and a
+    message saying what to change; the robot does not move.
+    """
+    grid = runtime.grid
+    if not grid.contains(body.goal.x, body.goal.y):
+        x0, y0 = grid.origin_xy
+        raise OutOfMap(
+            f"goal ({body.goal.x:.2f}, {body.goal.y:.2f}) m lies outside the map, which spans "
+            f"x {x0:.2f}..{x0 + grid.width_m:.2f} m and y {y0:.2f}..{y0 + grid.height_m:.2f} m"
+        )
+    overrides = _overrides(body)
+    _check_controller(runtime, body.controller, overrides["controller_params"])
+    start = body.start.to_pose() if body.start else None
+    state = await runtime.submit(GoTo(body.goal.to_pose(), start, overrides))
+    return NavigationPublic.of(state)
+
+
+@router.post("/trajectory", operation_id="run_trajectory", response_model=NavigationPublic)
+async def run_trajectory(
+    body: TrajectoryRequest, runtime: RuntimeDep, _: Driver
+) -> NavigationPublic:
+    """Run a thesis shape (line, circle, snail, rose) starting from the robot's pose."""
+    _check_controller(runtime, body.controller, body.params)
+    to = (body.to.x, body.to.y) if body.to else (3.0, 0.0)
+    if body.shape == "line" and math.hypot(*to) == 0:
+        raise InvalidOption("a line needs an end point 'to' other than the robot's own position")
+    reference = make_shape(body.shape, body.duration_s, radius_m=body.radius_m, to_xy=to)
+    overrides = {"controller": body.controller, "controller_params": body.params,
+                 "avoid": body.avoid}  # fmt: skip
+    state = await runtime.submit(Follow(reference, overrides))
+    return NavigationPublic.of(state)
+
+
+@router.post("/cancel", operation_id="cancel_navigation", response_model=NavigationPublic)
+async def cancel_navigation(runtime: RuntimeDep, _: Driver) -> NavigationPublic:
+    """Cancel the mission; the robot stops."""
+    return NavigationPublic.of(await runtime.submit(Cancel()))
+
+
+@router.get("", operation_id="get_navigation", response_model=NavigationPublic)
+async def get_navigation(runtime: RuntimeDep, _: Reader) -> NavigationPublic:
+    """The mission's state; a final status (arrived, failed, cancelled) stays until the next."""
+    return NavigationPublic.of(runtime.state())

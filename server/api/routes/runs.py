@@ -1,0 +1,42 @@
+"""Run logs of missions: list, one, and the per-tick CSV."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+from fastapi import APIRouter, HTTPException, status
+from fastapi.responses import FileResponse
+
+from server.api.deps import Reader, RuntimeDep
+from server.api.schemas import RunPublic
+
+router = APIRouter(prefix="/runs", tags=["runs"])
+
+
+@router.get("", operation_id="list_runs", response_model=list[RunPublic])
+async def list_runs(runtime: RuntimeDep, _: Reader, limit: int = 50) -> list[RunPublic]:
+    """The newest runs first."""
+    return [RunPublic(**asdict(r)) for r in runtime.runs.list()[: max(1, min(limit, 500))]]
+
+
+@router.get("/{run_id}", operation_id="get_run", response_model=RunPublic)
+async def get_run(run_id: str, runtime: RuntimeDep, _: Reader) -> RunPublic:
+    """One run's summary."""
+    info = runtime.runs.get(run_id)
+    if info is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no run {run_id!r}; see GET /api/v1/runs")
+    return RunPublic(**asdict(info))
+
+
+@router.get(
+    "/{run_id}/log.csv",
+    operation_id="get_run_log",
+    response_class=FileResponse,
+    responses={200: {"content": {"text/csv": {}}}},
+)
+async def get_run_log(run_id: str, runtime: RuntimeDep, _: Reader) -> FileResponse:
+    """Every tick of the run: reference, odometric pose, command, wheel speeds, sonar."""
+    path = runtime.runs.csv_path(run_id)
+    if path is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no run {run_id!r}; see GET /api/v1/runs")
+    return FileResponse(path, media_type="text/csv", filename=f"{run_id}.csv")

@@ -1,0 +1,63 @@
+import math
+
+import pytest
+
+from tests.server.api.conftest import auth, wait_for_status
+
+NAN_BODY = b'{"goal": {"x": NaN, "y": 1.0}}'
+
+
+@pytest.mark.parametrize(
+    ("body", "status", "says"),
+    [
+        ({"goal": {"x": 70.0, "y": 3.0}}, 422, "outside the map"),
+        ({"goal": {"x": 3.2, "y": 1.5}}, 422, "occupied"),
+        ({"goal": {"x": "east", "y": 3.0}}, 422, "valid number"),
+        ({"goal": {"x": 1.0}}, 422, "Field required"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "planner": "dijkstra"}, 422, "astar"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "controller": "mpc9"}, 422, "choose one of"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "options": {"connect": 7}}, 422, "connect"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "speed": 3}, 422, "Extra inputs"),
+    ],
+)
+async def test_bad_goals_get_4xx_with_a_message_and_nothing_moves(console, body, status, says):
+    _, client = console
+    r = await client.post("/api/v1/navigation/goal", json=body, headers=auth("operator"))
+    assert r.status_code == status, r.text
+    assert says in r.text
+    assert (await client.get("/api/v1/navigation", headers=auth("viewer"))).json()["status"] in (
+        "idle", "failed")  # fmt: skip
+
+
+async def test_nan_is_refused(console) -> None:
+    _, client = console
+    headers = {**auth("operator"), "Content-Type": "application/json"}
+    r = await client.post("/api/v1/navigation/goal", content=NAN_BODY, headers=headers)
+    assert r.status_code == 422 and "finite" in r.text
+
+
+async def test_malformed_and_oversized_map_uploads_are_refused(console) -> None:
+    app, client = console
+    bad = {"files": ("broken.map", b"2D-Map\nLineMinPos: zero\nDATA\n1 2 x\n")}
+    r = await client.post("/api/v1/maps", files=bad, headers=auth("admin"))
+    assert r.status_code == 422 and "broken.map" in r.json()["detail"]
+    limit = app.state.settings.max_map_upload_bytes
+    big = {"files": ("big.map", b"2D-Map\n" + b"0" * (limit + 10))}
+    r = await client.post("/api/v1/maps", files=big, headers=auth("admin"))
+    assert r.status_code == 413
+    odd = {"files": ("notes.txt", b"hello")}
+    assert (await client.post("/api/v1/maps", files=odd, headers=auth("admin"))).status_code == 422
+
+
+async def test_the_console_still_works_after_bad_input(console) -> None:
+    _, client = console
+    await client.post("/api/v1/navigation/goal", json={"goal": {"x": 3.2, "y": 1.5}},
+                      headers=auth("operator"))  # fmt: skip
+    r = await client.post(
+        "/api/v1/navigation/goal",
+        json={"goal": {"x": 1.5, "y": 4.8}, "planner": "astar"},
+        headers=auth("operator"),
+    )
+    assert r.status_code == 200
+    state = await wait_for_status(client, {"arrived", "failed"})
+    assert state["status"] == "arrived" and math.isfinite(state["error_m"])
