@@ -1,0 +1,356 @@
+"""Time carga's planners against pyastar2d, OMPL (RRT, RRT*) and python-motion-planning.
+
+    .venv/bin/python -m bench.planners [--json] [--quick]
+
+Problems (bench/problems.py, all seeded): A* 8-connected corner to corner on a 1000 × 1000
+grid with 20 % random obstacles and on a 2000 × 2000 rooms map (40-cell rooms, 3-cell doors);
+RRT / RRT* 3000 iterations, 0.9 m edges, on the 20 × 20 m rectangles map at 0.1 m inflated by
+0.25 m; Hybrid A* r = 0.5 m on the same map and on the courtyard; a fresh ``carga plan``.
+Optimality of our A* is checked against an independent Dijkstra (scipy.sparse.csgraph) on the
+same graph. pyastar2d solves an easier problem (diagonal cost 1, corner cutting allowed).
+Needs the ``bench`` extra (pip install -e .[bench]). Progress and the table go to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rich.console import Console
+from rich.table import Table
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from bench.problems import (
+    RECTANGLES_GOAL,
+    RECTANGLES_START,
+    random_obstacles,
+    rectangles_map,
+    rooms,
+)
+from core.maps.grid import OccupancyGrid
+from core.planning import plan
+from core.planning.collision import GridChecker
+
+ROOT = Path(__file__).resolve().parents[1]
+err = Console(stderr=True)
+
+
+def _median_time(fn: Callable[[], Any], reps: int) -> tuple[float, Any]:
+    fn()  # warm-up (numba cache load, allocator)
+    times, out = [], None
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def octile_reference(occ: NDArray[np.bool_]) -> float:
+    """Corner-to-corner optimum by scipy's Dijkstra on the Moving AI graph (independent code)."""
+    ny, nx = occ.shape
+    free = ~occ
+    idx = np.arange(ny * nx).reshape(ny, nx)
+    rows, cols, w = [], [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            if dx == dy == 0:
+                continue
+            ys, xs = slice(max(0, -dy), ny - max(0, dy)), slice(max(0, -dx), nx - max(0, dx))
+            yd, xd = slice(max(0, dy), ny - max(0, -dy)), slice(max(0, dx), nx - max(0, -dx))
+            ok = free[ys, xs] & free[yd, xd]
+            if dx and dy:  # both side cells free: no corner cutting
+                ok &= free[ys, xd] & free[yd, xs]
+            rows.append(idx[ys, xs][ok])
+            cols.append(idx[yd, xd][ok])
+            w.append(np.full(int(ok.sum()), math.sqrt(2.0) if dx and dy else 1.0))
+    graph = coo_matrix(
+        (np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), (ny * nx, ny * nx)
+    ).tocsr()
+    return float(dijkstra(graph, indices=0, min_only=True)[ny * nx - 1])
+
+
+def bench_astar(name: str, occ: NDArray[np.bool_], reps: int, with_pmp: bool) -> dict[str, Any]:
+    import pyastar2d
+
+    n = occ.shape[0]
+    grid = OccupancyGrid.from_array(occ, 1.0)
+    err.log(f"A* {name}: ours")
+    t_ours, r = _median_time(lambda: plan(grid, (0.5, 0.5), (n - 0.5, n - 0.5)), reps)
+    weights = np.where(occ, np.inf, 1.0).astype(np.float32)
+    err.log(f"A* {name}: pyastar2d")
+    t_py, p = _median_time(
+        lambda: pyastar2d.astar_path(weights, (0, 0), (n - 1, n - 1), allow_diagonal=True), reps
+    )
+    err.log(f"A* {name}: reference Dijkstra (scipy)")
+    ref = octile_reference(occ)
+    out = {
+        "ours_s": t_ours,
+        "ours_length": r.length_m,
+        "ours_expansions": r.stats["expansions"],
+        "optimum": ref,
+        "optimal": abs(r.length_m - ref) < 1e-6,
+        "pyastar2d_s": t_py,
+        "pyastar2d_steps": len(p) - 1,
+        "ratio_to_pyastar2d": t_ours / t_py,
+    }
+    if with_pmp:
+        import python_motion_planning as pmp
+        from python_motion_planning.common import TYPES
+
+        err.log(f"A* {name}: python-motion-planning (one run)")
+        m = pmp.Grid(bounds=[[0, n], [0, occ.shape[0]]], resolution=1.0)
+        m.type_map[occ.T] = TYPES.OBSTACLE
+        planner = pmp.AStar(map_=m, start=(0, 0), goal=(n - 1, n - 1))
+        t0 = time.perf_counter()
+        _, info = planner.plan()
+        out["pmp_s"] = time.perf_counter() - t0
+        out["pmp_length"] = float(info["length"])
+    return out
+
+
+def _ompl_run(
+    kind: str, blocked: NDArray[np.bool_], res: float, iterations: int, seed: int
+) -> tuple[float, int, NDArray[np.float64]]:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.RNG.setSeed(seed)
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ny, nx = blocked.shape
+
+    def valid(state: Any) -> bool:
+        i, j = int(state[0] / res), int(state[1] / res)
+        return 0 <= i < nx and 0 <= j < ny and not blocked[j, i]
+
+    space = ob.RealVectorStateSpace(2)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0.0)
+    bounds.setHigh(nx * res)
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(valid)
+    # motion checks every half cell (a fraction of the space's extent in OMPL's convention)
+    si.setStateValidityCheckingResolution(0.5 * res / (nx * res * math.sqrt(2.0)))
+    si.setup()
+    start, goal = space.allocState(), space.allocState()
+    start[0], start[1] = RECTANGLES_START[:2]
+    goal[0], goal[1] = RECTANGLES_GOAL[:2]
+    pdef = ob.ProblemDefinition(si)
+    pdef.setStartAndGoalStates(start, goal)
+    planner = getattr(og, kind)(si)
+    planner.setRange(0.9)
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    count = [0]
+
+    def stop() -> bool:
+        count[0] += 1
+        return count[0] > iterations
+
+    t0 = time.perf_counter()
+    planner.solve(ob.PlannerTerminationCondition(stop))
+    dt = time.perf_counter() - t0
+    if not pdef.hasExactSolution():
+        return dt, min(count[0], iterations), np.zeros((0, 2))
+    states = pdef.getSolutionPath().getStates()
+    return dt, min(count[0], iterations), np.array([[s[0], s[1]] for s in states])
+
+
+def bench_rrt(seeds: int, iterations: int, with_pmp: bool) -> dict[str, Any]:
+    grid = rectangles_map(0.1)
+    inflated = grid.inflate(0.25)
+    checker = GridChecker(inflated)
+    blocked = inflated.occupied()
+    out: dict[str, Any] = {}
+    for ours, ompl_kind in (("rrt", "RRT"), ("rrtstar", "RRTstar")):
+        rows: dict[str, list[float]] = {k: [] for k in ("t", "it", "len", "bad")}
+        orows: dict[str, list[float]] = {k: [] for k in ("t", "it", "len", "bad")}
+        plan(grid, (1.0, 1.0), (2.0, 2.0), planner=ours, seed=0, iterations=50)  # warm-up
+        for seed in range(seeds):
+            err.log(f"{ours} seed {seed}: ours, OMPL {ompl_kind}")
+            r = plan(
+                grid, RECTANGLES_START[:2], RECTANGLES_GOAL[:2], planner=ours, seed=seed,
+                inflate_m=0.25, iterations=iterations, max_connection_m=0.9,
+            )  # fmt: skip
+            rows["t"].append(r.time_s)
+            rows["it"].append(r.stats["iterations"])
+            rows["len"].append(r.length_m)
+            rows["bad"].append(not checker.polyline_free(r.poses))
+            dt, it, pts = _ompl_run(ompl_kind, blocked, 0.1, iterations, seed)
+            orows["t"].append(dt)
+            orows["it"].append(it)
+            solved = len(pts) > 1
+            length = float(np.hypot(*np.diff(pts, axis=0).T).sum()) if solved else math.nan
+            orows["len"].append(length)
+            orows["bad"].append(solved and not checker.polyline_free(pts))
+        for who, d in (("ours", rows), ("ompl", orows)):
+            per_it = [t / max(i, 1) for t, i in zip(d["t"], d["it"], strict=True)]
+            out[f"{ours}_{who}"] = {
+                "per_iteration_us": 1e6 * statistics.median(per_it),
+                "median_time_s": statistics.median(d["t"]),
+                "median_length_m": statistics.median([x for x in d["len"] if x == x] or [math.nan]),
+                "solved": sum(1 for x in d["len"] if x == x),
+                "runs": seeds,
+                "paths_with_an_edge_through_an_obstacle": int(sum(d["bad"])),
+            }
+    if with_pmp:
+        out["rrtstar_pmp"] = _pmp_rrtstar(inflated, iterations, checker)
+    return out
+
+
+def _pmp_rrtstar(inflated: OccupancyGrid, iterations: int, checker: GridChecker) -> dict[str, Any]:
+    import random
+
+    import python_motion_planning as pmp
+    from python_motion_planning.common import TYPES
+
+    err.log("rrtstar: python-motion-planning (one run)")
+    random.seed(0)
+    np.random.seed(0)  # noqa: NPY002 - pmp draws from the global legacy RNG
+    m = pmp.Grid(bounds=[[0, 20], [0, 20]], resolution=0.1)
+    m.type_map[inflated.occupied().T] = TYPES.OBSTACLE
+    planner = pmp.RRTStar(
+        map_=m,
+        start=(10, 10),
+        goal=(190, 190),
+        max_dist=9.0,
+        max_sample_step=iterations,
+        stop_func=lambda step, first, most: step >= most,
+    )  # fmt: skip  (pmp works in cell units: 0.9 m = 9 cells)
+    t0 = time.perf_counter()
+    path, info = planner.plan()
+    dt = time.perf_counter() - t0
+    pts = np.array(path, dtype=float) * 0.1 + 0.05 if info["success"] else np.zeros((0, 2))
+    return {
+        "per_iteration_us": 1e6 * dt / iterations,
+        "median_time_s": dt,
+        "median_length_m": float(info["length"]) * 0.1 if info["success"] else math.nan,
+        "solved": int(bool(info["success"])),
+        "runs": 1,
+        "paths_with_an_edge_through_an_obstacle": int(
+            len(pts) > 1 and not checker.polyline_free(pts)
+        ),
+    }
+
+
+def bench_hybrid(reps: int) -> dict[str, Any]:
+    grid = rectangles_map(0.1)
+    err.log("Hybrid A*: 20 × 20 m at 0.1 m, r = 0.5 m")
+    t, r = _median_time(
+        lambda: plan(
+            grid, RECTANGLES_START, RECTANGLES_GOAL, planner="hybrid_astar", inflate_m=0.25,
+            turning_radius_m=0.5,
+        ),
+        reps,
+    )  # fmt: skip
+    out: dict[str, Any] = {"rectangles_s": t, "rectangles_length_m": r.length_m}
+    court = ROOT / "maps" / "courtyard.yaml"
+    if court.is_file():
+        from core.maps import load_map
+
+        cg = load_map(court)
+        home, goal = cg.stations["home"], cg.stations["goal"]
+        err.log("Hybrid A*: courtyard")
+        t, r = _median_time(
+            lambda: plan(cg, home, goal, planner="hybrid_astar", inflate_m=0.25), reps
+        )
+        out |= {"courtyard_s": t, "courtyard_length_m": r.length_m}
+    return out
+
+
+def bench_cli(reps: int) -> dict[str, Any]:
+    carga = Path(sys.executable).with_name("carga")
+    court = ROOT / "maps" / "courtyard.yaml"
+    cmd = [str(carga), "plan", "--map", str(court), "--start", "home", "--goal", "goal", "--json"]
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        times.append(time.perf_counter() - t0)
+        if done.returncode != 0:
+            return {"error": done.stderr.strip()}
+    return {"fresh_process_s": statistics.median(times), "command": " ".join(cmd[1:])}
+
+
+def _table(results: dict[str, Any]) -> Table:
+    t = Table(title="carga planners")
+    for col in ("problem", "carga", "other", "notes"):
+        t.add_column(col)
+    for name, a in results["astar"].items():
+        t.add_row(
+            f"A* {name}",
+            f"{a['ours_s'] * 1e3:.1f} ms, {a['ours_length']:.4f} (optimum {a['optimum']:.4f})",
+            f"pyastar2d {a['pyastar2d_s'] * 1e3:.1f} ms"
+            + (f"; pmp {a['pmp_s']:.1f} s, {a['pmp_length']:.2f}" if "pmp_s" in a else ""),
+            f"ratio {a['ratio_to_pyastar2d']:.2f}×, optimal {a['optimal']}",
+        )
+    rr = results["rrt"]
+    for kind in ("rrt", "rrtstar"):
+        o, m = rr[f"{kind}_ours"], rr[f"{kind}_ompl"]
+        t.add_row(
+            kind,
+            f"{o['per_iteration_us']:.0f} µs/it, median {o['median_length_m']:.2f} m",
+            f"OMPL {m['per_iteration_us']:.0f} µs/it, median {m['median_length_m']:.2f} m",
+            f"bad edges: ours {o['paths_with_an_edge_through_an_obstacle']}/{o['runs']}, "
+            f"OMPL {m['paths_with_an_edge_through_an_obstacle']}/{m['runs']}",
+        )
+    if "rrtstar_pmp" in rr:
+        p = rr["rrtstar_pmp"]
+        t.add_row(
+            "rrtstar pmp",
+            "",
+            f"{p['per_iteration_us']:.0f} µs/it, {p['median_length_m']:.2f} m",
+            "",
+        )
+    h = results["hybrid"]
+    t.add_row(
+        "hybrid A* 20 m",
+        f"{h['rectangles_s'] * 1e3:.1f} ms",
+        "",
+        f"{h['rectangles_length_m']:.2f} m",
+    )
+    if "courtyard_s" in h:
+        t.add_row("hybrid A* courtyard", f"{h['courtyard_s'] * 1e3:.1f} ms", "", "")
+    c = results["cli"]
+    t.add_row("carga plan (fresh)", f"{c.get('fresh_process_s', math.nan):.2f} s", "", "")
+    return t
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions and seeds")
+    parser.add_argument("--no-pmp", action="store_true", help="skip python-motion-planning")
+    args = parser.parse_args()
+    reps, seeds = (3, 3) if args.quick else (7, 10)
+    results = {
+        "astar": {
+            "random-1000-20pct": bench_astar(
+                "random-1000-20pct", random_obstacles(1000, 0.2, 0), reps, not args.no_pmp
+            ),
+            "rooms-2000": bench_astar("rooms-2000", rooms(2000, 40, 3, 0), reps, False),
+        },
+        "rrt": bench_rrt(seeds, 3000, not args.no_pmp),
+        "hybrid": bench_hybrid(reps),
+        "cli": bench_cli(3),
+    }
+    err.print(_table(results))
+    if args.json:
+        print(json.dumps(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
