@@ -13,6 +13,7 @@ import contextlib
 import math
 from abc import ABC, abstractmethod
 from collections.abc import AsyncIterator
+from dataclasses import replace
 from pathlib import Path
 
 from core.errors import RobotLinkError
@@ -83,7 +84,10 @@ class ArcosRobot(Robot):
         return len(self.client.params.sonar_poses)
 
     def _obs(self, s: RobotState) -> Observation:
-        return s.observation(self.sonar_count, self._t0)
+        # robot time: one firmware cycle per SIP. The host's arrival time would run slow
+        # against a simulator served faster than real time, and jitters on a real link.
+        obs = s.observation(self.sonar_count, self._t0)
+        return replace(obs, t_s=s.seq * self.cycle_s)
 
     async def connect(self) -> None:
         await self.client.connect()
