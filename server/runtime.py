@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
-from core.errors import CargaError, PlanningError, RobotLinkError
+from core.errors import CargaError, InvalidParameter, PlanningError, RobotLinkError
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
@@ -244,23 +244,29 @@ class Runtime:
             except RobotLinkError as err:
                 await self._link_lost(str(err))
                 continue
-            if not self.link_ok:
-                self.link_ok = True
-                self._publish_event("link", "robot link restored")
-            obs = replace(obs, pose=self.map_from_odom.compose(obs.pose))
-            self._obs = obs
-            while not self._queue.empty():
-                pending = self._queue.get_nowait()
-                self._handle(pending, obs)
-            cmd = self._command(obs)
             try:
-                if not self.estopped:
-                    await self.robot.drive(cmd.v_mps, cmd.omega_radps)
+                await self._tick(obs)
             except RobotLinkError as err:
                 await self._link_lost(str(err))
-                continue
-            self._last_cmd = cmd
-            self._after_tick(obs, cmd)
+            except Exception as err:  # a bug must not take the robot's only driver down
+                log.exception("navigation tick failed")
+                self.nav.fail(f"internal error, mission stopped: {type(err).__name__}: {err}")
+                with contextlib.suppress(Exception):
+                    await self.robot.stop()
+
+    async def _tick(self, obs: Observation) -> None:
+        if not self.link_ok:
+            self.link_ok = True
+            self._publish_event("link", "robot link restored")
+        obs = replace(obs, pose=self.map_from_odom.compose(obs.pose))
+        self._obs = obs
+        while not self._queue.empty():
+            self._handle(self._queue.get_nowait(), obs)
+        cmd = self._command(obs)
+        if not self.estopped:
+            await self.robot.drive(cmd.v_mps, cmd.omega_radps)
+        self._last_cmd = cmd
+        self._after_tick(obs, cmd)
 
     def _command(self, obs: Observation) -> DriveCommand:
         if self.estopped:
@@ -306,6 +312,13 @@ class Runtime:
             if reply is not None and not reply.done():
                 reply.set_exception(err)
             return
+        except ValueError as err:  # core's word for a value it cannot use: the request's fault
+            if reply is not None and not reply.done():
+                reply.set_exception(InvalidParameter(str(err)))
+        except Exception as err:
+            if reply is not None and not reply.done():
+                reply.set_exception(err)
+            raise
         if reply is not None and not reply.done() and result is not _LATER:
             reply.set_result(result)
 

@@ -20,6 +20,16 @@ OCCUPIED: int = 1
 UNKNOWN: int = 2
 
 
+#: Beyond this many cells a coordinate is "far off the map" (and still a valid int).
+_FAR_CELLS = 2**40
+
+
+def _cell_index(f: float) -> int:
+    if not math.isfinite(f) or abs(f) > _FAR_CELLS:
+        return _FAR_CELLS if not f < 0 else -_FAR_CELLS  # NaN counts as far positive
+    return math.floor(f)
+
+
 @dataclass(frozen=True, eq=False)
 class OccupancyGrid:
     """A grid map.
@@ -91,12 +101,14 @@ class OccupancyGrid:
         return np.asarray(self.cells == OCCUPIED)
 
     def world_to_cell(self, x_m: float, y_m: float) -> tuple[int, int]:
-        """(i_x, i_y) of the cell containing the world point (may lie outside the grid)."""
+        """(i_x, i_y) of the cell containing the world point (may lie outside the grid).
+
+        Points absurdly far away (or non-finite) map to an index far outside any grid.
+        """
         r = self.resolution_m
-        return (
-            math.floor((x_m - self.origin_xy[0]) / r),
-            math.floor((y_m - self.origin_xy[1]) / r),
-        )
+        fx = (x_m - self.origin_xy[0]) / r
+        fy = (y_m - self.origin_xy[1]) / r
+        return _cell_index(fx), _cell_index(fy)
 
     def cell_to_world(self, i_x: int, i_y: int) -> tuple[float, float]:
         """World (x, y) of the centre of cell (i_x, i_y)."""

@@ -59,7 +59,8 @@ class PolarShape(Reference):
             raise ValueError(
                 f"{self.name}: radius must be a positive number of metres; got {self.size_m}"
             )
-        if not (self.period_s > 0 and math.isfinite(self.period_s)):
+        # the speed R·2π/T must be finite too (a duration of 1e-300 s is not a trajectory)
+        if not (self.period_s > 0 and math.isfinite(2 * math.pi * self.size_m / self.period_s)):
             raise ValueError(
                 f"{self.name}: duration must be a positive number of seconds; got {self.period_s}"
             )

@@ -66,8 +66,8 @@ class TrajectoryRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     shape: Literal["line", "circle", "snail", "rose"]
-    radius_m: FiniteFloat = Field(default=1.0, gt=0, le=20, description="size R in metres")
-    duration_s: FiniteFloat = Field(default=40.0, gt=0, le=3600, description="T in seconds")
+    radius_m: FiniteFloat = Field(default=1.0, ge=0.05, le=20, description="size R in metres")
+    duration_s: FiniteFloat = Field(default=40.0, ge=1, le=3600, description="T in seconds")
     to: PoseIn | None = Field(default=None, description="line end point, in the robot's frame")
     controller: str = "kanayama-pred"
     avoid: Avoid = "none"
