@@ -468,6 +468,8 @@ class Runtime:
         true_pose = getattr(self.robot, "true_pose", None)
         return {
             "type": "tick",
+            "seq": self.ticks,
+            "wall_s": self._last_tick_wall,
             "t_s": obs.t_s,
             "status": s.status,
             "reason": s.reason,
