@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/carga run-default
+	$(BIN)/carga serve
 
 lint: $(STAMP)
 	$(BIN)/ruff check core server web tests bench
