@@ -1,0 +1,132 @@
+"""Telemetry over the WebSocket, and the watchdog and link-loss paths of the runtime."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from pathlib import Path
+
+import pytest
+from starlette.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from server.app import build_robot, create_app
+from server.robots import SimRobot
+from server.settings import Settings
+from tests.server.api.conftest import TOKENS
+
+
+def settings(tmp_path: Path, **kw: object) -> Settings:
+    return Settings(
+        data_dir=tmp_path,
+        tokens=f"viewer:{TOKENS['viewer']},operator:{TOKENS['operator']}",
+        sim_speed=10.0,
+        scene=False,
+        planning="thread",
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def test_telemetry_streams_ticks_and_events_to_a_token_holder(tmp_path: Path) -> None:
+    app = create_app(settings(tmp_path))
+    with TestClient(app) as client:
+        with pytest.raises(WebSocketDisconnect):
+            with client.websocket_connect("/api/v1/telemetry?token=nope") as ws:
+                ws.receive_text()
+        url = f"/api/v1/telemetry?token={TOKENS['viewer']}&rate_hz=5"
+        with client.websocket_connect(url) as ws:
+            ticks = [json.loads(ws.receive_text()) for _ in range(6)]
+            assert all(m["type"] == "tick" for m in ticks)
+            times = [m["t_s"] for m in ticks]
+            # thinned to 5 Hz of robot time from the 10 Hz loop
+            assert all(0.19 <= b - a <= 0.21 for a, b in zip(times, times[1:], strict=False))
+            assert {"pose", "error_m", "left_mps", "right_mps", "sonar_m", "status"} <= set(
+                ticks[0]
+            )
+            headers = {"Authorization": f"Bearer {TOKENS['operator']}"}
+            r = client.post("/api/v1/robot/estop", headers=headers)
+            assert r.status_code == 200
+            kinds = []
+            for _ in range(40):
+                m = json.loads(ws.receive_text())
+                if m["type"] == "event":
+                    kinds.append(m["kind"])
+                    break
+            assert kinds == ["estop"]
+
+
+class HangingRobot(SimRobot):
+    """A simulated robot whose command link hangs after a while (a stuck driver)."""
+
+    hang_after = 20
+
+    async def drive(self, v_mps: float, omega_radps: float) -> None:
+        self.hang_after -= 1
+        if self.hang_after < 0:
+            await asyncio.Event().wait()  # never returns
+        await super().drive(v_mps, omega_radps)
+
+    stops = 0
+
+    async def stop(self) -> None:
+        self.stops += 1
+        await super().stop()
+
+
+async def test_the_watchdog_stops_the_robot_when_the_loop_stalls(tmp_path: Path) -> None:
+    s = settings(tmp_path)
+    robot, start = build_robot(s, None)  # type: ignore[arg-type]
+    assert isinstance(robot, SimRobot)
+    hanging = HangingRobot(robot.firmware, speed=10.0)
+    app = create_app(s, robot=hanging)
+    async with app.router.lifespan_context(app):
+        runtime = app.state.runtime
+        seen: list[str] = []
+
+        async def listen() -> None:
+            async for m in runtime.subscribe():
+                if m["type"] == "event":
+                    seen.append(m["kind"])
+
+        listener = asyncio.create_task(listen())
+        await asyncio.sleep(0.2 + runtime.options.stall_s * 1.5)
+        listener.cancel()
+        assert hanging.stops >= 1
+        assert "watchdog" in seen
+
+
+class FailingLinkRobot(SimRobot):
+    """A simulated robot whose reports stop coming (a cut cable) once told to."""
+
+    cut = False
+
+    async def next_observation(self, timeout_s: float = 2.0):  # type: ignore[no-untyped-def]
+        if self.cut:
+            from core.errors import RobotLinkError
+
+            await asyncio.sleep(0.01)
+            raise RobotLinkError("no SIP for 1.00 s")
+        return await super().next_observation(timeout_s)
+
+
+async def test_a_lost_link_fails_the_mission_with_the_reason_and_recovers(tmp_path: Path) -> None:
+    s = settings(tmp_path)
+    robot, _ = build_robot(s, None)  # type: ignore[arg-type]
+    assert isinstance(robot, SimRobot)
+    flaky = FailingLinkRobot(robot.firmware, speed=10.0)
+    app = create_app(s, robot=flaky)
+    async with app.router.lifespan_context(app):
+        runtime = app.state.runtime
+        from core.geometry import Pose
+        from server.runtime import GoTo
+
+        await runtime.submit(GoTo(Pose(7.87, 2.98, 0.0), None, {"planner": "astar"}))
+        await asyncio.sleep(0.3)
+        flaky.cut = True
+        await asyncio.sleep(0.3)
+        state = runtime.state()
+        assert state.status == "failed" and "robot link lost" in state.reason
+        assert not runtime.link_ok
+        flaky.cut = False
+        await asyncio.sleep(0.3)
+        assert runtime.link_ok
