@@ -91,3 +91,30 @@ async def test_estop_blocks_motion_until_reset(console) -> None:
     )
     assert r.status_code == 200
     assert (await wait_for_status(client, {"arrived", "failed"}))["status"] == "arrived"
+
+
+async def test_teleop_moves_the_robot_and_the_dead_man_stops_it(console) -> None:
+    _, client = console
+    start = (await client.get("/api/v1/robot", headers=auth("viewer"))).json()["pose"]
+    r = await client.post(
+        "/api/v1/robot/teleop",
+        json={"v_mps": 0.2, "omega_radps": 0.0, "hold_s": 1.0},
+        headers=auth("operator"),
+    )
+    assert r.status_code == 200
+    await asyncio.sleep(4.0 / 25.0)  # 4 s of simulated time: 1 s driving, then stopped
+    robot = (await client.get("/api/v1/robot", headers=auth("viewer"))).json()
+    moved = math.hypot(robot["pose"]["x"] - start["x"], robot["pose"]["y"] - start["y"])
+    assert 0.02 < moved < 0.25 and abs(robot["v_mps"]) < 0.02
+
+
+async def test_maps_list_and_image_and_switching_the_active_map(console) -> None:
+    _, client = console
+    maps = {m["id"]: m for m in (await client.get("/api/v1/maps", headers=auth("viewer"))).json()}
+    assert maps["courtyard"]["active"] and "home" in maps["courtyard"]["stations"]
+    png = await client.get("/api/v1/maps/courtyard/image", headers=auth("viewer"))
+    assert png.headers["content-type"] == "image/png" and png.content[:4] == b"\x89PNG"
+    r = await client.put("/api/v1/maps/active", json={"id": "warehouse"}, headers=auth("admin"))
+    assert r.status_code == 200 and r.json()["active"]
+    missing = await client.put("/api/v1/maps/active", json={"id": "moon"}, headers=auth("admin"))
+    assert missing.status_code == 404 and "courtyard" in missing.json()["detail"]
