@@ -2,26 +2,28 @@
 
 from __future__ import annotations
 
+import asyncio
 import logging
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import RedirectResponse
 
 from core.geometry import Pose
 from core.maps import OccupancyGrid, load_map
 from core.sim.plant import PlantOptions
 from server.api.auth import TokenStore
 from server.api.errors import install_error_handlers
-from server.api.routes import api_router
+from server.api.routes import api_router, dashboard
 from server.arcos.firmware import SimFirmware
 from server.arcos.sim_world import build_simulated_robot, start_pose
 from server.maps_store import MapStore
 from server.robots import ArcosRobot, Robot, SimRobot
 from server.runtime import Runtime, RuntimeOptions
+from server.scene_link import SceneLink
 from server.settings import Settings
+from web import STATIC_DIR, viser_client_html
 
 log = logging.getLogger("carga.app")
 
@@ -37,6 +39,31 @@ def build_robot(settings: Settings, grid: OccupancyGrid) -> tuple[Robot, Pose]:
         body, start = build_simulated_robot(settings.map_path, settings.world_path, plant=plant)
         return SimRobot(SimFirmware(body, start), speed=settings.sim_speed), start
     return ArcosRobot(settings.robot), start_pose(grid)
+
+
+def start_scene(app: FastAPI, settings: Settings) -> Callable[[], Awaitable[None]]:
+    """Serve the 3-D scene wired to the app's runtime; returns the coroutine that stops it."""
+    from web.scene import Scene, SceneActions, SceneOptions  # imports viser: only when asked
+
+    runtime: Runtime = app.state.runtime
+    link = SceneLink(app, asyncio.get_running_loop())
+    options = SceneOptions(
+        host=settings.viser_host,
+        port=settings.viser_port,
+        model=runtime.model,
+        inflate_m=runtime.defaults.inflate_m,
+        authorize=None if settings.auth == "open" else link.authorize,
+    )
+    scene = Scene(runtime.grid, None, SceneActions(**link.actions()), options)
+    app.state.scene, app.state.scene_port = scene, scene.port
+    link.start(scene)
+
+    async def stop() -> None:
+        await link.stop_feeding()
+        scene.stop()
+        app.state.scene, app.state.scene_port = None, None
+
+    return stop
 
 
 def create_app(settings: Settings | None = None, robot: Robot | None = None) -> FastAPI:
@@ -59,9 +86,12 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
         app.state.maps = MapStore(settings.data_dir / "maps")
         app.state.active_map = settings.map_path.stem
         await runtime.start()
+        stop_scene = start_scene(app, settings) if settings.scene else None
         try:
             yield
         finally:
+            if stop_scene is not None:
+                await stop_scene()
             await runtime.stop()
 
     app = FastAPI(
@@ -81,9 +111,6 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
         )
     install_error_handlers(app)
     app.include_router(api_router())
-
-    @app.get("/", include_in_schema=False)
-    async def index() -> RedirectResponse:
-        return RedirectResponse("/docs")
+    app.include_router(dashboard.router(STATIC_DIR, viser_client_html()))
 
     return app

@@ -34,6 +34,10 @@ class Settings(BaseModel):
         sim_speed: simulated seconds per wall second (``CARGA_SIM_SPEED``).
         loop_hz: navigation loop rate in robot time (``CARGA_LOOP_HZ``).
         scene: serve the viser 3-D scene (``CARGA_SCENE``).
+        scene_embed: how the dashboard embeds the scene: ``direct`` (an iframe on the viser
+            port) or ``relay`` (through this app's ``/viser/``; one port) (``CARGA_SCENE_EMBED``).
+        viser_host: the address the scene listens on (``CARGA_VISER_HOST``; keep the
+            loopback default with ``relay``).
         planning: plan in a worker ``process`` (default; the loop never waits for the
             interpreter lock) or a ``thread`` (starts faster) (``CARGA_PLANNING``).
     """
@@ -51,6 +55,8 @@ class Settings(BaseModel):
     sim_speed: float = Field(default=1.0, gt=0, le=1000)
     loop_hz: float = Field(default=10.0, ge=1, le=100)
     scene: bool = True
+    scene_embed: Literal["direct", "relay"] = "direct"
+    viser_host: str = "127.0.0.1"
     planning: Literal["process", "thread"] = "process"
 
     @field_validator("tokens")
@@ -77,6 +83,8 @@ class Settings(BaseModel):
             "CARGA_SIM_SPEED": "sim_speed",
             "CARGA_LOOP_HZ": "loop_hz",
             "CARGA_SCENE": "scene",
+            "CARGA_SCENE_EMBED": "scene_embed",
+            "CARGA_VISER_HOST": "viser_host",
             "CARGA_PLANNING": "planning",
         }
         for var, field in names.items():

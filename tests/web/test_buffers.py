@@ -1,0 +1,73 @@
+"""The chunked trail, the plot series, the GUI's parameter lists and the jobs rows."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from server.scene_link import job_rows
+from web.params import changed, controller_params, planner_params
+from web.series import RollingSeries
+from web.trail import ChunkedTrail
+
+
+def test_trail_chunks_stay_bounded_and_join() -> None:
+    trail = ChunkedTrail(chunk=100, max_chunks=5, min_step_m=0.0)
+    for i in range(1000):
+        trail.append(i * 0.1, 0.0)
+    assert all(len(c) <= 100 for c in trail.chunks)
+    assert len(trail.chunks) == 5 and trail.first_index == trail.open_index - 4
+    for a, b in zip(trail.chunks, trail.chunks[1:], strict=False):
+        assert a[-1] == b[0]  # drawn line has no gap between chunks
+    assert trail.points(trail.open_index)[-1, 0] == pytest.approx(99.9)
+
+
+@given(st.lists(st.tuples(st.floats(-50, 50), st.floats(-50, 50)), max_size=400))
+def test_trail_keeps_every_point_that_moved_in_order(points: list[tuple[float, float]]) -> None:
+    trail = ChunkedTrail(chunk=7, max_chunks=10_000, min_step_m=0.02)
+    kept: list[tuple[float, float]] = []
+    for x, y in points:
+        if trail.append(x, y):
+            kept.append((x, y))
+    joined = [p for i, c in enumerate(trail.chunks) for p in (c if i == 0 else c[1:])]
+    assert joined == kept and len(trail) == len(kept)
+    assert all(math.dist(a, b) >= 0.02 for a, b in zip(kept, kept[1:], strict=False))
+
+
+def test_series_keeps_the_window_and_restarts_when_time_goes_back() -> None:
+    s = RollingSeries(2, window_s=10.0)
+    for t in range(30):
+        s.add(float(t), t * 0.1, -t * 0.1)
+    t, a, b = s.data()
+    assert t[0] == 19.0 and t[-1] == 29.0 and b[-1] == pytest.approx(-2.9)
+    s.add(3.0, 0.0, 0.0)  # the robot's clock restarted
+    assert len(s) == 1
+    with pytest.raises(ValueError):
+        s.add(4.0, 1.0)
+
+
+def test_parameters_come_from_the_registries() -> None:
+    astar = {p.name: p for p in planner_params("astar")}
+    assert astar["connect"].default == 1
+    hybrid = {p.name for p in planner_params("hybrid_astar")}
+    assert "turning_radius_m" in hybrid and "iterations" not in hybrid  # None = map-scaled
+    rrt = {p.name: p for p in planner_params("rrt")}
+    assert rrt["steering"].choices == ("straight", "dubins")
+    pid = controller_params("pid")
+    assert {p.name: p.default for p in pid}["kp"] == 0.64
+    # only what differs from the defaults goes into a request, cast to the default's type
+    assert changed(pid, {"kp": 0.64, "ti_s": 3, "feedforward": False}) == {
+        "ti_s": 3.0,
+        "feedforward": False,
+    }
+    assert changed(tuple(astar.values()), {"connect": 2.0}) == {"connect": 2}
+
+
+def test_job_rows_accept_lists_and_wrapped_lists() -> None:
+    rows = job_rows({"jobs": [{"id": "j1", "from": {"name": "home"}, "eta_s": 1.23456}]})
+    assert rows == [{"id": "j1", "from": "home", "eta_s": 1.235}]
+    assert job_rows([{"id": 2}]) == [{"id": 2}]
+    assert job_rows("nonsense") == []
