@@ -1,6 +1,5 @@
 """Faults in the byte stream: garbage injected, packets in pieces, a slow server."""
 
-import asyncio
 import itertools
 import math
 import time
@@ -9,35 +8,10 @@ import pytest
 
 from core.errors import RobotLinkError
 from server.arcos.client import ArcosClient, ClientOptions
-from server.arcos.commands import Cmd, Command
 from server.arcos.handshake import SyncOptions
-from server.arcos.state import LinkEvent
 from tests.server.arcos.conftest import Served
+from tests.server.arcos.faults import driving_client
 from tests.server.arcos.proxy import Proxy
-
-MOTION = (Cmd.VEL, Cmd.RVEL, Cmd.VEL2, Cmd.MOVE, Cmd.HEAD, Cmd.DHEAD, Cmd.ROTATE)
-
-
-def moving(cmd: Command) -> bool:
-    return cmd.number in MOTION and cmd.int_arg != 0
-
-
-async def next_event(client: ArcosClient, kind: str, timeout_s: float) -> LinkEvent:
-    async with asyncio.timeout(timeout_s):
-        async for event in client.events.subscribe():
-            if event.kind == kind:
-                return event
-    raise AssertionError(f"no {kind!r} event")
-
-
-async def driving_client(url: str, **options: object) -> ArcosClient:
-    client = ArcosClient(url, ClientOptions(**options))  # type: ignore[arg-type]
-    await client.connect()
-    await client.enable_motors()
-    await client.drive(0.3, 0.2)
-    for _ in range(3):
-        await client.next_state()
-    return client
 
 
 async def test_garbage_in_the_stream_is_skipped_and_counted(fast_sim: Served) -> None:
