@@ -177,8 +177,10 @@ class SceneLink:
             try:
                 if message["type"] == "event":
                     scene.notify(str(message["kind"]), str(message["detail"]))
-                    if str(message["kind"]).startswith("job"):
-                        self._jobs_now.set()
+                    continue
+                if message["type"] == "job":
+                    scene.notify("job", job_line(message))
+                    self._jobs_now.set()
                     continue
                 now = time.monotonic()
                 if message["type"] != "tick" or now - last_draw < period:
@@ -235,15 +237,23 @@ class SceneLink:
                     await asyncio.wait_for(self._jobs_now.wait(), self.jobs_every_s)
 
 
+def job_line(message: Mapping[str, Any]) -> str:
+    """One line about a job event: ``#3 to_pickup: home → dock (detail)``."""
+    job = message.get("job") or {}
+    where = f"{job.get('pickup', '?')} → {job.get('dropoff', '?')}"
+    detail = f" ({message['detail']})" if message.get("detail") else ""
+    return f"#{job.get('id', '?')} {message.get('kind', '')}: {where}{detail}"
+
+
 def job_rows(body: Any) -> list[dict[str, object]]:
-    """Rows of a jobs listing: a list of objects, or an object holding one under ``jobs`` or
-    ``items``; nested values are flattened to short strings."""
+    """Rows of a jobs listing: a list of objects, or an object holding one under ``items`` or
+    ``jobs``; nested objects are flattened to short strings, lists (histories) left out."""
     if isinstance(body, dict):
-        body = body.get("jobs", body.get("items", []))
+        body = body.get("items", body.get("jobs", []))
     rows: list[dict[str, object]] = []
     for item in body if isinstance(body, list) else []:
         if isinstance(item, dict):
-            rows.append({k: _cell(v) for k, v in item.items()})
+            rows.append({k: _cell(v) for k, v in item.items() if not isinstance(v, list)})
     return rows
 
 

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import viser
 import viser.uplot
 
@@ -168,8 +169,10 @@ class Panel:
             self.error_series = RollingSeries(1, plot_window_s)
             self.wheel_series = RollingSeries(2, plot_window_s)
             x_scale = {"x": viser.uplot.Scale(time=False, auto=True)}
+            # viser 1.1.1's uPlot never draws a line in a client that first saw empty
+            # arrays (measured), so the plots start from two resting samples
             self.error_plot = gui.add_uplot(
-                self.error_series.data(),
+                _resting(1),
                 (
                     viser.uplot.Series(label="t (s)"),
                     viser.uplot.Series(label="error (m)", stroke="#d9480f", width=2),
@@ -179,7 +182,7 @@ class Panel:
                 aspect=2.0,
             )
             self.wheel_plot = gui.add_uplot(
-                self.wheel_series.data(),
+                _resting(2),
                 (
                     viser.uplot.Series(label="t (s)"),
                     viser.uplot.Series(label="left (m/s)", stroke="#1c7ed6", width=2),
@@ -379,8 +382,10 @@ class Panel:
         now = time.monotonic()
         if now - self._last_plot_wall >= 0.2:
             self._last_plot_wall = now
-            self.error_plot.data = self.error_series.data()
-            self.wheel_plot.data = self.wheel_series.data()
+            for plot, series in ((self.error_plot, self.error_series),
+                                 (self.wheel_plot, self.wheel_series)):  # fmt: skip
+                if len(series) >= 2:
+                    plot.data = series.data()
 
     def show_jobs(self, rows: Sequence[Mapping[str, object]] | None) -> None:
         """The jobs table (None: the console has no jobs service)."""
@@ -390,7 +395,8 @@ class Panel:
         if not rows:
             self.jobs.content = "_no jobs_"
             return
-        cols = [c for c in ("id", "status", "from", "to", "station", "robot") if c in rows[0]]
+        wanted = ("id", "state", "status", "pickup", "dropoff", "from", "to", "robot", "reason")
+        cols = [c for c in wanted if c in rows[0]]
         if not cols:
             cols = list(rows[0])[:4]
         head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
@@ -398,3 +404,8 @@ class Panel:
             "| " + " | ".join(str(r.get(c, "")) for c in cols) + " |" for r in rows[:20]
         )
         self.jobs.content = head + body
+
+
+def _resting(columns: int) -> tuple[np.ndarray, ...]:
+    """Two samples at rest (t = 0 and 1 s, every value 0): a plot's first data."""
+    return (np.array([0.0, 1.0]), *(np.zeros(2) for _ in range(columns)))

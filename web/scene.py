@@ -9,6 +9,8 @@ imports viser.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -87,7 +89,9 @@ class Scene:
         options: SceneOptions | None = None,
     ) -> None:
         self.options = o = options or SceneOptions()
-        self.server = viser.ViserServer(host=o.host, port=o.port, label=o.title, verbose=False)
+        # viser prints a URL panel even when not verbose; the console prints its own URL
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server = viser.ViserServer(host=o.host, port=o.port, label=o.title, verbose=False)
         if o.port != 0 and self.server.get_port() != o.port:
             # viser silently moves to the next free port; a console must not
             taken = self.server.get_port()

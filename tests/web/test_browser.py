@@ -69,7 +69,7 @@ def test_pick_a_goal_on_the_canvas_and_watch_the_robot_go(served: tuple[str, Any
             executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu"]
         )
         try:
-            page = browser.new_page(viewport={"width": 1400, "height": 950})
+            page = browser.new_page(viewport={"width": 1200, "height": 800})
             page.set_default_timeout(30_000)
             page.goto(url)
             scene = page.frame_locator("#scene")

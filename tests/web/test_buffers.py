@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from server.scene_link import job_rows
+from server.scene_link import job_line, job_rows
 from web.params import changed, controller_params, planner_params
 from web.series import RollingSeries
 from web.trail import ChunkedTrail
@@ -67,7 +67,11 @@ def test_parameters_come_from_the_registries() -> None:
 
 
 def test_job_rows_accept_lists_and_wrapped_lists() -> None:
-    rows = job_rows({"jobs": [{"id": "j1", "from": {"name": "home"}, "eta_s": 1.23456}]})
+    rows = job_rows(
+        {"items": [{"id": "j1", "from": {"name": "home"}, "eta_s": 1.23456, "history": []}]}
+    )
     assert rows == [{"id": "j1", "from": "home", "eta_s": 1.235}]
     assert job_rows([{"id": 2}]) == [{"id": 2}]
     assert job_rows("nonsense") == []
+    event = {"kind": "to_pickup", "detail": "", "job": {"id": 3, "pickup": "a", "dropoff": "b"}}
+    assert job_line(event) == "#3 to_pickup: a → b"

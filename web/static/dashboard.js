@@ -111,6 +111,12 @@ function connect() {
     const m = JSON.parse(e.data);
     if (m.type === "tick") tick(m);
     else if (m.type === "event") event(m);
+    else if (m.type === "job") {
+      const j = m.job || {};
+      event({ t_s: m.t_s, kind: `job #${j.id}`,
+              detail: `${m.kind} ${j.pickup} → ${j.dropoff} ${m.detail || ""}` });
+      loadJobs();
+    }
   };
   ws.onclose = () => {
     $("link-pill").textContent = "console offline";
@@ -150,7 +156,6 @@ function event(m) {
   const list = $("events");
   list.prepend(li);
   while (list.children.length > 50) list.lastChild.remove();
-  if (String(m.kind).startsWith("job")) loadJobs();
 }
 
 function redraw() { errorChart.draw(); wheelChart.draw(); requestAnimationFrame(redraw); }
@@ -184,11 +189,12 @@ async function loadJobs() {
   if (reply.status === 404) { $("jobs-note").textContent = "no jobs service on this console"; return false; }
   if (!reply.ok) { $("jobs-note").textContent = `jobs: ${reply.status}`; return; }
   let rows = await reply.json();
-  if (!Array.isArray(rows)) rows = rows.jobs || rows.items || [];
-  const cols = ["id", "status", "from", "to", "station", "robot", "created_at"]
-    .filter((c) => rows.some((r) => c in r));
+  if (!Array.isArray(rows)) rows = rows.items || rows.jobs || [];
+  const cols = ["id", "state", "pickup", "dropoff", "payload_kg", "priority", "robot", "reason",
+    "updated_at"].filter((c) => rows.some((r) => c in r));
   const show = cols.length ? cols : Object.keys(rows[0] || {}).slice(0, 5);
-  const cell = (v) => (v && typeof v === "object" ? (v.name || JSON.stringify(v)) : v ?? "");
+  const cell = (v) => (Array.isArray(v) ? `${v.length}` :
+    v && typeof v === "object" ? (v.name || JSON.stringify(v)) : v ?? "");
   $("jobs").tHead.replaceChildren(row(show.map((c) => c), "th"));
   $("jobs").tBodies[0].replaceChildren(...rows.slice(0, 30).map((r) => row(show.map((c) => cell(r[c])), "td")));
   $("jobs-note").textContent = rows.length ? `${rows.length} jobs` : "no jobs";
@@ -216,6 +222,12 @@ function wire() {
 }
 
 async function main() {
+  // `carga serve` may print a link with the token in the fragment (never sent to a server)
+  const fragment = new URLSearchParams(location.hash.slice(1));
+  if (fragment.get("token")) {
+    state.token = fragment.get("token");
+    history.replaceState(null, "", location.pathname + location.search);
+  }
   state.config = await (await fetch("/dashboard/config.json")).json();
   wire();
   await signIn(state.token);
