@@ -66,7 +66,7 @@ class SceneLink:
         app: the console app (its state holds the runtime, the maps and the tokens).
         loop: the app's event loop (the runtime's).
         max_hz: scene redraws per wall second at most.
-        jobs_every_s: how often the jobs list is fetched.
+        jobs_every_s: how often the jobs list is fetched without a job event.
     """
 
     def __init__(
@@ -74,7 +74,7 @@ class SceneLink:
         app: FastAPI,
         loop: asyncio.AbstractEventLoop,
         max_hz: float = 20.0,
-        jobs_every_s: float = 2.0,
+        jobs_every_s: float = 30.0,
     ) -> None:
         self.app = app
         self.loop = loop
@@ -219,8 +219,9 @@ class SceneLink:
         if self.app.state.settings.auth != "open":
             token = self.app.state.tokens.add_generated("viewer")
             headers = {"Authorization": f"Bearer {token}"}
+        logging.getLogger("httpx").addFilter(_QuietInProcess())
         transport = httpx.ASGITransport(app=self.app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://console") as client:
+        async with httpx.AsyncClient(transport=transport, base_url=_IN_PROCESS) as client:
             while True:
                 try:
                     reply = await client.get("/api/v1/jobs", headers=headers)
@@ -235,6 +236,16 @@ class SceneLink:
                 self._jobs_now.clear()
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(self._jobs_now.wait(), self.jobs_every_s)
+
+
+_IN_PROCESS = "http://in-process.carga"
+
+
+class _QuietInProcess(logging.Filter):
+    """Drops httpx's INFO line for each in-process request (one per job change)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return _IN_PROCESS not in record.getMessage()
 
 
 def job_line(message: Mapping[str, Any]) -> str:

@@ -109,8 +109,7 @@ class Scene:
         self.grid = grid
         self.trail = ChunkedTrail()
         self._trail_handles: dict[int, viser.LineSegmentsHandle] = {}
-        self._path_key: int | None = None
-        self._ref_key: int | None = None
+        self._path_drawn: NDArray[np.float64] | None = None  # held, so `is` cannot mistake
         self._last_obstacles: NDArray[np.bool_] | None = None
         self._last_notes: dict[str, float] = {}
         self.access = Access(self.server, o.authorize)
@@ -326,9 +325,8 @@ class Scene:
 
     def _draw_mission(self, state: NavState, reference_xy: NDArray[np.float64] | None) -> None:
         path = state.path
-        key = id(path) if path is not None else None
-        if key != self._path_key:
-            self._path_key = key
+        if path is not self._path_drawn:
+            self._path_drawn = path
             if path is not None and len(path) >= 2:
                 self._path.points = segments(path, Z_PATH)
                 self._path.visible = True
