@@ -21,6 +21,7 @@ from core.navigator import Navigator, NavigatorConfig
 from core.robot import P3DX, RobotModel
 from core.sim.plant import PlantOptions
 from core.sim.robot import MapWorld, SimulatedRobot
+from core.sim.sonar import SonarOptions
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,6 @@ class MissionResult:
             "reason": self.reason,
             "time_s": round(self.time_s, 2),
             "path_length_m": round(self.path_length_m, 3),
-            "planned_length_m": round(self.planned_length_m, 3),
             "collisions": self.collisions,
             "min_clearance_m": round(self.min_clearance_m, 3),
             "max_track_error_m": round(self.max_track_error_m, 3),
@@ -85,13 +85,17 @@ def run_mission(
     plant: PlantOptions | None = None,
     seed: int = 0,
     time_limit_s: float | None = None,
+    rear_sonars: bool = False,
 ) -> MissionResult:
     """Drive from ``start`` to ``goal`` with the navigator on the map, the robot in the world.
 
-    The time limit defaults to three times the first plan's duration plus a minute.
+    The time limit defaults to three times the first plan's duration plus a minute. With
+    ``rear_sonars`` the robot reports all 16 sonars (ARIA's p3dx has a rear ring; the
+    thesis' robot used the 8 front ones).
     """
     truth = MapWorld(grid, world)
-    robot = SimulatedRobot(truth, start=start, model=model, plant=plant, seed=seed)
+    sonar = SonarOptions(poses=model.sonar_poses) if rear_sonars else None
+    robot = SimulatedRobot(truth, start=start, model=model, plant=plant, sonar=sonar, seed=seed)
     nav = Navigator(grid, model, config)
     wall_distance = grid.distance_to_obstacle_m()
     plans: list[NDArray[np.float64]] = []

@@ -13,159 +13,89 @@ Two ways to follow a reference:
 * a formula trajectory (the thesis' shapes), anchored at the robot's pose: tracked on its
   own clock, as in the thesis' experiments.
 
-Replanning: in ``inline`` mode :meth:`step` replans at once (offline runs); in ``deferred``
-mode it stops the robot and leaves a :class:`ReplanRequest` in :attr:`Navigator.pending`,
-which the caller plans in a worker thread and hands back to :meth:`Navigator.accept_plan`.
+Replanning (costmap avoidance) keeps the robot moving: when echoes block the path within
+``block_lookahead_m``, the new plan starts at a *junction* on the current path a stopping
+distance ahead, and the stretch up to it is spliced in front, timed from the robot's current
+speed. Only when the block is too near for that does the robot brake and replan from rest.
+In ``inline`` mode :meth:`step` plans at once (offline runs); in ``deferred`` mode it leaves a
+:class:`ReplanRequest` in :attr:`Navigator.pending` and drives on toward the junction (the
+reference clock stops there) while the caller plans in a worker thread and hands the result
+back to :meth:`Navigator.accept_plan`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from core.avoidance.costmap import CostmapOptions, ObstacleLayer, SpeedLimits, limit_speed
-from core.avoidance.impedance import ImpedanceAvoidance, ImpedanceParams
+from core.avoidance.costmap import ObstacleLayer
+from core.avoidance.impedance import ImpedanceFilter
+from core.avoidance.monitor import limit_speed
+from core.avoidance.pathcheck import PathTracker
 from core.control.base import Controller
-from core.control.mapping import velocity_to_body
 from core.control.registry import make_controller
-from core.errors import CargaError, PlanningError, StartOccupied
-from core.geometry import Pose, rotate
+from core.errors import (
+    CargaError,
+    PlanningError,
+    StartOccupied,
+)
+from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation, WheelCommand
-from core.planning import PlanResult, plan
-from core.robot import P3DX, RobotModel, wheels_to_body
+from core.nav.config import (
+    Avoidance,
+    EventKind,
+    NavEvent,
+    NavigatorConfig,
+    NavState,
+    ReplanRequest,
+    Status,
+)
+from core.nav.guards import face_first, reverse_blocked, unexplained
+from core.nav.planning import carve, compute_plan, planner_options
+from core.nav.recovery import Trail
+from core.nav.recovery import splice as spliced
+from core.nav.replanning import Replanning, Splice
+from core.planning import PlanResult
+from core.robot import P3DX, RobotModel, saturate_body, wheels_to_body
 from core.trajectory import Reference, ReferenceSample
 from core.trajectory.anchored import AnchoredReference, RetimedReference
-from core.trajectory.path import time_parameterize
+from core.trajectory.path import PathReference, time_parameterize
 
-Status = Literal["idle", "planning", "moving", "arrived", "failed", "cancelled"]
-Avoidance = Literal["costmap", "impedance", "none"]
-EventKind = Literal["planned", "replanned", "blocked", "arrived", "failed", "cancelled"]
+__all__ = [
+    "Avoidance",
+    "EventKind",
+    "NavEvent",
+    "NavState",
+    "Navigator",
+    "NavigatorConfig",
+    "ReplanRequest",
+    "Status",
+    "carve",
+    "compute_plan",
+]
+
 ACTIVE: frozenset[str] = frozenset({"planning", "moving"})
 #: The robot has arrived only once it is this slow (ARIA's "stopped" is 4 mm/s; we allow more).
 ARRIVED_SPEED_MPS = 0.02
 #: How long the robot stands still after a failed replan before it tries again.
 REPLAN_WAIT_S = 2.0
+#: A robot at rest this long after its reference ended, outside the goal tolerance, replans.
+SETTLED_S = 1.0
+#: Planned references use this part of the robot's acceleration limits.
+LIMIT_FRACTION = 0.8
+#: Planned references slow at steps of curvature so the turn rate's ramp lags by at most this.
+HEADING_LAG_RAD = 0.1
+#: Over this much reference time the clock slows to a stop at a deferred replan's junction.
+JUNCTION_TAPER_S = 1.0
 
 
-@dataclass(frozen=True)
-class NavigatorConfig:
-    """How a mission is planned, tracked and watched.
-
-    Args:
-        planner: planner name (``core.planning.PLANNERS``).
-        planner_options: extra planner options (``PlanOptions`` fields).
-        controller: controller name (``core.control.registry.CONTROLLERS``).
-        controller_params: controller parameter overrides.
-        avoid: ``costmap`` (mark echoes, replan, slow down), ``impedance`` (the thesis'
-            deflection), or ``none``.
-        inflate_m: obstacle inflation for planning (robot radius plus a margin).
-        max_speed_mps: speed cap of planned references.
-        goal_tolerance_m: arrival radius around the goal.
-        lag_hold_m: the reference clock waits while the robot is farther behind than this.
-        progress_window_s: the distance to the goal must shrink within this time ...
-        progress_min_m: ... by at least this much, or the navigator replans.
-        max_replans: replans in a row without progress toward the goal before it fails.
-        block_lookahead_m: how far ahead along the path echoes can block it.
-        replan_margin_m: live echoes are grown by this much more for replanning than for the
-            path check, so that a new path is not blocked again at once.
-        settle_s: time allowed after the reference ends to come within the goal tolerance.
-        replan: ``inline`` (plan inside ``step``) or ``deferred`` (leave a request).
-        costmap: obstacle-layer options.
-        speed_limits: collision-monitor zones.
-        impedance: impedance-avoidance parameters.
-    """
-
-    planner: str = "hybrid_astar"
-    planner_options: Mapping[str, Any] = field(default_factory=dict)
-    controller: str = "kanayama-pred"
-    controller_params: Mapping[str, Any] = field(default_factory=dict)
-    avoid: Avoidance = "costmap"
-    inflate_m: float = P3DX.radius_m + 0.05
-    max_speed_mps: float = 0.5
-    goal_tolerance_m: float = 0.15
-    lag_hold_m: float = 0.35
-    progress_window_s: float = 15.0
-    progress_min_m: float = 0.15
-    max_replans: int = 8
-    block_lookahead_m: float = 2.0
-    replan_margin_m: float = 0.10
-    settle_s: float = 10.0
-    replan: Literal["inline", "deferred"] = "inline"
-    costmap: CostmapOptions = field(default_factory=CostmapOptions)
-    speed_limits: SpeedLimits = field(default_factory=SpeedLimits)
-    impedance: ImpedanceParams = field(default_factory=ImpedanceParams)
-
-    def __post_init__(self) -> None:
-        if self.avoid not in ("costmap", "impedance", "none"):
-            raise ValueError(f"avoid must be costmap, impedance or none; got {self.avoid!r}")
-        for name in ("inflate_m", "max_speed_mps", "goal_tolerance_m", "lag_hold_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number ≥ 0; got {value}")
-
-
-@dataclass(frozen=True, slots=True)
-class NavEvent:
-    """Something the operator should hear about."""
-
-    t_s: float
-    kind: EventKind
-    detail: str
-
-
-@dataclass(frozen=True, slots=True)
-class ReplanRequest:
-    """A plan the navigator needs, to be computed off the control loop."""
-
-    grid: OccupancyGrid
-    start: Pose
-    goal: Pose
-    planner: str
-    options: Mapping[str, Any]
-    reason: str
-
-
-@dataclass(frozen=True)
-class NavState:
-    """A snapshot of the navigator for telemetry and the API."""
-
-    status: Status
-    reason: str
-    mode: Literal["none", "goal", "trajectory"]
-    t_s: float
-    ref_t_s: float
-    pose: Pose | None
-    goal: Pose | None
-    reference: ReferenceSample | None
-    error_m: float
-    zone: str
-    replans: int
-    planner: str
-    controller: str
-    path: NDArray[np.float64] | None
-
-
-def compute_plan(request: ReplanRequest) -> PlanResult:
-    """Plan a request, easing the inflation if the robot itself stands inside it."""
-    inflate = float(request.options.get("inflate_m", 0.0))
-    options = dict(request.options)
-    for margin in (inflate, max(0.0, inflate - 0.04), max(0.0, inflate - 0.08)):
-        options["inflate_m"] = margin
-        try:
-            return plan(request.grid, request.start, request.goal, request.planner, **options)
-        except StartOccupied:
-            if margin == max(0.0, inflate - 0.08):
-                raise
-    raise AssertionError("unreachable")
-
-
-class Navigator:
+class Navigator(Replanning):
     """Drives one robot to goals on one map.
 
     Args:
@@ -188,8 +118,14 @@ class Navigator:
         self.config = self.defaults
         self.cycle_s = cycle_s
         self.layer = ObstacleLayer(grid, self.defaults.costmap)
-        # echoes this close to a mapped obstacle are that obstacle: the plan already keeps off it
-        self._static_clear_m = grid.distance_to_obstacle_m()
+        # references use a part of the robot's acceleration limits, leaving the controller
+        # authority to catch up a lag (a robot that lags a reference decelerating at the
+        # full limit cannot stop where the reference stops)
+        self._planning_model = replace(
+            model,
+            accel_mps2=LIMIT_FRACTION * model.accel_mps2,
+            rot_accel_radps2=LIMIT_FRACTION * model.rot_accel_radps2,
+        )
         self.pending: ReplanRequest | None = None
         self._events: list[NavEvent] = []
         self._reset_mission("idle", "")
@@ -208,15 +144,22 @@ class Navigator:
         self.replans = 0
         self._stalled_replans = 0  # replans since the robot last got closer to the goal
         self.zone = "clear"
-        self._path_index = 0
+        self._tracker: PathTracker | None = None
+        self._splice: Splice | None = None
+        self._braking = ""  # why the robot is braking for a replan from rest
+        self._backing = ""  # why the robot is backing off along its trail before a replan
+        self._trail = Trail()
+        self._stop_since: float | None = None
         self._last: Observation | None = None
         self._best_goal_dist = math.inf
         self._best_t = 0.0
+        self._best_along = 0.0
         self._error = 0.0
         self._ref_done_t: float | None = None
+        self._moved_t = 0.0
         self._sample: ReferenceSample | None = None
-        self._scale = 1.0
         self._hold_until = -math.inf
+        self._impedance = ImpedanceFilter(self.config.impedance)
 
     def _event(self, kind: EventKind, detail: str) -> None:
         t = self._last.t_s if self._last else 0.0
@@ -231,12 +174,22 @@ class Navigator:
         self.config = replace(self.defaults, **dict(overrides))
         self.layer = ObstacleLayer(self.grid, self.config.costmap)
 
+    def _new_controller(self, start: Pose) -> Controller:
+        c = self.config
+        ctrl = make_controller(c.controller, self.model, self.cycle_s, c.controller_params)
+        if c.avoid == "impedance" and hasattr(ctrl, "velocity_filter"):
+            ctrl.velocity_filter = self._impedance.inertial  # eq. 52 on the PID's U
+        ctrl.reset(start)
+        return ctrl
+
     def plan_request(self, start: Pose, goal: Pose, reason: str = "goal") -> ReplanRequest:
         """What to plan to reach ``goal`` from ``start`` on the map plus the live echoes."""
         c = self.config
-        grid = self.layer.combined(c.replan_margin_m) if c.avoid == "costmap" else self.grid
-        options = {"inflate_m": c.inflate_m, **dict(c.planner_options)}
-        return ReplanRequest(grid, start, goal, c.planner, options, reason)
+        costmap = c.avoid == "costmap"
+        grid = self.layer.combined(c.replan_margin_m) if costmap else self.grid
+        tight = self.layer.combined() if costmap and c.replan_margin_m > 0 else None
+        options = planner_options(c)
+        return ReplanRequest(grid, start, goal, c.planner, options, reason, c.clearance_m, tight)
 
     def go_to(self, start: Pose, goal: Pose, **overrides: Any) -> PlanResult:
         """Plan from ``start`` to ``goal`` now and start moving (raises a planning error)."""
@@ -250,21 +203,26 @@ class Navigator:
         self._configure(overrides)
         self._reset_mission("planning", "")
         self.mode, self.goal = "goal", goal
-        self.controller = make_controller(
-            self.config.controller, self.model, self.cycle_s, self.config.controller_params
-        )
+        self.controller = self._new_controller(Pose())
 
     def accept_plan(self, result: PlanResult | CargaError, start: Pose) -> None:
         """Take a plan computed for the current mission (or the error that planning raised)."""
         self.pending = None
+        splice, self._splice = self._splice, None
         if self.status not in ACTIVE or self.mode != "goal":
             return  # cancelled while planning
         if isinstance(result, CargaError):
+            if self.reference is not None and isinstance(result, StartOccupied) and self._last:
+                if not self._backing and self._stalled_replans < self.config.max_replans:
+                    self.status = "moving"
+                    self._back_off(self._last, f"replanning failed: {result}")
+                    if self._backing:
+                        return
             if self.reference is not None and isinstance(result, PlanningError):
                 # a replan failed: stand still a while (the way may clear), then try again
                 self._event("blocked", f"replanning failed: {result}")
                 if self._stalled_replans >= self.config.max_replans:
-                    self.fail(f"no way around the obstacle after {self.replans} replans: {result}")
+                    self._give_up(f"replanning failed: {result}")
                     return
                 self.status = "moving"
                 self._hold_until = (self._last.t_s if self._last else 0.0) + REPLAN_WAIT_S
@@ -273,21 +231,39 @@ class Navigator:
             return
         first = self.reference is None
         poses = np.asarray(result.poses, dtype=np.float64).copy()
-        if math.isfinite(start.theta) and abs(poses[0, 2] - start.theta) > 1e-6:
-            # begin with the robot's own heading, so the reference turns it on the spot
-            poses = np.vstack([[poses[0, 0], poses[0, 1], start.theta], poses])
+        v0 = 0.0
+        if splice is not None and splice.junction == start and self._tracker is not None:
+            first_index = min(self._tracker.index, splice.index - 1)
+            poses = spliced(self._tracker.points, first_index, splice.index, poses)
+            v0 = max(0.0, self._last.v_mps if self._last else 0.0)
+        # from rest, begin with the robot's own heading, so the reference turns it on the spot
+        here = self._last.pose.theta if self._last else start.theta
         self.path = poses
         self.reference = time_parameterize(
-            poses, self.model, max_speed_mps=self.config.max_speed_mps
+            poses,
+            self._planning_model,
+            max_speed_mps=self._max_speed(),
+            start_speed_mps=v0,
+            max_heading_lag_rad=HEADING_LAG_RAD,
+            start_heading_rad=here if v0 == 0.0 and math.isfinite(here) else None,
         )
-        self.status, self.ref_t, self._path_index, self._ref_done_t = "moving", 0.0, 0, None
-        if self.controller is not None:
-            self.controller.reset(start)
+        self._tracker = PathTracker(self.reference.points)
+        self.status, self.ref_t, self._ref_done_t = "moving", 0.0, None
+        self._braking, self._stop_since = "", None
+        if self.controller is not None and v0 == 0.0:
+            self.controller.reset(self._last.pose if self._last else start)
         self._best_t = self._last.t_s if self._last else 0.0
+        self._best_along = 0.0
         kind: EventKind = "planned" if first else "replanned"
         self._event(
             kind, f"{result.planner}: {result.length_m:.2f} m in {result.time_s * 1000:.0f} ms"
         )
+
+    def _max_speed(self) -> float:
+        c = self.config
+        if c.avoid == "impedance":
+            return min(c.max_speed_mps, c.impedance_max_speed_mps)
+        return c.max_speed_mps
 
     def follow(self, reference: Reference, anchor: Pose, **overrides: Any) -> None:
         """Track a formula trajectory expressed in the frame of ``anchor`` (the robot's pose)."""
@@ -296,10 +272,7 @@ class Navigator:
         self.mode = "trajectory"
         self.reference = AnchoredReference(reference, anchor)
         self.goal = self.reference.end_pose
-        self.controller = make_controller(
-            self.config.controller, self.model, self.cycle_s, self.config.controller_params
-        )
-        self.controller.reset(anchor)
+        self.controller = self._new_controller(anchor)
         self._event("planned", f"trajectory of {reference.duration_s:.0f} s")
 
     def cancel(self, reason: str = "cancelled by the operator") -> None:
@@ -315,30 +288,59 @@ class Navigator:
 
     # -- the cycle --------------------------------------------------------------------
 
+    def sonar_poses(self, count: int) -> Sequence[tuple[float, float, float]]:
+        """The poses of ``count`` reported ranges: the whole ring (16) or the front ring."""
+        if count == len(self.model.sonar_poses):
+            return self.model.sonar_poses
+        return self.model.front_sonar_poses[:count]
+
     def step(self, obs: Observation) -> DriveCommand:
         """The command for this cycle, given the robot's latest report."""
         dt = self.cycle_s if self._last is None else max(0.0, obs.t_s - self._last.t_s)
         self._last = obs
         c = self.config
+        sonar = self.sonar_poses(len(obs.sonar_ranges_m))
         if c.avoid == "costmap" and obs.sonar_ranges_m:
-            self.layer.update(obs.t_s, obs.pose, obs.sonar_ranges_m, self.model.front_sonar_poses)
+            self.layer.update(obs.t_s, obs.pose, obs.sonar_ranges_m, sonar)
+        if c.avoid == "impedance":
+            self._impedance.update(self._unexplained(obs, sonar))
         if self.status != "moving" or self.reference is None or self.controller is None:
             self.zone = "clear"
             return DriveCommand()
         if obs.t_s < self._hold_until:
             self.zone = "wait"
             return DriveCommand()
-        if self.mode == "goal":
-            blocked = self._check_path(obs)
-            if blocked:
-                return self._replan(obs, blocked)
+        if self._tracker is not None:
+            self._tracker.update(obs.pose.x, obs.pose.y)
+        self._trail.record(obs.pose)
+        if self._backing:
+            if self._backed_off(obs):
+                return self._replan(obs, self._backing)
+        elif self.mode == "goal" and c.avoid == "costmap" and self.pending is None:
+            replanned = self._check_path(obs)
+            if replanned is not None:
+                return replanned
         sample = self.reference.sample(self.ref_t)
         self._sample = sample
         self._error = math.hypot(sample.x_m - obs.pose.x, sample.y_m - obs.pose.y)
         rate = self._clock_rate()
+        blocked_ahead = False
+        if self.mode == "goal" and c.avoid == "costmap" and obs.sonar_ranges_m:
+            # the clock runs as fast as the monitor lets the *reference's* motion go, so the
+            # rate does not feed back on the command it produces
+            ahead = limit_speed(
+                DriveCommand(sample.v_mps, sample.omega_radps),
+                obs.sonar_ranges_m, sonar, c.speed_limits, None, self._mapped(obs, sonar),
+            )  # fmt: skip
+            rate *= ahead.scale
+            blocked_ahead = ahead.zone == "stop"
         ref = self.reference if rate == 1.0 else RetimedReference(self.reference, self.ref_t, rate)
         cmd = self._as_drive(self.controller.command(self.ref_t, obs, ref))
-        cmd = self._avoid(cmd, obs)
+        cmd = self._avoid(cmd, obs, sonar)
+        if blocked_ahead or self.zone == "stop":
+            self._stop_since = obs.t_s if self._stop_since is None else self._stop_since
+        else:
+            self._stop_since = None
         self._advance_clock(dt * rate)
         self._watch_progress(obs)
         return cmd if self.status == "moving" else DriveCommand()
@@ -348,43 +350,105 @@ class Navigator:
             return DriveCommand(*wheels_to_body(cmd.left_mps, cmd.right_mps, self.model.track_m))
         return cmd
 
-    def _avoid(self, cmd: DriveCommand, obs: Observation) -> DriveCommand:
+    def _avoid(
+        self, cmd: DriveCommand, obs: Observation, sonar: Sequence[tuple[float, float, float]]
+    ) -> DriveCommand:
         c = self.config
-        self._scale = 1.0
         ranges = obs.sonar_ranges_m
         if c.avoid == "none" or not ranges:
             self.zone = "clear"
             return cmd
         if c.avoid == "impedance":
-            dev = ImpedanceAvoidance(c.impedance).deviation(ranges)
+            dev = self._impedance.current
             self.zone = "deflect" if dev.active else "clear"
-            if not dev.active:
-                return cmd
-            vx, vy = rotate(
-                cmd.v_mps * math.cos(obs.pose.theta),
-                cmd.v_mps * math.sin(obs.pose.theta),
-                dev.phi_rad,
-            )
-            v, w = velocity_to_body(dev.beta * vx, dev.beta * vy, obs.pose.theta, 2.0, "sound")
-            return DriveCommand(v, w)
-        limited = limit_speed(cmd, ranges, self.model.front_sonar_poses, c.speed_limits)
-        self.zone, self._scale = limited.zone, limited.scale
-        return limited.command
+            if dev.active and not hasattr(self.controller, "velocity_filter"):
+                v, w = self._impedance.body(cmd.v_mps, cmd.omega_radps)
+                cmd = DriveCommand(*saturate_body(v, w, self.model))
+            u = self._impedance.last
+            if cmd.v_mps < 0 and u is not None and not any(p[0] < 0 for p in sonar):
+                # the XY PID backs toward a target behind it; without rear sonars (and no
+                # obstacle memory in this mode) it turns to face where it is told to go first
+                cmd = face_first(u, obs.pose.theta)
+            if c.impedance_guard:
+                moving = (obs.v_mps, obs.omega_radps)
+                mapped = self._mapped(obs, sonar)
+                guarded = limit_speed(cmd, ranges, sonar, c.speed_limits, moving, mapped)
+                if guarded.zone != "clear":
+                    self.zone = guarded.zone
+                return self._guard_reverse(guarded.command, obs, sonar)
+            return cmd
+        moving = (obs.v_mps, obs.omega_radps)
+        limited = limit_speed(cmd, ranges, sonar, c.speed_limits, moving, self._mapped(obs, sonar))
+        self.zone = limited.zone
+        return self._guard_reverse(limited.command, obs, sonar)
+
+    def _mapped(
+        self, obs: Observation, sonar: Sequence[tuple[float, float, float]]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The map's predicted sonar ranges at the robot's pose (cached by the layer update)."""
+        if self.config.avoid == "costmap" and self.layer.last_expected is not None:
+            return self.layer.last_expected
+        return self.layer.expected_ranges(obs.pose, sonar, 5.0)
+
+    def _unexplained(
+        self, obs: Observation, sonar: Sequence[tuple[float, float, float]]
+    ) -> tuple[float, ...]:
+        """The ranges with the echoes the map explains set to ``inf`` (``impedance_unmapped``)."""
+        ranges = obs.sonar_ranges_m
+        if not self.config.impedance_unmapped or not ranges:
+            return ranges
+        return unexplained(ranges, self._mapped(obs, sonar)[0], self.config.costmap.explain_tol_m)
+
+    def _guard_reverse(
+        self, cmd: DriveCommand, obs: Observation, sonar: Sequence[tuple[float, float, float]]
+    ) -> DriveCommand:
+        """Stop a reverse command whose arc meets the map or the echoes within its stopping
+        distance, when no sonar looks backwards (the front ring alone cannot see there)."""
+        if cmd.v_mps >= 0 or any(p[0] < 0 for p in sonar):
+            return cmd
+        reach = self.stopping_distance_m(-cmd.v_mps) + self.config.speed_limits.margin_m + 0.05
+        grid = self.layer.combined() if self.config.avoid == "costmap" else self.grid
+        if reverse_blocked(grid, obs.pose, cmd, reach, self.model.radius_m + 0.02):
+            self.zone = "stop"
+            return DriveCommand(0.0, cmd.omega_radps)
+        return cmd
 
     def _clock_rate(self) -> float:
         """How fast the reference clock runs this cycle (1 = real time, 0 = held).
 
-        On a planned path it follows the collision monitor's speed factor and slows to a
-        stop as the robot falls behind by ``lag_hold_m``; the controller is handed the
-        reference replayed at that rate, so it is never asked to chase a point that moves
-        with full feed-forward while standing still. Formula trajectories (and the impedance
-        method, which relies on the reference running on, as in the thesis) keep real time.
+        On a planned path it slows to a stop as the robot falls behind by ``lag_hold_m`` (and
+        :meth:`step` multiplies in the collision monitor's speed factor); the controller is
+        handed the reference replayed at that rate, so it is never asked to chase a point that
+        moves with full feed-forward while standing still. Formula trajectories keep real
+        time. The impedance method relies on the reference running on past the obstacle, as
+        in the thesis, so there the clock waits only once the reference leads the robot by
+        ``impedance_lead_m`` of path.
         """
-        if self.mode != "goal" or self.config.avoid == "impedance":
+        if self.mode != "goal":
             return 1.0
-        hold = self.config.lag_hold_m
-        lag = min(1.0, max(0.0, (hold - self._error) / (0.5 * hold))) if hold > 0 else 1.0
-        return lag * self._scale
+        c = self.config
+        tracker, ref = self._tracker, self.reference
+        if c.avoid == "impedance":
+            if (
+                tracker is None
+                or not isinstance(ref, PathReference)
+                or math.isinf(c.impedance_lead_m)
+            ):
+                return 1.0
+            k = min(int(np.searchsorted(ref.arrive, self.ref_t, side="right")), len(tracker.s) - 1)
+            lead = float(tracker.s[k]) - tracker.progress_m
+            return min(1.0, max(0.0, (c.impedance_lead_m + 0.5 - lead) / 0.5))
+        hold = c.lag_hold_m
+        lag = self._error
+        if tracker is not None and isinstance(ref, PathReference):
+            # how far behind along the path: a sideways error is the controller's to correct,
+            # and it can only do that while the reference moves
+            k = min(int(np.searchsorted(ref.arrive, self.ref_t, side="right")), len(tracker.s) - 1)
+            lag = float(tracker.s[max(k - 1, 0)]) - tracker.progress_m
+        rate = min(1.0, max(0.0, (hold - lag) / (0.5 * hold))) if hold > 0 else 1.0
+        if self._splice is not None:  # a deferred replan: wait at its junction
+            rate = min(rate, max(0.0, (self._splice.t_s - self.ref_t) / JUNCTION_TAPER_S))
+        return rate
 
     def _advance_clock(self, dt: float) -> None:
         assert self.reference is not None
@@ -401,68 +465,26 @@ class Navigator:
             self.status, self.reason = "arrived", ""
             self._event("arrived", f"{dist:.3f} m from the goal")
             return
-        if done and self._ref_done_t is not None and obs.t_s - self._ref_done_t > c.settle_s:
+        if abs(obs.v_mps) > ARRIVED_SPEED_MPS or abs(obs.omega_radps) > 0.05:
+            self._moved_t = obs.t_s
+        settled = done and obs.t_s - max(self._moved_t, self._ref_done_t or 0.0) > SETTLED_S
+        ended = self._ref_done_t
+        timed_out = ended is not None and obs.t_s - ended > c.settle_s
+        if (settled and self.mode == "goal") or timed_out:
             if self.mode == "trajectory":
                 self.status, self.reason = "arrived", f"trajectory ended {dist:.2f} m from its end"
                 self._event("arrived", self.reason)
                 return
             self._replan(obs, f"ended {dist:.2f} m from the goal")
             return
+        along = self._tracker.progress_m if self._tracker is not None else 0.0
         if dist < self._best_goal_dist - c.progress_min_m:
             self._best_goal_dist, self._best_t = dist, obs.t_s
             self._stalled_replans = 0
+        elif along > self._best_along + c.progress_min_m:
+            self._best_along, self._best_t = along, obs.t_s  # on a detour: moving is progress
         elif self.mode == "goal" and obs.t_s - self._best_t > c.progress_window_s:
             self._replan(obs, f"no progress for {c.progress_window_s:.0f} s")
-
-    def _check_path(self, obs: Observation) -> str:
-        """A reason when live echoes block the path just ahead, else ''."""
-        if self.config.avoid != "costmap" or self.path is None:
-            return ""
-        marked = self.layer.marked() & (
-            self._static_clear_m > self.config.costmap.mark_radius_m + 2 * self.grid.resolution_m
-        )
-        if not marked.any():
-            return ""
-        p = self.path
-        window = p[self._path_index : self._path_index + 400]
-        d = np.hypot(window[:, 0] - obs.pose.x, window[:, 1] - obs.pose.y)
-        self._path_index += int(np.argmin(d))
-        ahead = p[self._path_index :]
-        along = np.concatenate(
-            [[0.0], np.cumsum(np.hypot(np.diff(ahead[:, 0]), np.diff(ahead[:, 1])))]
-        )
-        ahead = ahead[along <= self.config.block_lookahead_m]
-        g = self.grid
-        iy, ix = np.nonzero(marked)
-        cx = g.origin_xy[0] + (ix + 0.5) * g.resolution_m
-        cy = g.origin_xy[1] + (iy + 0.5) * g.resolution_m
-        near = np.hypot(cx - obs.pose.x, cy - obs.pose.y) < self.config.block_lookahead_m + 0.5
-        if not near.any() or len(ahead) == 0:
-            return ""
-        cx, cy = cx[near], cy[near]
-        gap = np.hypot(ahead[:, 0:1] - cx[None, :], ahead[:, 1:2] - cy[None, :]).min()
-        clearance = self.model.radius_m + 0.5 * g.resolution_m
-        return f"an obstacle {gap:.2f} m from the path" if gap < clearance else ""
-
-    def _replan(self, obs: Observation, reason: str) -> DriveCommand:
-        assert self.goal is not None
-        if self._stalled_replans >= self.config.max_replans:
-            self.fail(f"gave up after {self._stalled_replans} replans without progress: {reason}")
-            return DriveCommand()
-        self.replans += 1
-        self._stalled_replans += 1
-        self._event("blocked", reason)
-        request = self.plan_request(obs.pose, self.goal, reason)
-        if self.config.replan == "deferred":
-            self.pending = request
-            self.status = "planning"
-            return DriveCommand()
-        try:
-            result: PlanResult | CargaError = compute_plan(request)
-        except CargaError as err:
-            result = err
-        self.accept_plan(result, obs.pose)
-        return DriveCommand()
 
     # -- telemetry --------------------------------------------------------------------
 

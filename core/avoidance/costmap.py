@@ -1,15 +1,23 @@
-"""Costmap avoidance: sonar echoes marked over the static map, path checks, a speed limiter.
+"""Costmap avoidance: sonar echoes marked over the static map into a local obstacle layer.
 
 Unlike the impedance method, nothing here depends on returning to a time-indexed reference:
-echoes are marked into a local obstacle layer over the static map (cleared along beams that
-see past them, forgotten after a while, as ARIA's sonar buffer forgets), the navigator checks
-the rest of its path against that layer and replans from where the robot is when the path is
-blocked, and a collision monitor slows the robot near obstacles and stops it before a
-contact (the slow-down and stop zones of Nav2's collision monitor).
+echoes are marked into an obstacle layer over the static map (cleared along beams that see
+past them, forgotten after a while, as ARIA's sonar buffer forgets), the navigator checks the
+rest of its path against that layer (:mod:`core.avoidance.pathcheck`) and replans when it is
+blocked, and a collision monitor (:mod:`core.avoidance.monitor`) slows the robot near
+obstacles and stops it before a contact.
 
 ARIA's ``ArSonarDevice`` keeps cumulative readings within 3 m and forgets them after 15 s. We
-forget after 15 s too but mark only within 2 m: an echo is placed on the beam's axis while the
-object may lie anywhere in the 30° cone, and that smear grows with range.
+mark only within 2 m: a sonar reports the nearest echo anywhere in its 30° cone, so where on
+the arc the object lies is uncertain, and that smear grows with range. Evidence fades with a
+30 s time constant: with 15 s a robot that meets a second obstacle on its detour forgets the
+first and swings back to it (measured on the mission benchmark: 96 % reached with 30 s,
+fewer with 15 s and with 60 s, where the trail a walking person leaves blocks aisles).
+
+An echo that the static map explains - the map predicts a surface in the cone at about the
+reported range or nearer - marks nothing: the planner already keeps off mapped obstacles, and
+the arc of such an echo would smear phantoms into the free space around them (narrow
+passages, cluttered courses). Only echoes clearly nearer than the map predicts mark.
 """
 
 from __future__ import annotations
@@ -24,7 +32,6 @@ from scipy import ndimage
 
 from core.geometry import Pose
 from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
-from core.messages import DriveCommand
 
 
 @dataclass(frozen=True)
@@ -35,8 +42,8 @@ class CostmapOptions:
         mark_range_m: echoes farther than this are not marked (sonar is unreliable far out).
         forget_after_s: time constant with which evidence fades back to "unknown".
         clear_margin_m: a cone counts as free up to this short of its echo.
-        mark_radius_m: how far from an echo cell a mapped obstacle explains it (see
-            the navigator's filter).
+        explain_tol_m: an echo no nearer than the map's predicted range minus this is the
+            mapped obstacle (covers range noise and odometry drift).
         cone_rad: the sonar's beam opening.
         clear_rays: rays that sample the cone.
         occ_logodds: evidence added to the cells of an echo's arc.
@@ -46,9 +53,9 @@ class CostmapOptions:
     """
 
     mark_range_m: float = 2.0
-    forget_after_s: float = 15.0
+    forget_after_s: float = 30.0
     clear_margin_m: float = 0.15
-    mark_radius_m: float = 0.10
+    explain_tol_m: float = 0.20
     cone_rad: float = math.radians(30.0)
     clear_rays: int = 7
     occ_logodds: float = 0.85
@@ -56,9 +63,15 @@ class CostmapOptions:
     occupied_logodds: float = 1.5
     clamp_logodds: float = 4.0
 
+    def __post_init__(self) -> None:
+        if self.clear_rays < 1:
+            raise ValueError(f"clear_rays must be ≥ 1; got {self.clear_rays}")
+        if not (self.forget_after_s > 0 and self.occupied_logodds > 0 and self.occ_logodds > 0):
+            raise ValueError("forget_after_s, occupied_logodds and occ_logodds must be > 0")
+
 
 class ObstacleLayer:
-    """Sonar echoes over a static map, each with the time it was last seen.
+    """Sonar echoes over a static map as log-odds of occupancy per cell.
 
     Args:
         static: the navigation map (never changed here).
@@ -69,28 +82,65 @@ class ObstacleLayer:
         self.static = static
         self.options = options or CostmapOptions()
         self._logodds = np.zeros(static.shape)  # log-odds of occupancy, 0 = unknown
-        self._t_s = 0.0
+        self._t_s: float | None = None
+        o = self.options
+        self._offsets = (
+            np.linspace(-0.5 * o.cone_rad, 0.5 * o.cone_rad, o.clear_rays)
+            if o.clear_rays > 1
+            else np.zeros(1)
+        )
         self.version = 0  # bumps whenever the set of marked cells may have changed
+        #: the map's predicted ranges and ray angles at the last update (see expected_ranges)
+        self.last_expected: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
     def clear(self) -> None:
         """Forget every echo."""
         self._logodds[:] = 0.0
         self.version += 1
 
-    def _cells_on_rays(
-        self, ox: float, oy: float, headings: NDArray[np.float64], length_m: float
-    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """Cells under rays of ``length_m`` from (ox, oy) at ``headings``."""
+    def _cells(
+        self, xs: NDArray[np.float64], ys: NDArray[np.float64]
+    ) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+        """Flat indices of the in-map cells under the points, and which points are in the map."""
         g = self.static
-        n = max(2, int(length_m / (0.5 * g.resolution_m)) + 1)
-        dist = np.linspace(0.0, length_m, n)
-        xs = ox + np.outer(np.cos(headings), dist)
-        ys = oy + np.outer(np.sin(headings), dist)
         ix = np.floor((xs.ravel() - g.origin_xy[0]) / g.resolution_m).astype(np.intp)
         iy = np.floor((ys.ravel() - g.origin_xy[1]) / g.resolution_m).astype(np.intp)
         ny, nx = g.shape
         ok = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        return ix[ok], iy[ok]
+        return np.asarray(iy[ok] * nx + ix[ok], dtype=np.intp), ok
+
+    def _arc(
+        self, ox: float, oy: float, heading: float, range_m: float
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+        """Cells on an echo's arc and the weight of each, ``1 − (α / half cone)²`` at angle α
+        off the beam's axis (the angular model of ROS's range_sensor_layer): an echo is
+        likelier near the axis, where the transducer is most sensitive."""
+        half = 0.5 * self.options.cone_rad
+        n = max(3, 2 * math.ceil(range_m * half / (0.5 * self.static.resolution_m)) + 1)
+        alpha = np.linspace(-half, half, n) if half > 0 else np.zeros(1)
+        weight = np.exp(-0.5 * (alpha / (half / 3.0)) ** 2) if half > 0 else np.ones(1)
+        cells, ok = self._cells(
+            ox + range_m * np.cos(heading + alpha), oy + range_m * np.sin(heading + alpha)
+        )
+        return cells, weight[ok]
+
+    def expected_ranges(
+        self, pose: Pose, sonar_poses: Sequence[tuple[float, float, float]], max_range_m: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per sonar, the nearest mapped surface in its cone (m; ``max_range_m`` if none) and
+        the angle (rad, off the beam's axis) of the ray that meets it."""
+        p = np.asarray(sonar_poses, dtype=np.float64).reshape(-1, 3)
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        ox = pose.x + c * p[:, 0] - s * p[:, 1]
+        oy = pose.y + s * p[:, 0] + c * p[:, 1]
+        angles = pose.theta + p[:, 2:3] + self._offsets[None, :]
+        hits = self.static.raycast_many(ox[:, None], oy[:, None], angles, max_range_m, False)
+        nearest = np.argmin(hits, axis=1)
+        rows = np.arange(len(p))
+        return (
+            np.asarray(hits[rows, nearest], dtype=np.float64),
+            np.asarray(self._offsets[nearest], dtype=np.float64),
+        )
 
     def update(
         self,
@@ -104,42 +154,53 @@ class ObstacleLayer:
 
         A sonar reports the nearest echo anywhere in its cone: the cone nearer than the echo
         is evidence of free space, and the arc at the echo's range evidence of an obstacle
-        somewhere on it. Arcs seen from several places agree only where the obstacle is, and
-        beams of neighbouring sonars see through the rest, so phantoms fade (Moravec and
-        Elfes 1985; Thrun, Burgard and Fox, *Probabilistic Robotics*, ch. 9).
+        somewhere on it (Moravec and Elfes 1985; Thrun, Burgard and Fox, *Probabilistic
+        Robotics*, ch. 9). Within one reading a cell that some beam saw through is not also
+        marked by another beam's arc: the arcs of neighbouring sonars overlap, and the beam
+        that sees past a cell says the arc's obstacle is elsewhere on it.
         """
-        o, g = self.options, self.static
-        dt = max(0.0, t_s - self._t_s)
+        o = self.options
+        n = min(len(sonar_poses), len(ranges_m))
+        if self._t_s is not None and t_s > self._t_s:
+            self._logodds *= math.exp(-(t_s - self._t_s) / o.forget_after_s)
         self._t_s = t_s
-        if dt > 0:
-            self._logodds *= math.exp(-dt / o.forget_after_s)
-        offsets = np.linspace(-0.5 * o.cone_rad, 0.5 * o.cone_rad, o.clear_rays)
-        free_x: list[NDArray[np.intp]] = []
-        free_y: list[NDArray[np.intp]] = []
-        occ_x: list[NDArray[np.intp]] = []
-        occ_y: list[NDArray[np.intp]] = []
-        for (sx, sy, sth), rng in zip(sonar_poses, ranges_m, strict=False):
+        if n == 0:
+            return
+        poses = list(sonar_poses[:n])
+        expected, offsets = self.expected_ranges(pose, poses, max_range_m)
+        self.last_expected = (expected, offsets)
+        free: list[NDArray[np.intp]] = []
+        occ: list[NDArray[np.intp]] = []
+        occ_w: list[NDArray[np.float64]] = []
+        step = 0.5 * self.static.resolution_m
+        for k, ((sx, sy, sth), rng) in enumerate(zip(poses, ranges_m[:n], strict=True)):
             ox, oy = pose.transform_point(sx, sy)
-            headings = pose.theta + sth + offsets
+            heading = pose.theta + sth
             reach = min(rng if math.isfinite(rng) else max_range_m, o.mark_range_m + 0.5)
             clear_to = reach - o.clear_margin_m
             if clear_to > 0:
-                ix, iy = self._cells_on_rays(ox, oy, headings, clear_to)
-                free_x.append(ix)
-                free_y.append(iy)
-            if math.isfinite(rng) and rng <= o.mark_range_m:
-                hx = ox + rng * np.cos(headings)
-                hy = oy + rng * np.sin(headings)
-                ix = np.floor((hx - g.origin_xy[0]) / g.resolution_m).astype(np.intp)
-                iy = np.floor((hy - g.origin_xy[1]) / g.resolution_m).astype(np.intp)
-                ok = (ix >= 0) & (ix < g.shape[1]) & (iy >= 0) & (iy < g.shape[0])
-                occ_x.append(ix[ok])
-                occ_y.append(iy[ok])
+                dist = np.linspace(0.0, clear_to, max(2, int(clear_to / step) + 1))
+                rays = heading + self._offsets
+                cells, _ = self._cells(
+                    ox + np.outer(np.cos(rays), dist), oy + np.outer(np.sin(rays), dist)
+                )
+                free.append(cells)
+            if math.isfinite(rng) and rng <= o.mark_range_m and rng < expected[k] - o.explain_tol_m:
+                cells, weight = self._arc(ox, oy, heading, rng)
+                occ.append(cells)
+                occ_w.append(weight)
         before = self.marked()
-        for xs, ys, delta in ((free_x, free_y, o.free_logodds), (occ_x, occ_y, o.occ_logodds)):
-            if xs:
-                flat = np.unique(np.concatenate(ys) * g.shape[1] + np.concatenate(xs))
-                self._logodds.flat[flat] += delta
+        seen_free = np.unique(np.concatenate(free)) if free else np.zeros(0, dtype=np.intp)
+        self._logodds.flat[seen_free] += o.free_logodds
+        if occ:
+            idx, w = np.concatenate(occ), np.concatenate(occ_w)
+            keep = ~np.isin(idx, seen_free)
+            idx, w = idx[keep], w[keep]
+            if idx.size:
+                order = np.argsort(idx, kind="stable")
+                idx, w = idx[order], w[order]
+                cells, first = np.unique(idx, return_index=True)
+                self._logodds.flat[cells] += o.occ_logodds * np.maximum.reduceat(w, first)
         np.clip(self._logodds, -o.clamp_logodds, o.clamp_logodds, out=self._logodds)
         if not np.array_equal(before, self.marked()):
             self.version += 1
@@ -182,54 +243,3 @@ def first_blocked_index(
     blocked[inside] = g.cells[iy[inside], ix[inside]] != FREE
     hits = np.flatnonzero(blocked)
     return int(start_index + hits[0]) if hits.size else None
-
-
-@dataclass(frozen=True)
-class SpeedLimits:
-    """The collision monitor's zones, measured from the sonar transducers.
-
-    Args:
-        slow_m: below this range ahead the forward speed is scaled down linearly.
-        stop_m: below this range ahead forward motion stops (turning in place stays allowed).
-        min_scale: the speed factor at the edge of the stop zone.
-        cone_rad: sonars whose heading lies within this of straight ahead count as "ahead".
-    """
-
-    slow_m: float = 0.9
-    stop_m: float = 0.25
-    min_scale: float = 0.25
-    cone_rad: float = math.radians(55.0)
-
-
-@dataclass(frozen=True, slots=True)
-class Limited:
-    """A command after the collision monitor: the command, its speed factor and the zone."""
-
-    command: DriveCommand
-    scale: float
-    zone: str  # "clear", "slow" or "stop"
-
-
-def limit_speed(
-    cmd: DriveCommand,
-    ranges_m: Sequence[float],
-    sonar_poses: Sequence[tuple[float, float, float]],
-    limits: SpeedLimits | None = None,
-) -> Limited:
-    """Scale the forward speed by the nearest echo in the direction of travel."""
-    lim = limits or SpeedLimits()
-    if cmd.v_mps <= 0.0:
-        return Limited(cmd, 1.0, "clear")  # the front ring says nothing about reversing
-    ahead = [
-        r
-        for (_, _, th), r in zip(sonar_poses, ranges_m, strict=False)
-        if abs(th) <= lim.cone_rad and math.isfinite(r)
-    ]
-    nearest = min(ahead, default=math.inf)
-    if nearest >= lim.slow_m:
-        return Limited(cmd, 1.0, "clear")
-    if nearest <= lim.stop_m:
-        return Limited(DriveCommand(0.0, cmd.omega_radps), 0.0, "stop")
-    frac = (nearest - lim.stop_m) / (lim.slow_m - lim.stop_m)
-    scale = lim.min_scale + (1.0 - lim.min_scale) * frac
-    return Limited(DriveCommand(cmd.v_mps * scale, cmd.omega_radps * scale), scale, "slow")

@@ -17,6 +17,7 @@ recovers without a wound-up overshoot.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from core.control.base import Command, ControllerSpec, param
@@ -54,6 +55,9 @@ class XYPid:
         if params.kp < 0 or params.ti_s < 0 or params.td_s < 0:
             raise ValueError("PID gains kp, ti_s, td_s must be ≥ 0")
         self.model, self.dt, self.p = model, cycle_s, params
+        #: optional filter on the commanded world velocity U before the (v, ω) mapping (the
+        #: navigator puts the thesis' impedance deflection, eq. 52, here)
+        self.velocity_filter: Callable[[float, float], tuple[float, float]] | None = None
         self.reset(Pose())
 
     def reset(self, start: Pose) -> None:
@@ -84,6 +88,8 @@ class XYPid:
             + p.kp * p.td_s * (ed[i] - prev[i]) / self.dt
             for i in range(2)
         ]
+        if self.velocity_filter is not None:
+            u = list(self.velocity_filter(u[0], u[1]))
         v, w = velocity_to_body(u[0], u[1], pose.theta, p.heading_gain_ps, p.mapping)
         self._saturated = saturation_ratio(v, w, self.model) < 1.0
         return to_command(v, w, self.model, p.wheels)

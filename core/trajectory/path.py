@@ -138,6 +138,35 @@ def _knots(poses: NDArray[np.float64], spacing_m: float) -> tuple[NDArray[np.flo
     return p, heading, direction, np.hypot(d[:, 0], d[:, 1])
 
 
+def _cap_turn_rate_ramps(
+    cap: NDArray[np.float64],
+    hin: NDArray[np.float64],
+    hout: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    alpha: float,
+    lag_rad: float,
+) -> None:
+    """Lower the knot speed caps (in place) where the curvature changes faster than a turn
+    rate limited to α can follow: over a stretch of length L whose curvature changes by Δκ the
+    turn rate must change by v Δκ in L / v, which α allows up to v = √(α L / Δκ); faster, the
+    robot falls behind in heading by up to ½ (v Δκ)² / α, which ``lag_rad`` bounds. Stretches
+    of 1 to 16 pieces are checked, so a step smeared over a few knots counts as one."""
+    if len(lengths) < 2:
+        return
+    kappa = wrap_angles(hin[1:] - hout[:-1]) / lengths  # signed curvature per piece
+    s = np.concatenate([[0.0], np.cumsum(lengths)])
+    step_cap = math.sqrt(2.0 * alpha * lag_rad)
+    for w in (1, 2, 4, 8, 16):
+        if w >= len(kappa):
+            break
+        dk = np.abs(kappa[w:] - kappa[:-w])
+        span = s[w + 1 :] - s[1:-w]  # from the middle of the first piece's end to the last's
+        with np.errstate(divide="ignore"):
+            limit = np.maximum(step_cap / dk, np.sqrt(alpha * span / dk))
+        for o in range(1, w + 1):  # the knots inside the stretch
+            cap[o : o + len(limit)] = np.minimum(cap[o : o + len(limit)], limit)
+
+
 def time_parameterize(
     poses: ArrayLike,
     robot: RobotModel = P3DX,
@@ -146,6 +175,9 @@ def time_parameterize(
     max_lateral_accel_mps2: float | None = None,
     corner_angle_rad: float = 0.5,
     knot_spacing_m: float = 0.05,
+    start_speed_mps: float = 0.0,
+    max_heading_lag_rad: float | None = None,
+    start_heading_rad: float | None = None,
 ) -> PathReference:
     """Turn (N, 3) path poses ``[x_m, y_m, theta_rad]`` into a time-optimal-under-limits reference.
 
@@ -157,6 +189,15 @@ def time_parameterize(
         max_lateral_accel_mps2: v²κ cap (None = the robot's acceleration limit).
         corner_angle_rad: heading changes at a vertex above this are turned on the spot.
         knot_spacing_m: longest piece of constant acceleration.
+        start_speed_mps: speed at the first pose (0 = start at rest); when > 0 the path
+            starts along its first segment at up to this speed (a replanned path spliced
+            onto the one being driven) instead of turning on the spot from rest.
+        max_heading_lag_rad: when given, the speed at a step of curvature Δκ is capped so
+            that a robot ramping its turn rate at the rotational acceleration limit α lags
+            the reference's heading by at most this: v ≤ √(2 α lag) / Δκ (the turn-rate step
+            v Δκ takes v Δκ / α to ramp, losing ½ (v Δκ)² / α of heading). None: no cap.
+        start_heading_rad: the robot's heading at the start, when it differs from the first
+            pose's: the reference first turns on the spot from it (starting at rest).
     """
     arr = np.asarray(poses, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
@@ -179,7 +220,11 @@ def time_parameterize(
     h_out = np.empty(n_seg + 1)
     stop = np.zeros(n_seg + 1, dtype=bool)
     stop[[0, -1]] = True
-    h_in[0], h_out[0] = p[0, 2], heading[0]
+    h_in[0], h_out[0] = p[0, 2] if start_heading_rad is None else start_heading_rad, heading[0]
+    moving_start = start_speed_mps > 0
+    if moving_start:
+        stop[0] = False
+        h_in[0] = heading[0]
     h_in[-1], h_out[-1] = heading[-1], p[-1, 2]
     for k in range(1, n_seg):
         turn = wrap_angle(float(heading[k] - heading[k - 1]))
@@ -189,9 +234,18 @@ def time_parameterize(
         else:
             h_in[k] = h_out[k] = wrap_angle(float(heading[k - 1]) + 0.5 * turn)
     # subdivide segments into knots
-    pts, kin, kout, kdir, klen, kstop = [p[0, :2]], [h_in[0]], [h_out[0]], [], [], [True]
+    pts, kin, kout, kdir, klen, kstop = (
+        [p[0, :2]],
+        [h_in[0]],
+        [h_out[0]],
+        [],
+        [],
+        [not moving_start],
+    )
     for k in range(n_seg):
-        m = max(1, math.ceil(seg_len[k] / knot_spacing_m))
+        # a piece between two stops would be rest to rest, which one constant acceleration
+        # cannot do: such a segment gets at least two pieces
+        m = max(2 if stop[k] and stop[k + 1] else 1, math.ceil(seg_len[k] / knot_spacing_m))
         dth = wrap_angle(float(h_in[k + 1] - h_out[k]))
         for j in range(1, m + 1):
             f = j / m
@@ -218,7 +272,11 @@ def time_parameterize(
     cap = np.full(len(points), v_cap)
     cap[:-1] = np.minimum(cap[:-1], piece_cap)
     cap[1:] = np.minimum(cap[1:], piece_cap)
+    if max_heading_lag_rad is not None:
+        _cap_turn_rate_ramps(cap, hin, hout, lengths, alpha, max_heading_lag_rad)
     cap[np.array(kstop)] = 0.0
+    if moving_start:
+        cap[0] = min(cap[0], start_speed_mps)
     v = cap.copy()
     acc = robot.accel_mps2
     for k in range(len(lengths)):

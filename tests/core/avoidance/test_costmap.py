@@ -2,15 +2,9 @@ import math
 
 import numpy as np
 
-from core.avoidance.costmap import (
-    ObstacleLayer,
-    SpeedLimits,
-    first_blocked_index,
-    limit_speed,
-)
+from core.avoidance.costmap import ObstacleLayer, first_blocked_index
 from core.geometry import Pose
 from core.maps import OccupancyGrid
-from core.messages import DriveCommand
 from core.robot import P3DX
 
 FRONT = P3DX.front_sonar_poses
@@ -23,8 +17,9 @@ def ranges_with(index: int, value: float) -> list[float]:
     return r
 
 
-def hit_point(pose: Pose, sensor: int, range_m: float) -> tuple[float, float]:
+def hit_point(pose: Pose, sensor: int, range_m: float, off_rad: float = 0.0) -> tuple[float, float]:
     sx, sy, th = FRONT[sensor]
+    th += off_rad
     return pose.transform_point(sx + range_m * math.cos(th), sy + range_m * math.sin(th))
 
 
@@ -36,8 +31,18 @@ def test_repeated_echoes_mark_an_obstacle_that_fades_when_no_longer_seen() -> No
     for k in range(1, 4):
         layer.update(0.1 * k, pose, ranges_with(3, 1.0), FRONT)
     assert not layer.combined().is_free(*hit_point(pose, 3, 1.0))
-    layer.update(60.0, pose, [math.inf] * 8, [])
+    layer.update(120.0, pose, [math.inf] * 8, [])
     assert layer.combined().is_free(*hit_point(pose, 3, 1.0))
+
+
+def test_an_echo_marks_near_the_beam_axis_not_at_the_edge_of_the_cone() -> None:
+    layer = ObstacleLayer(EMPTY)
+    pose = Pose(2.0, 5.0, 0.0)
+    for k in range(3):
+        layer.update(0.1 * k, pose, ranges_with(0, 1.5), FRONT)  # the left side sonar
+    grid = layer.combined()
+    assert not grid.is_free(*hit_point(pose, 0, 1.5))
+    assert grid.is_free(*hit_point(pose, 0, 1.5, math.radians(14.0)))
 
 
 def test_beams_that_see_farther_clear_an_obstacle_that_left() -> None:
@@ -52,10 +57,35 @@ def test_beams_that_see_farther_clear_an_obstacle_that_left() -> None:
     assert layer.combined().is_free(*hit_point(pose, 3, 1.0))
 
 
+def test_echoes_of_a_mapped_wall_mark_nothing() -> None:
+    occ = np.zeros((100, 100), dtype=bool)
+    occ[:, 40:] = True  # a wall at x = 4 m
+    wall = OccupancyGrid.from_array(occ, 0.1)
+    layer = ObstacleLayer(wall)
+    pose = Pose(3.0, 5.0, 0.0)
+    reading = 1.0 - FRONT[3][0]  # sonar 3 sees the wall where the map has it
+    for k in range(5):
+        layer.update(0.1 * k, pose, ranges_with(3, reading), FRONT)
+    assert not layer.marked().any()
+    for k in range(5, 10):  # something 0.5 m nearer than the wall is marked
+        layer.update(0.1 * k, pose, ranges_with(3, reading - 0.5), FRONT)
+    assert layer.marked().any()
+
+
 def test_far_echoes_are_not_marked() -> None:
     layer = ObstacleLayer(EMPTY)
     layer.update(0.0, Pose(2.0, 5.0, 0.0), ranges_with(3, 4.0), FRONT)
     assert not layer.marked().any()
+
+
+def test_grown_echoes_keep_a_margin_for_replanning() -> None:
+    layer = ObstacleLayer(EMPTY)
+    pose = Pose(2.0, 5.0, 0.0)
+    for k in range(4):
+        layer.update(0.1 * k, pose, ranges_with(3, 1.0), FRONT)
+    x, y = hit_point(pose, 3, 1.0)
+    assert layer.combined().is_free(x + 0.25, y)
+    assert not layer.combined(grow_m=0.4).is_free(x + 0.25, y)
 
 
 def test_first_blocked_index_finds_the_pose_entering_an_obstacle() -> None:
@@ -67,14 +97,3 @@ def test_first_blocked_index_finds_the_pose_entering_an_obstacle() -> None:
     i = first_blocked_index(inflated, poses)
     assert i is not None and math.isclose(poses[i, 0], 4.8, abs_tol=0.11)
     assert first_blocked_index(inflated, poses[:30]) is None
-
-
-def test_speed_limiter_slows_then_stops_forward_motion_but_allows_turning() -> None:
-    cmd = DriveCommand(0.5, 0.2)
-    assert limit_speed(cmd, [math.inf] * 8, FRONT).zone == "clear"
-    slow = limit_speed(cmd, ranges_with(4, 0.6), FRONT)
-    assert slow.zone == "slow" and 0.25 * 0.5 < slow.command.v_mps < 0.5
-    stop = limit_speed(cmd, ranges_with(3, 0.2), FRONT)
-    assert stop.zone == "stop" and stop.command == DriveCommand(0.0, 0.2)
-    side = limit_speed(cmd, ranges_with(0, 0.2), FRONT, SpeedLimits())
-    assert side.zone == "clear"  # a wall beside the robot does not stop it

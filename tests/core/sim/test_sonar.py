@@ -1,4 +1,5 @@
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -7,7 +8,7 @@ from core.geometry import Pose
 from core.maps import OccupancyGrid
 from core.sim.sonar import SonarOptions, SonarRing
 
-EXACT = {"noise_std_m": 0.0, "noise_frac": 0.0, "dropout_prob": 0.0}
+EXACT: dict[str, Any] = {"noise_std_m": 0.0, "noise_frac": 0.0, "dropout_prob": 0.0}
 
 
 def wall_at_x(x_m: float, size_m: float = 10.0, res: float = 0.05) -> OccupancyGrid:
@@ -55,3 +56,27 @@ def test_noise_and_dropouts_are_seeded() -> None:
     assert sonar3.std() == pytest.approx(0.01, rel=0.3) and sonar3.mean() == pytest.approx(
         0.834, abs=0.005
     )
+
+
+def test_the_rear_ring_sees_what_is_behind_the_robot() -> None:
+    from core.robot import P3DX
+
+    ring = SonarRing(SonarOptions(poses=P3DX.sonar_poses, **EXACT))
+    ranges = ring.exact_ranges(wall_at_x(6.0), Pose(5.0, 5.0, math.pi))  # the wall is behind
+    assert len(ranges) == 16
+    assert np.isinf(ranges[3]) and ranges[11] == pytest.approx(1.0 - 0.255, abs=1e-6)
+
+
+def test_a_moving_obstacle_coming_closer_reads_shorter_ranges() -> None:
+    from core.maps.world import Obstacle, World
+    from core.sim.robot import MapWorld
+
+    walker = Obstacle("walker", "circle", 9.0, 5.0, 1.7, radius_m=0.3, velocity_mps=(-0.5, 0.0))
+    world = MapWorld(OccupancyGrid.from_array(np.zeros((200, 200), dtype=bool), 0.05),
+                     World(obstacles=(walker,)))  # fmt: skip
+    ring = SonarRing(SonarOptions(**EXACT))
+    pose = Pose(5.0, 5.0, 0.0)
+    ahead = [min(ring.exact_ranges(world.visible(t), pose)[3:5]) for t in (0.0, 2.0, 4.0)]
+    assert ahead[0] == pytest.approx(9.0 - 0.3 - 5.166, abs=0.06)
+    assert ahead[0] - ahead[1] == pytest.approx(1.0, abs=0.06)
+    assert ahead[1] - ahead[2] == pytest.approx(1.0, abs=0.06)

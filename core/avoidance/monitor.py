@@ -1,0 +1,249 @@
+"""The collision monitor: slow down so the robot can always stop short of the nearest echo.
+
+Like Nav2's collision monitor in its "approach" mode: each sonar echo is a point somewhere on
+the arc of its cone; the monitor asks how far the robot can drive along its commanded arc
+(curvature ω / v) before its footprint, grown by a margin, would touch the nearest such point,
+and caps the forward speed at the speed from which it can still stop in that distance, given
+the reaction time (command latency plus wheel lag) and the deceleration limit. Below a stop
+distance forward motion stops; turning on the spot stays allowed. Echoes beside the path of
+the footprint do not slow it, so a robot passes walls and parked obstacles at full speed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.messages import DriveCommand
+from core.robot import P3DX
+
+
+@dataclass(frozen=True)
+class SpeedLimits:
+    """The collision monitor's model.
+
+    Args:
+        radius_m: footprint radius (the P3-DX's bounding circle).
+        margin_m: the footprint is grown by this (sonar range noise, odometry).
+        stop_m: below this free travel forward motion stops.
+        slow_m: free travel beyond this does not limit the speed at all.
+        decel_mps2: deceleration the robot can count on.
+        reaction_s: time from an echo to the wheels slowing (latency and wheel lag).
+        cone_rad: the sonar's beam opening; the echo may lie anywhere on its arc.
+        arc_points: points sampled on each echo's arc.
+        blind_reverse_mps: reversing speed cap without sonars behind the axle.
+        explain_tol_m: an echo no nearer than the map predicts minus this is the mapped surface.
+        pass_margin_m: the slowdown zone: where the footprint grown by this would touch an
+            echo within ``pass_ahead_m``, the speed is capped at ``pass_speed_mps`` (a robot
+            that brushes past an obstacle has no room for a tracking error at full speed).
+        pass_ahead_m: see ``pass_margin_m``.
+        pass_speed_mps: see ``pass_margin_m``.
+    """
+
+    radius_m: float = P3DX.radius_m
+    margin_m: float = 0.03
+    stop_m: float = 0.06
+    slow_m: float = 2.0
+    decel_mps2: float = 0.3
+    reaction_s: float = 0.35
+    cone_rad: float = math.radians(30.0)
+    arc_points: int = 5
+    blind_reverse_mps: float = 0.15
+    explain_tol_m: float = 0.20
+    pass_margin_m: float = 0.12
+    pass_ahead_m: float = 0.6
+    pass_speed_mps: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not (self.decel_mps2 > 0 and self.reaction_s >= 0 and self.slow_m > self.stop_m >= 0):
+            raise ValueError("need decel_mps2 > 0, reaction_s ≥ 0 and slow_m > stop_m ≥ 0")
+
+    def safe_speed(self, free_m: float) -> float:
+        """Fastest speed (m/s) from which the robot stops within ``free_m`` less ``stop_m``."""
+        room = free_m - self.stop_m
+        if room <= 0:
+            return 0.0
+        a, t = self.decel_mps2, self.reaction_s
+        return a * (math.sqrt(t * t + 2.0 * room / a) - t)
+
+
+@dataclass(frozen=True, slots=True)
+class Limited:
+    """A command after the collision monitor: the command, its speed factor and the zone.
+
+    ``free_m`` is the free travel along the commanded arc (``inf`` when nothing is in the way).
+    """
+
+    command: DriveCommand
+    scale: float
+    zone: str  # "clear", "slow" or "stop"
+    free_m: float = math.inf
+
+
+def echo_points(
+    ranges_m: Sequence[float],
+    sonar_poses: Sequence[tuple[float, float, float]],
+    cone_rad: float,
+    arc_points: int,
+) -> NDArray[np.float64]:
+    """(M, 2) points in the robot frame on the arcs of the finite echoes."""
+    offsets = np.linspace(-0.5 * cone_rad, 0.5 * cone_rad, arc_points) if arc_points > 1 else [0]
+    pts = []
+    for (sx, sy, sth), r in zip(sonar_poses, ranges_m, strict=False):
+        if math.isfinite(r):
+            th = sth + np.asarray(offsets)
+            pts.append(np.stack([sx + r * np.cos(th), sy + r * np.sin(th)], axis=1))
+    return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+
+def free_travel_m(points: NDArray[np.float64], curvature_pm: float, reach_m: float) -> float:
+    """How far a disc of radius ``reach_m`` at the origin, heading +x, can drive along an arc
+    of ``curvature_pm`` (1/m, + = left) before touching one of the robot-frame ``points``.
+
+    Points the disc already overlaps count as 0 if the motion brings it closer to them and
+    are ignored if it does not (a robot pinched against a wall may still drive along it or
+    away); points it never meets within half a turn are ignored.
+    """
+    if len(points) == 0:
+        return math.inf
+    inside = np.hypot(points[:, 0], points[:, 1]) < reach_m
+    if inside.any():
+        ds = 0.02  # a short step along the arc: does it close in on the overlapped points?
+        th = curvature_pm * ds
+        if abs(curvature_pm) < 1e-3:
+            x1, y1 = ds, 0.0
+        else:
+            x1, y1 = math.sin(th) / curvature_pm, (1.0 - math.cos(th)) / curvature_pm
+        p_in = points[inside]
+        closer = (
+            np.hypot(p_in[:, 0], p_in[:, 1]) - np.hypot(p_in[:, 0] - x1, p_in[:, 1] - y1)
+            > 0.3 * ds  # heading within about ±70° of the point
+        )
+        if closer.any():
+            return 0.0
+        points = points[~inside]
+        if len(points) == 0:
+            return math.inf
+    x, y = points[:, 0], points[:, 1]
+    if abs(curvature_pm) < 1e-3:
+        lateral = np.abs(y)
+        hit = lateral < reach_m
+        along = x[hit] - np.sqrt(reach_m**2 - lateral[hit] ** 2)
+        ahead = along[x[hit] > -reach_m]
+        return max(0.0, float(ahead.min())) if ahead.size else math.inf
+    radius = 1.0 / abs(curvature_pm)
+    ys = y if curvature_pm > 0 else -y  # mirror right turns onto left turns
+    rho = np.hypot(x, ys - radius)  # distance from the turning centre (0, R)
+    hit = np.abs(rho - radius) < reach_m
+    if not hit.any():
+        return math.inf
+    # angle swept from the robot (at −90° around the centre) to each point, counter-clockwise
+    ang = np.mod(np.arctan2(ys[hit] - radius, x[hit]) + math.pi / 2, 2 * math.pi)
+    half_chord = np.sqrt(np.maximum(reach_m**2 - (rho[hit] - radius) ** 2, 0.0))
+    along = radius * ang - half_chord
+    ahead = along[ang <= math.pi]
+    return max(0.0, float(ahead.min())) if ahead.size else math.inf
+
+
+def _free_along(
+    pts: NDArray[np.float64], v_mps: float, omega_radps: float, reach_m: float
+) -> float:
+    """Free travel along the arc of (v, ω), forwards or (mirrored) backwards."""
+    if v_mps == 0.0:
+        return math.inf
+    kappa = omega_radps / v_mps
+    if v_mps > 0:
+        return free_travel_m(pts, kappa, reach_m)
+    return free_travel_m(-pts, -kappa, reach_m)  # reversing: drive "forwards" mirrored
+
+
+class _Echoes:
+    """The echo points of one reading: arcs (unexplained echoes, grown footprint) and single
+    mapped surface points (echoes the map explains, bare footprint)."""
+
+    def __init__(
+        self,
+        ranges_m: Sequence[float],
+        sonar_poses: Sequence[tuple[float, float, float]],
+        lim: SpeedLimits,
+        mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+    ) -> None:
+        arcs_r = list(ranges_m)
+        known = []
+        if mapped is not None:
+            m_r, m_off = mapped
+            for i, ((sx, sy, sth), r) in enumerate(zip(sonar_poses, ranges_m, strict=False)):
+                if i < len(m_r) and math.isfinite(r) and r >= m_r[i] - lim.explain_tol_m:
+                    th = sth + m_off[i]
+                    known.append((sx + m_r[i] * math.cos(th), sy + m_r[i] * math.sin(th)))
+                    arcs_r[i] = math.inf
+        self.arcs = echo_points(arcs_r, sonar_poses, lim.cone_rad, lim.arc_points)
+        self.known = np.array(known).reshape(-1, 2)
+        self.reach = lim.radius_m + lim.margin_m
+        self.bare = lim.radius_m
+
+    def free(self, v_mps: float, omega_radps: float, grow_m: float = 0.0) -> float:
+        """Free travel along the arc of (v, ω) (of a footprint grown by ``grow_m``)."""
+        return min(
+            _free_along(self.arcs, v_mps, omega_radps, self.reach + grow_m),
+            _free_along(self.known, v_mps, omega_radps, self.bare + grow_m),
+        )
+
+
+def limit_speed(
+    cmd: DriveCommand,
+    ranges_m: Sequence[float],
+    sonar_poses: Sequence[tuple[float, float, float]],
+    limits: SpeedLimits | None = None,
+    moving: tuple[float, float] | None = None,
+    mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+) -> Limited:
+    """Cap the speed (keeping the curvature) by the free travel along the command.
+
+    ``moving`` is the robot's measured (v, ω): the robot keeps going that way for a while
+    whatever it is told, so the free travel is the shorter of the commanded arc's and the
+    current arc's, and a robot already too fast for the current arc is told to stop.
+    ``mapped`` is the map's prediction per sonar (range and ray angle, from
+    :meth:`core.avoidance.costmap.ObstacleLayer.expected_ranges`): an echo it explains is that
+    mapped surface point, which the plan already keeps clear of, instead of a whole arc of
+    possible points, and is checked against the bare footprint.
+    Reversing is checked against the sonars behind the axle; with none (the front ring
+    alone) it is blind and capped at ``blind_reverse_mps``.
+    """
+    lim = limits or SpeedLimits()
+    v = cmd.v_mps
+    echoes = _Echoes(ranges_m, sonar_poses, lim, mapped)
+    now = math.inf
+    if moving is not None and moving[0] != 0.0:
+        now = echoes.free(moving[0], moving[1])
+        if lim.safe_speed(now) == 0.0 and (v == 0.0 or (v > 0) == (moving[0] > 0)):
+            return Limited(DriveCommand(0.0, cmd.omega_radps), 0.0, "stop", now)
+    if v == 0.0:
+        return Limited(cmd, 1.0, "clear", now)
+    if v < 0 and not any(p[0] < 0 for p in sonar_poses):
+        # blind: the robot backs only into the space its footprint has just swept, slowly
+        if -v <= lim.blind_reverse_mps:
+            return Limited(cmd, 1.0, "clear")
+        scale = lim.blind_reverse_mps / -v
+        return Limited(DriveCommand(v * scale, cmd.omega_radps * scale), scale, "slow")
+    free = echoes.free(v, cmd.omega_radps)
+    if moving is not None and (moving[0] > 0) == (v > 0):
+        free = min(free, now)
+    cap = lim.safe_speed(free) if free < lim.slow_m else math.inf
+    if (
+        cap > lim.pass_speed_mps
+        and echoes.free(v, cmd.omega_radps, lim.pass_margin_m) < lim.pass_ahead_m
+    ):
+        cap = lim.pass_speed_mps  # passing close by something: slow, as in Nav2's slowdown zone
+    if math.isinf(cap):
+        return Limited(cmd, 1.0, "clear", free)
+    if cap <= 0.0:
+        return Limited(DriveCommand(0.0, cmd.omega_radps), 0.0, "stop", free)
+    if abs(v) <= cap:
+        return Limited(cmd, 1.0, "clear", free)
+    scale = cap / abs(v)
+    return Limited(DriveCommand(v * scale, cmd.omega_radps * scale), scale, "slow", free)

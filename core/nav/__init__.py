@@ -1,0 +1,1 @@
+"""The navigator's parts: settings and value types, planning, recovery and guards."""

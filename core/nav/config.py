@@ -1,0 +1,165 @@
+"""The navigator's settings and the value types it hands out (events, state, plan requests).
+
+Kept apart from :mod:`core.navigator` so that the pipeline module stays about the cycle;
+import them from :mod:`core.navigator`, which re-exports them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.avoidance.costmap import CostmapOptions
+from core.avoidance.impedance import ImpedanceParams
+from core.avoidance.monitor import SpeedLimits
+from core.geometry import Pose
+from core.maps.grid import OccupancyGrid
+from core.robot import P3DX
+from core.trajectory import ReferenceSample
+
+Status = Literal["idle", "planning", "moving", "arrived", "failed", "cancelled"]
+Avoidance = Literal["costmap", "impedance", "none"]
+EventKind = Literal["planned", "replanned", "blocked", "arrived", "failed", "cancelled"]
+#: Planners whose paths are polylines (corners turned on the spot) that shortcutting improves.
+POLYLINE_PLANNERS: frozenset[str] = frozenset({"astar", "rrt", "rrtstar"})
+
+
+@dataclass(frozen=True)
+class NavigatorConfig:
+    """How a mission is planned, tracked and watched.
+
+    Args:
+        planner: planner name (``core.planning.PLANNERS``).
+        planner_options: extra planner options (``PlanOptions`` fields).
+        controller: controller name (``core.control.registry.CONTROLLERS``).
+        controller_params: controller parameter overrides.
+        avoid: ``costmap`` (mark echoes, replan, slow down), ``impedance`` (the thesis'
+            deflection), or ``none``.
+        inflate_m: obstacle inflation for planning (robot radius plus a margin).
+        clearance_m: plans first try to keep this much more off obstacles, and take the
+            ``inflate_m`` plan only where that fails (narrow passages).
+        smooth: shortcut polyline plans (A*, straight-edge RRT/RRT*) before timing them,
+            unless ``planner_options`` says otherwise.
+        max_speed_mps: speed cap of planned references.
+        goal_tolerance_m: arrival radius around the goal.
+        lag_hold_m: the reference clock waits while the robot is farther behind than this.
+        progress_window_s: the distance to the goal must shrink within this time ...
+        progress_min_m: ... by at least this much, or the navigator replans.
+        max_replans: replans in a row without progress toward the goal before it fails.
+        block_lookahead_m: echoes block the path only this far ahead (m along the path); far
+            sonar echoes are smeared, and a nearer look is cheap since replans keep speed.
+        replan_margin_m: live echoes are grown by this much more for replanning than for the
+            path check, so that a new path is not blocked again at once.
+        stop_replan_s: standing this long in the collision monitor's stop zone forces a replan.
+        off_path_m: a robot this far from its path (costmap avoidance) replans from where it is.
+        settle_s: time allowed after the reference ends to come within the goal tolerance.
+        replan: ``inline`` (plan inside ``step``) or ``deferred`` (leave a request).
+        impedance_lead_m: in impedance mode the reference runs on its own clock (as in the
+            thesis) but waits once it leads the robot by this much path; ``inf`` never waits.
+        impedance_guard: in impedance mode the collision monitor still caps the speed (ours;
+            ``False`` is the thesis' method alone).
+        impedance_unmapped: the deflection reacts only to echoes the map does not explain
+            (ours: the plan already keeps off mapped obstacles, and a wall it passes within
+            d_div would push the robot off its path; ``False`` reacts to every echo).
+        impedance_max_speed_mps: speed cap of planned references in impedance mode: the
+            thesis' pace (its planned references ran 7.5-11 m in about 30-34 s); its 0.65 m
+            avoidance distance leaves too little room to turn away at more.
+        costmap: obstacle-layer options.
+        speed_limits: collision-monitor model.
+        impedance: impedance-avoidance parameters.
+    """
+
+    planner: str = "hybrid_astar"
+    planner_options: Mapping[str, Any] = field(default_factory=dict)
+    controller: str = "kanayama-pred"
+    controller_params: Mapping[str, Any] = field(default_factory=dict)
+    avoid: Avoidance = "costmap"
+    inflate_m: float = P3DX.radius_m + 0.08
+    clearance_m: float = 0.15
+    smooth: bool = True
+    max_speed_mps: float = 0.5
+    goal_tolerance_m: float = 0.15
+    lag_hold_m: float = 0.35
+    progress_window_s: float = 15.0
+    progress_min_m: float = 0.15
+    max_replans: int = 8
+    block_lookahead_m: float = 1.5
+    replan_margin_m: float = 0.05
+    stop_replan_s: float = 2.0
+    off_path_m: float = 0.5
+    settle_s: float = 10.0
+    replan: Literal["inline", "deferred"] = "inline"
+    impedance_lead_m: float = 1.0
+    impedance_guard: bool = True
+    impedance_unmapped: bool = True
+    impedance_max_speed_mps: float = 0.25
+    costmap: CostmapOptions = field(default_factory=CostmapOptions)
+    speed_limits: SpeedLimits = field(default_factory=SpeedLimits)
+    impedance: ImpedanceParams = field(default_factory=ImpedanceParams)
+
+    def __post_init__(self) -> None:
+        if self.avoid not in ("costmap", "impedance", "none"):
+            raise ValueError(f"avoid must be costmap, impedance or none; got {self.avoid!r}")
+        if self.replan not in ("inline", "deferred"):
+            raise ValueError(f"replan must be inline or deferred; got {self.replan!r}")
+        for name in ("inflate_m", "clearance_m", "max_speed_mps", "goal_tolerance_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number ≥ 0; got {value}")
+        for name in ("lag_hold_m", "block_lookahead_m", "impedance_lead_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be ≥ 0; got {getattr(self, name)}")
+        if self.max_speed_mps == 0:
+            raise ValueError("max_speed_mps must be > 0")
+
+
+@dataclass(frozen=True, slots=True)
+class NavEvent:
+    """Something the operator should hear about."""
+
+    t_s: float
+    kind: EventKind
+    detail: str
+
+
+@dataclass(frozen=True, slots=True)
+class ReplanRequest:
+    """A plan the navigator needs, to be computed off the control loop.
+
+    ``clearance_m`` is the extra inflation tried first and ``tight_grid`` (the map with the
+    live echoes not grown) the last resort (see :func:`core.navigator.compute_plan`).
+    """
+
+    grid: OccupancyGrid
+    start: Pose
+    goal: Pose
+    planner: str
+    options: Mapping[str, Any]
+    reason: str
+    clearance_m: float = 0.0
+    tight_grid: OccupancyGrid | None = None
+
+
+@dataclass(frozen=True)
+class NavState:
+    """A snapshot of the navigator for telemetry and the API."""
+
+    status: Status
+    reason: str
+    mode: Literal["none", "goal", "trajectory"]
+    t_s: float
+    ref_t_s: float
+    pose: Pose | None
+    goal: Pose | None
+    reference: ReferenceSample | None
+    error_m: float
+    zone: str
+    replans: int
+    planner: str
+    controller: str
+    path: NDArray[np.float64] | None

@@ -1,0 +1,115 @@
+"""Planning for the navigator: which options a request gets and how it is planned.
+
+:func:`compute_plan` is what the navigator (inline) and the server's worker thread (deferred
+replans) call; it tries the preferred clearance and the plain inflation, carves a way out for
+a robot standing inside the inflation, and falls back from Hybrid A* to A*.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from core.errors import NoPath, PlanningError, PlanningTimeout
+from core.geometry import Pose
+from core.maps.grid import FREE, OccupancyGrid
+from core.nav.config import POLYLINE_PLANNERS, NavigatorConfig, ReplanRequest
+from core.planning import PlanResult, plan
+from core.planning.base import COMMON_OPTIONS
+
+#: A path with the preferred extra clearance is taken only if at most this much longer.
+DETOUR_FACTOR = 1.2
+#: Hybrid A* expansions per attempt in a mission (a deterministic budget, about 0.5 s here):
+#: its search can wander for seconds where the extra clearance does not fit; A* takes over.
+HYBRID_EXPANSIONS = 5000
+
+
+def planner_options(config: NavigatorConfig) -> dict[str, Any]:
+    """The planner options of a mission: inflation, smoothing of polylines, search budget."""
+    c = config
+    options = {"inflate_m": c.inflate_m, **dict(c.planner_options)}
+    straight = options.get("steering", "straight") == "straight"
+    if c.smooth and "smooth" not in options and c.planner in POLYLINE_PLANNERS and straight:
+        options["smooth"] = True
+    if c.planner == "hybrid_astar" and "iterations" not in options:
+        options["iterations"] = HYBRID_EXPANSIONS  # then A* (see plan_or_fallback)
+    return options
+
+
+def carve(raw: OccupancyGrid, inflated: OccupancyGrid, at: Pose) -> OccupancyGrid:
+    """``inflated`` with a way out for a robot standing inside the inflation at ``at``: the
+    inflated (not really occupied) cells within the robot's intrusion into the inflation, plus
+    two cells, are freed. Only the robot's immediate surroundings lose their margin, never the
+    rest of the path (easing the inflation everywhere would let the plan squeeze through gaps
+    narrower than the robot)."""
+    ix, iy = inflated.world_to_cell(at.x, at.y)
+    if not inflated.in_bounds(ix, iy) or inflated.cells[iy, ix] == FREE:
+        return inflated
+    if not raw.in_bounds(ix, iy) or raw.cells[iy, ix] != FREE:
+        return inflated  # inside a real obstacle: nothing to carve
+    res = raw.resolution_m
+    # for each blocked cell, the nearest free one: how far the robot stands inside the zone
+    _, (ry, rx) = ndimage.distance_transform_edt(inflated.occupied(), return_indices=True)
+    radius = math.hypot(int(rx[iy, ix]) - ix, int(ry[iy, ix]) - iy) * res + 2 * res
+    n = math.ceil(radius / res)
+    y0, y1 = max(iy - n, 0), min(iy + n + 1, raw.shape[0])
+    x0, x1 = max(ix - n, 0), min(ix + n + 1, raw.shape[1])
+    ys, xs = np.mgrid[y0:y1, x0:x1]
+    near = (np.hypot(xs - ix, ys - iy) * res <= radius) & (raw.cells[y0:y1, x0:x1] == FREE)
+    cells = inflated.cells.copy()
+    cells[y0:y1, x0:x1][near] = FREE
+    return inflated.with_cells(cells)
+
+
+def compute_plan(request: ReplanRequest) -> PlanResult:
+    """Plan a request with the plain inflation and with the preferred extra clearance, and
+    take the roomier path unless it is much longer (``DETOUR_FACTOR``); last, on the tight
+    grid (echoes not grown for hysteresis). A start or goal inside the inflation (but not in
+    an obstacle) gets a way out carved (see :func:`carve`)."""
+    inflate = float(request.options.get("inflate_m", 0.0))
+    options = {**dict(request.options), "inflate_m": 0.0}
+
+    def attempt(grid: OccupancyGrid, margin: float) -> PlanResult | PlanningError:
+        work = grid.inflate(margin) if margin > 0 else grid
+        work = carve(grid, carve(grid, work, request.start), request.goal)
+        try:
+            return plan_or_fallback(work, request, options)
+        except PlanningError as err:
+            return err
+
+    plain = attempt(request.grid, inflate)
+    if isinstance(plain, PlanResult):
+        if request.clearance_m <= 0:
+            return plain
+        roomy = attempt(request.grid, inflate + request.clearance_m)
+        if isinstance(roomy, PlanResult) and roomy.length_m <= DETOUR_FACTOR * plain.length_m:
+            return roomy
+        return plain
+    if request.tight_grid is not None:
+        tight = attempt(request.tight_grid, inflate)
+        if isinstance(tight, PlanResult):
+            return tight
+    raise plain
+
+
+def plan_or_fallback(
+    work: OccupancyGrid, request: ReplanRequest, options: dict[str, Any]
+) -> PlanResult:
+    """The request's planner on ``work``; A* when Hybrid A* finds no path.
+
+    Hybrid A*'s turning radius buys smooth paths; it is no limit of the robot, which turns on
+    the spot (short final approaches, tight spots), so A* plans those.
+    """
+    try:
+        return plan(work, request.start, request.goal, request.planner, **options)
+    except (NoPath, PlanningTimeout):
+        if request.planner != "hybrid_astar":
+            raise
+    fallback = {k: v for k, v in options.items() if k in COMMON_OPTIONS}
+    fallback["smooth"] = True
+    result = plan(work, request.start, request.goal, "astar", **fallback)
+    return replace(result, planner="hybrid_astar→astar")

@@ -1,0 +1,88 @@
+import math
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from core.avoidance.monitor import SpeedLimits, free_travel_m, limit_speed
+from core.messages import DriveCommand
+from core.robot import P3DX
+
+FRONT = P3DX.front_sonar_poses
+RING = P3DX.sonar_poses
+
+
+def ranges_with(index: int, value: float, count: int = 8) -> list[float]:
+    r = [math.inf] * count
+    r[index] = value
+    return r
+
+
+def test_free_travel_straight_ahead_stops_the_disc_at_the_point() -> None:
+    assert math.isclose(free_travel_m(np.array([[1.0, 0.0]]), 0.0, 0.3), 0.7)
+    # a point 0.2 m to the side is touched later than one on the axis
+    assert math.isclose(free_travel_m(np.array([[1.0, 0.2]]), 0.0, 0.3), 1.0 - math.sqrt(0.05))
+    assert free_travel_m(np.array([[1.0, 0.4]]), 0.0, 0.3) == math.inf  # passed beside
+
+
+def test_free_travel_along_an_arc_reaches_points_on_the_circle() -> None:
+    # turning left on a 1 m circle, the point at the top of the circle is half a turn away
+    assert math.isclose(free_travel_m(np.array([[0.0, 2.0]]), 1.0, 0.3), math.pi - 0.3)
+    # the same point while turning right is never met within half a turn
+    assert free_travel_m(np.array([[0.0, 2.0]]), -1.0, 0.3) == math.inf
+
+
+def test_a_pinned_robot_may_drive_along_or_away_from_what_touches_its_side() -> None:
+    beside = np.array([[0.0, -0.26]])
+    assert free_travel_m(beside, 0.0, 0.28) == math.inf
+    ahead = np.array([[0.15, -0.2]])
+    assert free_travel_m(ahead, 0.0, 0.28) == 0.0
+
+
+@given(st.floats(0.05, 3.0))
+def test_safe_speed_stops_within_the_free_travel(free_m: float) -> None:
+    lim = SpeedLimits()
+    v = lim.safe_speed(free_m)
+    stopping = v * lim.reaction_s + v * v / (2 * lim.decel_mps2)
+    if free_m <= lim.stop_m:
+        assert v == 0.0
+    else:
+        assert 0.0 < v and math.isclose(stopping, free_m - lim.stop_m, rel_tol=1e-9)
+
+
+def test_speed_limiter_slows_then_stops_forward_motion_but_allows_turning() -> None:
+    cmd = DriveCommand(0.5, 0.2)
+    assert limit_speed(cmd, [math.inf] * 8, FRONT).zone == "clear"
+    slow = limit_speed(cmd, ranges_with(4, 0.4), FRONT)
+    assert slow.zone == "slow" and 0.0 < slow.command.v_mps < 0.35
+    assert math.isclose(slow.command.omega_radps / slow.command.v_mps, 0.4)  # same curvature
+    stop = limit_speed(cmd, ranges_with(3, 0.1), FRONT)
+    assert stop.zone == "stop" and stop.command == DriveCommand(0.0, 0.2)
+    side = limit_speed(cmd, ranges_with(0, 0.3), FRONT)
+    assert side.zone == "clear"  # a wall beside the robot does not slow it
+
+
+def test_a_robot_already_moving_fast_toward_an_obstacle_is_stopped() -> None:
+    turning_away = DriveCommand(0.3, -1.5)
+    ranges = ranges_with(3, 0.1)
+    assert limit_speed(turning_away, ranges, FRONT, moving=(0.5, 0.0)).zone == "stop"
+
+
+def test_an_echo_the_map_explains_is_checked_as_that_point_not_an_arc() -> None:
+    cmd = DriveCommand(0.5, 0.0)
+    ranges = ranges_with(2, 0.5)  # sonar 2 looks 30° left
+    arc = limit_speed(cmd, ranges, FRONT)
+    # the map puts the surface on the left edge of the cone, beside the robot's path
+    expected = (np.full(8, 5.0), np.zeros(8))
+    expected[0][2], expected[1][2] = 0.5, math.radians(15.0)
+    mapped = limit_speed(cmd, ranges, FRONT, mapped=expected)
+    assert arc.command.v_mps < mapped.command.v_mps
+
+
+def test_reversing_is_capped_blind_and_checked_with_the_rear_ring() -> None:
+    back = DriveCommand(-0.4, 0.0)
+    blind = limit_speed(back, [math.inf] * 8, FRONT)
+    assert math.isclose(blind.command.v_mps, -SpeedLimits().blind_reverse_mps)
+    # with all 16 sonars the rear ones see a wall 5 cm behind and stop the robot
+    seen = limit_speed(back, ranges_with(11, 0.05, 16), RING)
+    assert seen.zone == "stop" and seen.command.v_mps == 0.0
