@@ -70,6 +70,11 @@ class Robot(ABC):
     async def close(self) -> None:
         """Stop and disconnect."""
 
+    async def set_payload(self, payload_kg: float) -> None:
+        """Tell the robot what load it carries, in kg (a real robot carries the real load and
+        ignores this; the simulator's drive gets heavier)."""
+        return None
+
 
 class ArcosRobot(Robot):
     """A robot behind an ARCOS link (``tcp://host:port`` or ``serial:///dev/…?baud=N``)."""
@@ -206,6 +211,21 @@ class SimRobot(Robot):
     async def estop(self) -> None:
         self._require()
         self.firmware.estop()
+
+    async def set_payload(self, payload_kg: float) -> None:
+        rated = self.firmware.body.plant.model.max_payload_kg
+        if not (math.isfinite(payload_kg) and 0 <= payload_kg <= rated):
+            raise ValueError(f"payload_kg must be 0 to {rated:g} kg; got {payload_kg}")
+        self.firmware._set_plant(payload_kg=payload_kg)
+
+    def set_battery(self, battery_v: float) -> None:
+        """Make the simulated battery read ``battery_v`` volts from the next report on."""
+        self.firmware._set_plant(battery_v=battery_v)
+
+    @property
+    def payload_kg(self) -> float:
+        """The load the simulated drive carries, in kg."""
+        return float(self.firmware.body.plant.options.payload_kg)
 
     async def close(self) -> None:
         if self._task is not None:

@@ -163,9 +163,14 @@ class DiffDrivePlant:
                 f"{model.max_payload_kg} kg"
             )
         self._rng = random.Random(self.options.seed)
-        mass = model.mass_kg
-        self._wheel_accel = self.options.motor_accel_mps2 * mass / (mass + self.options.payload_kg)
         self.reset(start)
+
+    @property
+    def wheel_accel_mps2(self) -> float:
+        """The motors' wheel acceleration limit with the current payload (from ``options``,
+        which a simulator may replace between cycles, e.g. when a load goes on)."""
+        mass = self.model.mass_kg
+        return self.options.motor_accel_mps2 * mass / (mass + self.options.payload_kg)
 
     def reset(self, pose: Pose = Pose()) -> None:
         """Put the robot at rest at ``pose`` (true and odometric), with no pending command."""
@@ -224,7 +229,7 @@ class DiffDrivePlant:
         v_target, w_target = s.pending.popleft()
         dt = o.cycle_s / o.substeps
         lag = 1.0 - math.exp(-dt / o.wheel_lag_s) if o.wheel_lag_s > 0 else 1.0
-        max_dv = self._wheel_accel * dt
+        max_dv = self.wheel_accel_mps2 * dt
         enc_left = enc_right = 0.0
         for _ in range(o.substeps):
             s.v_set = _ramp(s.v_set, v_target, o.accel_mps2, o.decel_mps2, dt)

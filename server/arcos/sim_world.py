@@ -1,8 +1,8 @@
 """What the simulator serves: a map (or an empty room), the world's extra obstacles, a start.
 
 Without a map the world is an empty 20 × 20 m room (walls one cell thick) with the robot at
-its centre, facing +x. With a map the robot starts at its ``home`` station, else at the map's
-centre if that is free.
+its centre, facing +x. With a map the robot starts at its ``home`` station, else at a ``dock``,
+else at the map's centre if that is free.
 """
 
 from __future__ import annotations
@@ -34,10 +34,12 @@ def empty_room(
 
 
 def start_pose(grid: OccupancyGrid, model: RobotModel = P3DX) -> Pose:
-    """The ``home`` station, else the map's centre; a clear error if that is blocked."""
-    for name, kind in grid.station_kinds.items():
-        if kind == "home" and name in grid.stations:
-            return Pose(*grid.stations[name])
+    """The ``home`` station, else a ``dock`` (a transport robot waits at its charger), else the
+    map's centre; a clear error if that is blocked."""
+    for wanted in ("home", "dock"):
+        for name, kind in grid.station_kinds.items():
+            if kind == wanted and name in grid.stations:
+                return Pose(*grid.stations[name])
     x = grid.origin_xy[0] + 0.5 * grid.width_m
     y = grid.origin_xy[1] + 0.5 * grid.height_m
     if grid.collides_circle(x, y, model.radius_m):
