@@ -18,6 +18,7 @@ from server.api.errors import install_error_handlers
 from server.api.routes import api_router, dashboard
 from server.arcos.firmware import SimFirmware
 from server.arcos.sim_world import build_simulated_robot, start_pose
+from server.jobs.service import Jobs
 from server.maps_store import MapStore
 from server.robots import ArcosRobot, Robot, SimRobot
 from server.runtime import Runtime, RuntimeOptions
@@ -86,12 +87,14 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
         app.state.maps = MapStore(settings.data_dir / "maps")
         app.state.active_map = settings.map_path.stem
         await runtime.start()
+        app.state.jobs = await Jobs.start(settings, runtime)
         stop_scene = start_scene(app, settings) if settings.scene else None
         try:
             yield
         finally:
             if stop_scene is not None:
                 await stop_scene()
+            await app.state.jobs.stop()
             await runtime.stop()
 
     app = FastAPI(

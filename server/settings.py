@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import socket
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal
@@ -40,6 +41,22 @@ class Settings(BaseModel):
             loopback default with ``relay``).
         planning: plan in a worker ``process`` (default; the loop never waits for the
             interpreter lock) or a ``thread`` (starts faster) (``CARGA_PLANNING``).
+        console_id: this console's (robot's) name in the jobs queue; keep it stable so that a
+            restarted console resumes its jobs (``CARGA_CONSOLE_ID``; default the host name).
+        jobs_dwell_s: robot seconds of loading/unloading at a station (``CARGA_JOBS_DWELL_S``).
+        jobs_auto_confirm: end the dwell by itself; ``false`` waits for a confirm call
+            (``CARGA_JOBS_AUTO_CONFIRM``).
+        jobs_leg_retries: retries of a failed leg before the job fails
+            (``CARGA_JOBS_LEG_RETRIES``).
+        jobs_retry_delay_s: robot seconds between tries (``CARGA_JOBS_RETRY_DELAY_S``).
+        jobs_battery_min_v: below this the robot takes no job and docks
+            (``CARGA_JOBS_BATTERY_MIN_V``).
+        jobs_planner: planner of job legs (``CARGA_JOBS_PLANNER``).
+        jobs_avoid: obstacle avoidance of job legs (``CARGA_JOBS_AVOID``).
+        jobs_poll_s: wall seconds between looks at the shared queue (``CARGA_JOBS_POLL_S``).
+        jobs_webhook_url: POST every job event here (``CARGA_JOBS_WEBHOOK_URL``).
+        jobs_webhook_secret: sign webhook bodies with HMAC-SHA256
+            (``CARGA_JOBS_WEBHOOK_SECRET``).
     """
 
     data_dir: Path = Path("data")
@@ -58,6 +75,17 @@ class Settings(BaseModel):
     scene_embed: Literal["direct", "relay"] = "direct"
     viser_host: str = "127.0.0.1"
     planning: Literal["process", "thread"] = "process"
+    console_id: str = Field(default_factory=socket.gethostname, min_length=1, max_length=64)
+    jobs_dwell_s: float = Field(default=5.0, ge=0, le=3600)
+    jobs_auto_confirm: bool = True
+    jobs_leg_retries: int = Field(default=3, ge=0, le=100)
+    jobs_retry_delay_s: float = Field(default=2.0, ge=0, le=600)
+    jobs_battery_min_v: float = Field(default=11.5, ge=0, le=60)
+    jobs_planner: Literal["astar", "rrt", "rrtstar", "hybrid_astar"] = "hybrid_astar"
+    jobs_avoid: Literal["costmap", "impedance", "none"] = "costmap"
+    jobs_poll_s: float = Field(default=0.5, gt=0, le=60)
+    jobs_webhook_url: str = ""
+    jobs_webhook_secret: str = ""
 
     @field_validator("tokens")
     @classmethod
@@ -86,6 +114,17 @@ class Settings(BaseModel):
             "CARGA_SCENE_EMBED": "scene_embed",
             "CARGA_VISER_HOST": "viser_host",
             "CARGA_PLANNING": "planning",
+            "CARGA_CONSOLE_ID": "console_id",
+            "CARGA_JOBS_DWELL_S": "jobs_dwell_s",
+            "CARGA_JOBS_AUTO_CONFIRM": "jobs_auto_confirm",
+            "CARGA_JOBS_LEG_RETRIES": "jobs_leg_retries",
+            "CARGA_JOBS_RETRY_DELAY_S": "jobs_retry_delay_s",
+            "CARGA_JOBS_BATTERY_MIN_V": "jobs_battery_min_v",
+            "CARGA_JOBS_PLANNER": "jobs_planner",
+            "CARGA_JOBS_AVOID": "jobs_avoid",
+            "CARGA_JOBS_POLL_S": "jobs_poll_s",
+            "CARGA_JOBS_WEBHOOK_URL": "jobs_webhook_url",
+            "CARGA_JOBS_WEBHOOK_SECRET": "jobs_webhook_secret",
         }
         for var, field in names.items():
             if var in env:

@@ -22,6 +22,7 @@ from core.errors import (
     RobotLinkError,
     StartOccupied,
 )
+from server.jobs.errors import InvalidJob, JobConflict, JobNotFound, JobStoreUnavailable
 
 #: Status for each error kind; the first matching class in this order wins.
 STATUS_BY_ERROR: tuple[tuple[type[CargaError], int], ...] = (
@@ -34,6 +35,10 @@ STATUS_BY_ERROR: tuple[tuple[type[CargaError], int], ...] = (
     (NoPath, 409),
     (PlanningTimeout, 504),
     (RobotLinkError, 503),
+    (InvalidJob, 422),
+    (JobNotFound, 404),
+    (JobConflict, 409),
+    (JobStoreUnavailable, 503),
 )
 
 
