@@ -29,8 +29,9 @@ typecheck: $(STAMP)
 system-deps:
 	tools/install-system-deps
 
+# system-deps installs Chromium, so the browser test must run, never skip
 unit: $(STAMP) system-deps
-	$(BIN)/pytest
+	CARGA_REQUIRE_BROWSER=1 $(BIN)/pytest
 
 test: lint typecheck unit
 

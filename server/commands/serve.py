@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import os
 import socket
 import sys
 from pathlib import Path
@@ -76,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
         overrides["world_path"] = None  # a chosen map comes without the courtyard's obstacles
     if args.no_scene:
         overrides["scene"] = False
+    if "CARGA_VISER_HOST" not in os.environ:
+        overrides["viser_host"] = args.host  # the scene is reachable wherever the API is
     try:
         settings = Settings.from_env(None, **overrides)
     except ValueError as err:
@@ -83,16 +86,17 @@ def run(args: argparse.Namespace) -> int:
         return 2
     check_port_free(args.host, args.port, "HTTP")
     if settings.scene:
-        check_port_free(args.host, settings.viser_port, "scene (CARGA_VISER_PORT)")
+        check_port_free(settings.viser_host, settings.viser_port, "scene (CARGA_VISER_PORT)")
     app = create_app(settings)
+    url = f"http://{args.host}:{args.port}/"
     if settings.auth == "tokens" and not settings.tokens:
         token = app.state.tokens.add_generated("operator")
         print(
             f"carga: no CARGA_TOKENS set; operator token for this run: {token}\n"
-            f"carga: e.g. curl -H 'Authorization: Bearer {token}' "
-            f"http://{args.host}:{args.port}/api/v1/robot",
+            f"carga: open the console, signed in: {url}#token={token}\n"
+            f"carga: or call the API: curl -H 'Authorization: Bearer {token}' {url}api/v1/robot",
             file=sys.stderr,
         )
-    log.info("console on http://%s:%d/ (API docs at /docs)", args.host, args.port)
+    log.info("console on %s (API docs at /docs)", url)
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     return 0
