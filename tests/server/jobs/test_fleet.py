@@ -12,7 +12,9 @@ from typing import Any
 from tests.server.jobs.conftest import auth, job_settings, running_console, states_of
 
 JOBS = 100
-ROUTES = [("a", "b"), ("b", "a"), ("c", "d"), ("d", "c"), ("a", "d"), ("c", "b")]
+#: even jobs shuttle a ↔ b, odd ones c ↔ d: a robot that keeps to one pair finds its next pickup
+#: where it stands (a leg saved), one that does not drives there; either way each job is a job
+ROUTES = [("a", "b"), ("c", "d"), ("b", "a"), ("d", "c")]
 
 
 async def _record(app: Any, console: str, seen: list[tuple[str, int, str]]) -> None:
@@ -36,7 +38,7 @@ async def test_a_hundred_jobs_through_two_robots_none_lost_none_twice(
             range(JOBS), itertools.cycle(ROUTES), itertools.cycle((c1, c2))
         ):
             body = {"pickup": pickup, "dropoff": dropoff, "payload_kg": i % 18,
-                    "priority": i % 3, "external_id": f"fleet-{i}"}  # fmt: skip
+                    "priority": (i // 2) % 3, "external_id": f"fleet-{i}"}  # fmt: skip
             r = await client.post("/api/v1/jobs", json=body, headers=auth("mes"))
             assert r.status_code == 201, r.text
             accepted.append(r.json()["id"])
