@@ -57,6 +57,7 @@ from core.nav.config import (
     Status,
 )
 from core.nav.guards import face_first, reverse_blocked, unexplained
+from core.nav.paths import round_corners
 from core.nav.planning import carve, compute_plan, planner_options
 from core.nav.recovery import Trail
 from core.nav.recovery import splice as spliced
@@ -87,6 +88,8 @@ ARRIVED_SPEED_MPS = 0.02
 REPLAN_WAIT_S = 2.0
 #: A robot at rest this long after its reference ended, outside the goal tolerance, replans.
 SETTLED_S = 1.0
+#: Kanayama controllers in a mission correct as if the reference moved at least this fast.
+KANAYAMA_GAIN_FLOOR_MPS = 0.15
 #: Planned references use this part of the robot's acceleration limits.
 LIMIT_FRACTION = 0.8
 #: Planned references slow at steps of curvature so the turn rate's ramp lags by at most this.
@@ -176,7 +179,12 @@ class Navigator(Replanning):
 
     def _new_controller(self, start: Pose) -> Controller:
         c = self.config
-        ctrl = make_controller(c.controller, self.model, self.cycle_s, c.controller_params)
+        params = dict(c.controller_params)
+        if c.controller.startswith("kanayama") and "gain_speed_floor_mps" not in params:
+            # the governed clock slows the reference to a crawl near obstacles, where
+            # Kanayama's correction (∝ v_r) would die out: keep it at a walking pace
+            params["gain_speed_floor_mps"] = KANAYAMA_GAIN_FLOOR_MPS
+        ctrl = make_controller(c.controller, self.model, self.cycle_s, params)
         if c.avoid == "impedance" and hasattr(ctrl, "velocity_filter"):
             ctrl.velocity_filter = self._impedance.inertial  # eq. 52 on the PID's U
         ctrl.reset(start)
@@ -231,6 +239,8 @@ class Navigator(Replanning):
             return
         first = self.reference is None
         poses = np.asarray(result.poses, dtype=np.float64).copy()
+        if result.planner != "hybrid_astar":  # polylines (Hybrid A* paths are curves already)
+            poses = round_corners(poses)
         v0 = 0.0
         if splice is not None and splice.junction == start and self._tracker is not None:
             first_index = min(self._tracker.index, splice.index - 1)

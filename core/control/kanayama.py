@@ -30,6 +30,9 @@ class KanayamaParams:
     kx_ps: float = param(1.0, "along-track gain K_x (1/s)")
     ky_pm2: float = param(20.0, "cross-track gain K_y (1/m²)")
     ktheta_pm: float = param(9.0, "heading gain K_θ (1/m); 2√K_y is critically damped")
+    gain_speed_floor_mps: float = param(
+        0.0, "the ω correction uses at least this speed instead of v_r (0 = the paper's law)"
+    )
 
 
 def posture_error(pose: Pose, r: ReferenceSample) -> tuple[float, float, float]:
@@ -45,7 +48,12 @@ def kanayama_law(
     """(v m/s, ω rad/s) of Kanayama's law for a posture error and reference speeds."""
     ex, ey, eth = err
     v = v_r * math.cos(eth) + p.kx_ps * ex
-    w = omega_r + v_r * (p.ky_pm2 * ey + p.ktheta_pm * math.sin(eth))
+    # the correction vanishes with v_r: a reference slowed or held near zero (a navigator
+    # waiting for its robot) would leave a heading error uncorrected; a floor keeps it alive
+    v_gain = v_r if abs(v_r) >= p.gain_speed_floor_mps else math.copysign(
+        p.gain_speed_floor_mps, v_r if v_r != 0.0 else 1.0
+    )  # fmt: skip
+    w = omega_r + v_gain * (p.ky_pm2 * ey + p.ktheta_pm * math.sin(eth))
     return v, w
 
 

@@ -36,6 +36,9 @@ class KanayamaPredParams:
     kx_ps: float = param(2.0, "along-track gain K_x (1/s)")
     ky_pm2: float = param(40.0, "cross-track gain K_y (1/m²)")
     ktheta_pm: float = param(12.6, "heading gain K_θ (1/m)")
+    gain_speed_floor_mps: float = param(
+        0.0, "the ω correction uses at least this speed instead of v_r (0 = Kanayama's law)"
+    )
     lag_s: float = param(0.25, "wheel lag of the drive model (s); the thesis identified ~0.25")
     latency_cycles: int = param(1, "command latency of the drive model (cycles)")
     horizon_s: float = param(0.4, "how far ahead the posture error is predicted (s)")
@@ -49,7 +52,9 @@ class KanayamaPred:
         if params.lag_s < 0 or params.horizon_s < 0 or params.latency_cycles < 0:
             raise ValueError("lag_s, horizon_s and latency_cycles must be ≥ 0")
         self.model, self.dt, self.p = model, cycle_s, params
-        self.gains = KanayamaParams(params.kx_ps, params.ky_pm2, params.ktheta_pm)
+        self.gains = KanayamaParams(
+            params.kx_ps, params.ky_pm2, params.ktheta_pm, params.gain_speed_floor_mps
+        )
         self.predictor = DrivePredictor(model, cycle_s, params.lag_s, params.latency_cycles)
         self.steps = max(1, round(params.horizon_s / cycle_s))
         self.reset(Pose())
