@@ -33,7 +33,7 @@ STATUS_BY_ERROR: tuple[tuple[type[CargaError], int], ...] = (
     (InvalidOption, 422),
     (InvalidParameter, 422),
     (NoPath, 409),
-    (PlanningTimeout, 504),
+    (PlanningTimeout, 422),  # the budget ran out: the message says which to raise
     (RobotLinkError, 503),
     (InvalidJob, 422),
     (JobNotFound, 404),

@@ -33,11 +33,19 @@ def planning() -> str:
 
 
 @pytest.fixture
-async def console(tmp_path: Path, planning: str) -> AsyncIterator[tuple[Any, httpx.AsyncClient]]:
+def sim_speed() -> float:
+    """Simulated seconds per wall second of the console's robot."""
+    return SIM_SPEED
+
+
+@pytest.fixture
+async def console(
+    tmp_path: Path, planning: str, sim_speed: float
+) -> AsyncIterator[tuple[Any, httpx.AsyncClient]]:
     settings = Settings(
         data_dir=tmp_path,
         tokens=",".join(f"{r}:{s}" for r, s in TOKENS.items()),
-        sim_speed=SIM_SPEED,
+        sim_speed=sim_speed,
         scene=False,
         planning=planning,  # type: ignore[arg-type]
     )

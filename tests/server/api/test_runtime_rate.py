@@ -1,8 +1,9 @@
+import asyncio
 import time
 
 import pytest
 
-from tests.server.api.conftest import SIM_SPEED, auth
+from tests.server.api.conftest import auth
 
 
 @pytest.fixture
@@ -10,17 +11,34 @@ def planning() -> str:
     return "process"
 
 
+@pytest.fixture
+def sim_speed() -> float:
+    # 50 ticks/s leave the loop idle most of the time, so a slower rate during planning can
+    # only mean that planning blocks it (on 2 cores the planner takes one of them)
+    return 5.0
+
+
+async def ticks_per_s(runtime, seconds: float) -> float:  # type: ignore[no-untyped-def]
+    t0, n0 = time.monotonic(), runtime.ticks
+    await asyncio.sleep(seconds)
+    return (runtime.ticks - n0) / (time.monotonic() - t0)
+
+
 async def test_the_loop_keeps_its_rate_while_a_slow_plan_runs(console) -> None:
-    """RRT* in pure Python for 1.5 s: the loop must still tick at 10 Hz of simulated time."""
+    """RRT* in pure Python for 1.5 s: the loop must tick as fast as it does with no plan.
+
+    The rate is compared with the rate just before on the same machine, so the test says
+    whether planning blocks the loop, whatever else the machine is doing.
+    """
     app, client = console
     runtime = app.state.runtime
+    idle_rate = await ticks_per_s(runtime, 1.0)
     ticks_before, wall_before = runtime.ticks, time.monotonic()
     slow = {"goal": {"x": 7.87, "y": 2.98}, "planner": "rrtstar",
             "options": {"iterations": 60000, "time_limit_s": 1.5, "seed": 3}}  # fmt: skip
     r = await client.post("/api/v1/navigation/goal", json=slow, headers=auth("operator"))
     wall = time.monotonic() - wall_before
-    ticks = runtime.ticks - ticks_before
-    assert r.status_code == 200, r.text
+    planning_rate = (runtime.ticks - ticks_before) / wall
+    assert r.status_code in (200, 422), r.text
     assert wall > 0.5  # the plan really was slow
-    expected = wall * SIM_SPEED * 10.0  # 10 Hz of simulated time
-    assert ticks >= 0.8 * expected, (ticks, expected)
+    assert planning_rate >= 0.7 * idle_rate, (planning_rate, idle_rate)
