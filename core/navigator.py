@@ -88,6 +88,8 @@ ARRIVED_SPEED_MPS = 0.02
 REPLAN_WAIT_S = 2.0
 #: A robot at rest this long after its reference ended, outside the goal tolerance, replans.
 SETTLED_S = 1.0
+#: Commands on a planned path keep within this factor of the mission's speed cap.
+CATCH_UP = 1.25
 #: Kanayama controllers in a mission correct as if the reference moved at least this fast.
 KANAYAMA_GAIN_FLOOR_MPS = 0.15
 #: Planned references use this part of the robot's acceleration limits.
@@ -269,6 +271,15 @@ class Navigator(Replanning):
             kind, f"{result.planner}: {result.length_m:.2f} m in {result.time_s * 1000:.0f} ms"
         )
 
+    def _cap_speed(self, cmd: DriveCommand) -> DriveCommand:
+        """The robot, not only its reference, keeps to the mission's speed (with a margin to
+        catch up): a PID far from its reference would otherwise ask for the robot's top speed."""
+        cap = CATCH_UP * self._max_speed()
+        if abs(cmd.v_mps) <= cap:
+            return cmd
+        k = cap / abs(cmd.v_mps)
+        return DriveCommand(cmd.v_mps * k, cmd.omega_radps * k)
+
     def _max_speed(self) -> float:
         c = self.config
         if c.avoid == "impedance":
@@ -346,6 +357,8 @@ class Navigator(Replanning):
             blocked_ahead = ahead.zone == "stop"
         ref = self.reference if rate == 1.0 else RetimedReference(self.reference, self.ref_t, rate)
         cmd = self._as_drive(self.controller.command(self.ref_t, obs, ref))
+        if self.mode == "goal":
+            cmd = self._cap_speed(cmd)
         cmd = self._avoid(cmd, obs, sonar)
         if blocked_ahead or self.zone == "stop":
             self._stop_since = obs.t_s if self._stop_since is None else self._stop_since

@@ -42,6 +42,8 @@ class SpeedLimits:
             that brushes past an obstacle has no room for a tracking error at full speed).
         pass_ahead_m: see ``pass_margin_m``.
         pass_speed_mps: see ``pass_margin_m``.
+        brake_margin_mps: a robot faster than the safe speed of the arc it is on by more than
+            this is told to stop at once.
     """
 
     radius_m: float = P3DX.radius_m
@@ -57,6 +59,7 @@ class SpeedLimits:
     pass_margin_m: float = 0.12
     pass_ahead_m: float = 0.6
     pass_speed_mps: float = 0.3
+    brake_margin_mps: float = 0.05
 
     def __post_init__(self) -> None:
         if not (self.decel_mps2 > 0 and self.reaction_s >= 0 and self.slow_m > self.stop_m >= 0):
@@ -220,7 +223,9 @@ def limit_speed(
     now = math.inf
     if moving is not None and moving[0] != 0.0:
         now = echoes.free(moving[0], moving[1])
-        if lim.safe_speed(now) == 0.0 and (v == 0.0 or (v > 0) == (moving[0] > 0)):
+        too_fast = abs(moving[0]) > lim.safe_speed(now) + lim.brake_margin_mps
+        if too_fast and (v == 0.0 or (v > 0) == (moving[0] > 0)):
+            # already too fast to stop short along the way it is going: brake now
             return Limited(DriveCommand(0.0, cmd.omega_radps), 0.0, "stop", now)
     if v == 0.0:
         return Limited(cmd, 1.0, "clear", now)

@@ -94,7 +94,7 @@ class NavigatorConfig:
     off_path_m: float = 0.5
     settle_s: float = 10.0
     replan: Literal["inline", "deferred"] = "inline"
-    impedance_lead_m: float = 1.0
+    impedance_lead_m: float = 0.5
     impedance_guard: bool = True
     impedance_unmapped: bool = True
     impedance_max_speed_mps: float = 0.25

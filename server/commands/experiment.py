@@ -1,4 +1,8 @@
-"""``carga experiment thesis``: the thesis' nine tests for every controller, beside its values."""
+"""``carga experiment thesis|courtyard``: the thesis' experiments beside its values.
+
+``thesis``: the nine tracking tests for every controller. ``courtyard``: the planning scenario
+(digest §9), four planners × costmap and impedance avoidance (:mod:`core.courtyard`).
+"""
 
 from __future__ import annotations
 
@@ -17,12 +21,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``experiment`` sub-command."""
     p = sub.add_parser(
         "experiment",
-        help="run the thesis' tracking tests on the simulator",
-        description="Run the thesis' 9 tracking tests (digest §8) for every registered "
-        "controller on the simulated P3-DX and print them beside the thesis' errors. "
-        "Errors are odometric; 'steady' is 5 s ≤ t ≤ T.",
+        help="run the thesis' experiments on the simulator",
+        description="thesis: the 9 tracking tests (digest §8) for every registered controller "
+        "on the simulated P3-DX, beside the thesis' errors (odometric; 'steady' is 5 s ≤ t ≤ T). "
+        "courtyard: the planning scenario (digest §9), every planner with costmap and with "
+        "impedance avoidance, beside the thesis' tracking errors while avoiding.",
     )
-    p.add_argument("suite", choices=["thesis"], help="the test suite")
+    p.add_argument("suite", choices=["thesis", "courtyard"], help="the experiment")
     p.add_argument(
         "--controller",
         action="append",
@@ -60,6 +65,8 @@ def print_table(rows: list[dict[str, Any]]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.suite == "courtyard":
+        return run_courtyard_suite(args)
     options = plant_options(args)
     controllers = args.controller or list(CONTROLLERS)
     names = args.test or list(TESTS_BY_NAME)
@@ -86,4 +93,44 @@ def run(args: argparse.Namespace) -> int:
         emit_json({"plant": plant_description(options), "rows": rows})
         return 0
     print_table(rows)
+    return 0
+
+
+def run_courtyard_suite(args: argparse.Namespace) -> int:
+    """Four planners × two avoidance methods in the courtyard, beside the thesis."""
+    from core.courtyard import run_courtyard
+
+    if args.test:
+        raise InvalidParameter("--test selects thesis tracking tests; courtyard has none")
+    if args.controller and len(args.controller) > 1:
+        raise InvalidParameter("courtyard runs one controller for both methods; give one")
+    maps = Path(__file__).resolve().parents[2] / "maps"
+    runs = run_courtyard(maps, controller=args.controller[0] if args.controller else None)
+    rows = [r.row() for r in runs]
+    if args.plot_dir:
+        from core.maps import load_map, load_world
+        from server.commands._mission_plot import plot_mission
+
+        plot_dir = Path(args.plot_dir)
+        plot_dir.mkdir(parents=True, exist_ok=True)
+        grid = load_map(maps / "courtyard.yaml")
+        world = load_world(maps / "courtyard.world.yaml")
+        for run_ in runs:
+            name = f"courtyard-{run_.planner}-{run_.avoid}.png"
+            title = f"courtyard: {run_.planner}, {run_.avoid}, {run_.controller}"
+            plot_mission(grid, world, run_.result, plot_dir / name, title)
+        log.info("wrote %d plots to %s", len(runs), plot_dir)
+    if args.json:
+        emit_json({"scenario": "courtyard", "rows": rows})
+        return 0
+    head = f"{'planner':13s} {'avoid':9s} {'controller':13s} {'reached':7s} {'time':>6s} "
+    print(head + f"{'path':>6s} {'replans':>7s} {'coll':>4s} {'clear':>6s} {'max err':>7s}  thesis")
+    for r in rows:
+        thesis = r["thesis_max_error"] if r["avoid"] == "impedance" else ""
+        print(
+            f"{r['planner']:13s} {r['avoid']:9s} {r['controller']:13s} "
+            f"{'yes' if r['reached'] else 'NO':7s} {r['time_s']:6.1f} {r['path_length_m']:6.2f} "
+            f"{r['replans']:7d} {r['collisions']:4d} {r['min_clearance_m']:6.2f} "
+            f"{r['max_track_error_m']:7.2f}  {thesis}"
+        )
     return 0

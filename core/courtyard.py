@@ -1,0 +1,77 @@
+"""The thesis' courtyard scenario (digest §9): four planners, two ways of avoiding what the map
+lacks, beside the thesis' measured tracking errors.
+
+The courtyard map (``maps/courtyard.yaml``) holds the two obstacles the thesis drew on its map;
+``maps/courtyard.world.yaml`` the three it placed in the room but not on the map, on or near the
+straight line from ``home`` (0.35, 3.05) to ``goal`` (7.87, 2.98). The thesis avoided them with
+its impedance method only (with the PID); the costmap runs are ours.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from core.geometry import Pose
+from core.maps import load_map, load_world
+from core.mission import MissionResult, run_mission
+from core.navigator import Avoidance, NavigatorConfig
+
+PLANNERS: tuple[str, ...] = ("astar", "rrt", "rrtstar", "hybrid_astar")
+AVOIDANCE: tuple[Avoidance, ...] = ("costmap", "impedance")
+#: The controller each method is run with by default: the thesis paired its impedance method
+#: with its PID; costmap navigation uses the navigator's default tracking law.
+DEFAULT_CONTROLLER: dict[str, str] = {"costmap": "kanayama-pred", "impedance": "pid"}
+#: The thesis' maximum tracking errors while avoiding (impedance, PID, MobileSim), digest §9.
+THESIS_MAX_ERROR: dict[str, str] = {
+    "astar": "0.1 m steady, 0.4-0.8 m bumps",
+    "rrt": "0.9 m",
+    "rrtstar": "0.2 m steady, 0.6 m bump",
+    "hybrid_astar": "0.2-0.5 m",
+}
+
+
+@dataclass(frozen=True)
+class CourtyardRun:
+    """One planner × avoidance run."""
+
+    planner: str
+    avoid: Avoidance
+    controller: str
+    result: MissionResult
+
+    def row(self) -> dict[str, Any]:
+        """The table/JSON row."""
+        return {
+            "planner": self.planner,
+            "avoid": self.avoid,
+            "controller": self.controller,
+            **self.result.summary(),
+            "thesis_max_error": THESIS_MAX_ERROR[self.planner],
+        }
+
+
+def run_courtyard(
+    maps_dir: Path | str,
+    planners: tuple[str, ...] = PLANNERS,
+    avoidance: tuple[Avoidance, ...] = AVOIDANCE,
+    controller: str | None = None,
+    seed: int = 1,
+) -> list[CourtyardRun]:
+    """Every planner with every avoidance method, home → goal, on one seed."""
+    root = Path(maps_dir)
+    grid = load_map(root / "courtyard.yaml")
+    world = load_world(root / "courtyard.world.yaml")
+    start, goal = Pose(*grid.stations["home"]), Pose(*grid.stations["goal"])
+    runs = []
+    for avoid in avoidance:
+        ctrl = controller or DEFAULT_CONTROLLER[avoid]
+        for planner in planners:
+            options = {"seed": seed} if planner in ("rrt", "rrtstar") else {}
+            config = NavigatorConfig(
+                planner=planner, planner_options=options, controller=ctrl, avoid=avoid
+            )
+            result = run_mission(grid, start, goal, config, world=world, seed=seed)
+            runs.append(CourtyardRun(planner, avoid, ctrl, result))
+    return runs

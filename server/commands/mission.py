@@ -1,0 +1,102 @@
+"""``carga mission``: drive a simulated P3-DX to a goal on a map, with unmapped obstacles."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from core.control.registry import CONTROLLERS
+from core.errors import InvalidOption
+from core.geometry import Pose
+from core.maps import OccupancyGrid, load_map, load_world
+from core.mission import run_mission
+from core.navigator import NavigatorConfig
+from core.planning import PLANNERS
+from server.commands._io import add_json_flag, emit_json, log
+
+
+def pose_arg(text: str) -> tuple[float, ...] | str:
+    """``x,y[,theta]`` in metres / radians, or a station name on the map."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(v) for v in parts)
+    except ValueError:
+        if len(parts) == 1 and text.strip():
+            return text.strip()
+        raise argparse.ArgumentTypeError(
+            f"expected x,y[,theta] in metres/radians or a station name, got {text!r}"
+        ) from None
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected 2 or 3 finite numbers, got {text!r}")
+    return values
+
+
+def resolve_pose(value: tuple[float, ...] | str, grid: OccupancyGrid, what: str) -> Pose:
+    """A pose from numbers (heading 0 if left out) or a station of the map."""
+    if isinstance(value, str):
+        if value not in grid.stations:
+            known = ", ".join(sorted(grid.stations)) or "none"
+            raise InvalidOption(
+                f"--{what} {value!r}: no such station on the map (stations: {known})"
+            )
+        return Pose(*grid.stations[value])
+    return Pose(value[0], value[1], value[2] if len(value) == 3 else 0.0)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``mission`` sub-command."""
+    p = sub.add_parser(
+        "mission",
+        help="drive the simulated robot to a goal (plan, track, avoid, replan)",
+        description="Plan on the map, track with a controller and avoid what the map lacks "
+        "(sonar only) on the simulated P3-DX in the true world: map + --world obstacles.",
+    )
+    p.add_argument("--map", required=True, type=Path, help="map file (its stations are read too)")
+    p.add_argument("--world", type=Path, default=None, help="*.world.yaml: unmapped obstacles")
+    p.add_argument("--start", required=True, type=pose_arg, metavar="X,Y[,TH]|STATION")
+    p.add_argument("--goal", required=True, type=pose_arg, metavar="X,Y[,TH]|STATION")
+    p.add_argument("--planner", default="hybrid_astar", choices=sorted(PLANNERS))
+    p.add_argument("--controller", default="kanayama-pred", choices=sorted(CONTROLLERS))
+    p.add_argument("--avoid", default="costmap", choices=("costmap", "impedance", "none"))
+    p.add_argument("--seed", type=int, default=1, help="seeds the sensors, plant and RRT")
+    p.add_argument("--max-speed", type=float, default=None, metavar="MPS", help="speed cap")
+    p.add_argument("--rear-sonars", action="store_true", help="use all 16 sonars, not the 8 front")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="simulated s")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="draw the mission")
+    add_json_flag(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load, run, report."""
+    grid = load_map(args.map)
+    world = load_world(args.world) if args.world else None
+    start = resolve_pose(args.start, grid, "start")
+    goal = resolve_pose(args.goal, grid, "goal")
+    options = {"seed": args.seed} if args.planner in ("rrt", "rrtstar") else {}
+    extra = {} if args.max_speed is None else {"max_speed_mps": args.max_speed}
+    config = NavigatorConfig(
+        planner=args.planner, planner_options=options, controller=args.controller,
+        avoid=args.avoid, **extra,
+    )  # fmt: skip
+    result = run_mission(grid, start, goal, config, world=world, seed=args.seed,
+                         time_limit_s=args.time_limit, rear_sonars=args.rear_sonars)  # fmt: skip
+    if args.plot is not None:
+        from server.commands._mission_plot import plot_mission
+
+        title = f"{args.planner}, {args.controller}, avoid={args.avoid}"
+        plot_mission(grid, world, result, args.plot, title)
+        log.info("wrote %s", args.plot)
+    summary = result.summary()
+    if args.json:
+        emit_json(summary)
+    else:
+        state = "reached the goal" if result.reached else f"failed: {result.reason}"
+        print(
+            f"{state} in {summary['time_s']:.1f} s; {summary['path_length_m']:.2f} m driven, "
+            f"{summary['replans']} replans, {summary['collisions']} collisions, "
+            f"min clearance {summary['min_clearance_m']:.2f} m, "
+            f"max tracking error {summary['max_track_error_m']:.2f} m"
+        )
+    return 0 if result.reached else 1
