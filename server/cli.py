@@ -21,6 +21,8 @@ COMMANDS: tuple[str, ...] = (
     "ident",
     "design",
     "serve",
+    "mission",
+    "bench",
 )
 
 
