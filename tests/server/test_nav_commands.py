@@ -1,0 +1,85 @@
+"""``carga mission``, ``carga bench missions|barn``: JSON shapes, plots, errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from core.courtyard import run_courtyard
+from server.cli import main
+
+MAPS = Path(__file__).resolve().parents[2] / "maps"
+MISSION_KEYS = [
+    "reached", "reason", "time_s", "path_length_m", "collisions", "min_clearance_m",
+    "max_track_error_m", "replans",
+]  # fmt: skip
+
+
+def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_mission_json_has_exactly_the_summary_and_the_plot_is_written(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    png = tmp_path / "mission.png"
+    code, out, _ = _run(
+        capsys, "mission", "--map", str(MAPS / "courtyard.yaml"),
+        "--world", str(MAPS / "courtyard.world.yaml"), "--start", "home", "--goal", "7.87,2.98,0",
+        "--planner", "hybrid_astar", "--plot", str(png), "--json",
+    )  # fmt: skip
+    doc = json.loads(out)
+    assert code == 0 and list(doc) == MISSION_KEYS
+    assert doc["reached"] and doc["collisions"] == 0 and doc["replans"] >= 1
+    assert png.stat().st_size > 10_000
+
+
+def test_mission_with_an_unknown_station_is_a_user_error(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code, out, err = _run(
+        capsys, "mission", "--map", str(MAPS / "courtyard.yaml"), "--start", "home",
+        "--goal", "kitchen", "--json",
+    )  # fmt: skip
+    assert code == 2 and "kitchen" in err and "goal" in err
+    assert json.loads(out)["ok"] is False
+
+
+def test_bench_missions_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(capsys, "bench", "missions", "--n", "2", "--seed", "3", "--workers", "1",
+                        "--json")  # fmt: skip
+    doc = json.loads(out)
+    assert code == 0 and list(doc) == ["n", "success_rate", "collisions", "mean_time_s", "failures"]
+    assert doc["n"] == 2 and 0.0 <= doc["success_rate"] <= 1.0
+    assert all(set(f) == {"seed", "reason"} for f in doc["failures"])
+
+
+def test_bench_barn_json_on_one_world(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(capsys, "bench", "barn", "--worlds", "12", "--workers", "1", "--json")
+    doc = json.loads(out)
+    assert code == 0
+    assert list(doc) == [
+        "worlds", "runs", "success_rate", "collisions", "timeouts", "score", "per_world",
+    ]  # fmt: skip
+    assert doc["worlds"] == 1 and doc["runs"] == 1 and doc["per_world"][0]["world"] == 12
+    assert doc["success_rate"] == 1.0 and doc["collisions"] == 0
+    assert 0.0 < doc["score"] <= 0.5  # success × t_opt / clip(t, 2 t_opt, 8 t_opt)
+
+
+def test_bench_barn_refuses_a_world_it_does_not_have(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = _run(capsys, "bench", "barn", "--worlds", "7", "--workers", "1")
+    assert code == 2 and "world 7" in err
+
+
+def test_courtyard_rows_carry_the_thesis_errors_for_impedance() -> None:
+    runs = run_courtyard(MAPS, planners=("hybrid_astar",))
+    rows = [r.row() for r in runs]
+    assert [(r["avoid"], r["controller"]) for r in rows] == [
+        ("costmap", "kanayama-pred"), ("impedance", "pid"),
+    ]  # fmt: skip
+    assert all(r["thesis_max_error"] == "0.2-0.5 m" for r in rows)
+    assert rows[0]["reached"] and rows[0]["collisions"] == 0
