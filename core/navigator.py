@@ -88,6 +88,8 @@ ARRIVED_SPEED_MPS = 0.02
 REPLAN_WAIT_S = 2.0
 #: A robot at rest this long after its reference ended, outside the goal tolerance, replans.
 SETTLED_S = 1.0
+#: The last-resort plan shrinks the echoes by this (see compute_plan).
+SHRINK_M = 0.1
 #: Commands on a planned path keep within this factor of the mission's speed cap.
 CATCH_UP = 1.25
 #: Kanayama controllers in a mission correct as if the reference moved at least this fast.
@@ -155,6 +157,7 @@ class Navigator(Replanning):
         self._backing = ""  # why the robot is backing off along its trail before a replan
         self._trail = Trail()
         self._stop_since: float | None = None
+        self._shrink_m = 0.0  # the echoes the current plan was made on were shrunk by this
         self._last: Observation | None = None
         self._best_goal_dist = math.inf
         self._best_t = 0.0
@@ -197,9 +200,11 @@ class Navigator(Replanning):
         c = self.config
         costmap = c.avoid == "costmap"
         grid = self.layer.combined(c.replan_margin_m) if costmap else self.grid
-        tight = self.layer.combined() if costmap and c.replan_margin_m > 0 else None
+        fallbacks = (self.layer.combined(), self.layer.combined(-SHRINK_M)) if costmap else ()
         options = planner_options(c)
-        return ReplanRequest(grid, start, goal, c.planner, options, reason, c.clearance_m, tight)
+        return ReplanRequest(
+            grid, start, goal, c.planner, options, reason, c.clearance_m, fallbacks
+        )
 
     def go_to(self, start: Pose, goal: Pose, **overrides: Any) -> PlanResult:
         """Plan from ``start`` to ``goal`` now and start moving (raises a planning error)."""
@@ -260,6 +265,8 @@ class Navigator(Replanning):
             start_heading_rad=here if v0 == 0.0 and math.isfinite(here) else None,
         )
         self._tracker = PathTracker(self.reference.points)
+        # planned through shrunk echoes: check it against them too, or it is blocked at once
+        self._shrink_m = SHRINK_M if result.stats.get("fallback") == 1 else 0.0
         self.status, self.ref_t, self._ref_done_t = "moving", 0.0, None
         self._braking, self._stop_since = "", None
         if self.controller is not None and v0 == 0.0:

@@ -83,6 +83,7 @@ class ObstacleLayer:
         self.options = options or CostmapOptions()
         self._logodds = np.zeros(static.shape)  # log-odds of occupancy, 0 = unknown
         self._t_s: float | None = None
+        self._pinned_until = np.full(static.shape, -np.inf)  # see pin()
         o = self.options
         self._offsets = (
             np.linspace(-0.5 * o.cone_rad, 0.5 * o.cone_rad, o.clear_rays)
@@ -96,7 +97,30 @@ class ObstacleLayer:
     def clear(self) -> None:
         """Forget every echo."""
         self._logodds[:] = 0.0
+        self._pinned_until[:] = -np.inf
         self.version += 1
+
+    def pin(self, x_m: float, y_m: float, radius_m: float, duration_s: float) -> None:
+        """Keep the marked cells within ``radius_m`` of (x, y) marked for ``duration_s`` more,
+        however the evidence fades, until a beam sees through them.
+
+        For obstacles that blocked a route: a robot that detours round one side of a building
+        must not forget, while it is away, the obstacle that sent it there, or it swings back
+        (fading stays right for what it saw only in passing, such as the trail of a walker).
+        """
+        g = self.static
+        n = math.ceil(radius_m / g.resolution_m)
+        cx, cy = g.world_to_cell(x_m, y_m)
+        y0, y1 = max(cy - n, 0), min(cy + n + 1, g.shape[0])
+        x0, x1 = max(cx - n, 0), min(cx + n + 1, g.shape[1])
+        if y0 >= y1 or x0 >= x1:
+            return
+        ys, xs = np.mgrid[y0:y1, x0:x1]
+        near = np.hypot(xs - cx, ys - cy) * g.resolution_m <= radius_m
+        near &= self.marked()[y0:y1, x0:x1]
+        until = (self._t_s or 0.0) + duration_s
+        window = self._pinned_until[y0:y1, x0:x1]
+        window[near] = np.maximum(window[near], until)
 
     def _cells(
         self, xs: NDArray[np.float64], ys: NDArray[np.float64]
@@ -202,23 +226,28 @@ class ObstacleLayer:
                 cells, first = np.unique(idx, return_index=True)
                 self._logodds.flat[cells] += o.occ_logodds * np.maximum.reduceat(w, first)
         np.clip(self._logodds, -o.clamp_logodds, o.clamp_logodds, out=self._logodds)
+        self._pinned_until.flat[seen_free] = -np.inf  # seen through: no longer held
         if not np.array_equal(before, self.marked()):
             self.version += 1
 
     def marked(self) -> NDArray[np.bool_]:
-        """Cells more likely occupied than the threshold says."""
-        return np.asarray(self._logodds >= self.options.occupied_logodds)
+        """Cells more likely occupied than the threshold says, or pinned (see :meth:`pin`)."""
+        held = self._pinned_until > (self._t_s if self._t_s is not None else 0.0)
+        return np.asarray((self._logodds >= self.options.occupied_logodds) | held)
 
     def combined(self, grow_m: float = 0.0) -> OccupancyGrid:
         """The static map with the live echoes, grown by ``grow_m``, added as occupied cells.
 
         Growing the echoes for planning, but not for the path check, gives hysteresis: a
-        new path keeps a margin from the echoes that made the old one blocked.
+        new path keeps a margin from the echoes that made the old one blocked. A negative
+        ``grow_m`` shrinks them (cells farther than that inside a marked region stay).
         """
         marked = self.marked()
+        res = self.static.resolution_m
         if grow_m > 0 and marked.any():
-            free_dist = ndimage.distance_transform_edt(~marked) * self.static.resolution_m
-            marked = free_dist <= grow_m
+            marked = ndimage.distance_transform_edt(~marked) * res <= grow_m
+        elif grow_m < 0 and marked.any():
+            marked = ndimage.distance_transform_edt(marked) * res > -grow_m
         cells = self.static.cells.copy()
         cells[marked & (cells == FREE)] = OCCUPIED
         return self.static.with_cells(cells)

@@ -131,8 +131,8 @@ class NavEvent:
 class ReplanRequest:
     """A plan the navigator needs, to be computed off the control loop.
 
-    ``clearance_m`` is the extra inflation tried first and ``tight_grid`` (the map with the
-    live echoes not grown) the last resort (see :func:`core.navigator.compute_plan`).
+    ``clearance_m`` is the extra inflation tried first and ``fallback_grids`` the last resorts,
+    in order (the echoes not grown, then shrunk; see :func:`core.navigator.compute_plan`).
     """
 
     grid: OccupancyGrid
@@ -142,7 +142,7 @@ class ReplanRequest:
     options: Mapping[str, Any]
     reason: str
     clearance_m: float = 0.0
-    tight_grid: OccupancyGrid | None = None
+    fallback_grids: tuple[OccupancyGrid, ...] = ()
 
 
 @dataclass(frozen=True)

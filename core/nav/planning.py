@@ -67,9 +67,11 @@ def carve(raw: OccupancyGrid, inflated: OccupancyGrid, at: Pose) -> OccupancyGri
 
 def compute_plan(request: ReplanRequest) -> PlanResult:
     """Plan a request with the plain inflation and with the preferred extra clearance, and
-    take the roomier path unless it is much longer (``DETOUR_FACTOR``); last, on the tight
-    grid (echoes not grown for hysteresis). A start or goal inside the inflation (but not in
-    an obstacle) gets a way out carved (see :func:`carve`)."""
+    take the roomier path unless it is much longer (``DETOUR_FACTOR``); last, on the fallback
+    grids (the echoes not grown for hysteresis; then shrunk, since a sonar echo looks wider
+    than its object until seen up close: the robot goes to look, the monitor keeps it safe);
+    such a plan says so in ``stats["fallback"]`` (its index). A start or goal inside the
+    inflation (but not in an obstacle) gets a way out carved (see :func:`carve`)."""
     inflate = float(request.options.get("inflate_m", 0.0))
     options = {**dict(request.options), "inflate_m": 0.0}
 
@@ -89,10 +91,10 @@ def compute_plan(request: ReplanRequest) -> PlanResult:
         if isinstance(roomy, PlanResult) and roomy.length_m <= DETOUR_FACTOR * plain.length_m:
             return roomy
         return plain
-    if request.tight_grid is not None:
-        tight = attempt(request.tight_grid, inflate)
-        if isinstance(tight, PlanResult):
-            return tight
+    for k, grid in enumerate(request.fallback_grids):
+        fallback = attempt(grid, inflate)
+        if isinstance(fallback, PlanResult):
+            return replace(fallback, stats={**fallback.stats, "fallback": k})
     raise plain
 
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from core.avoidance.costmap import ObstacleLayer
 from core.avoidance.pathcheck import PathTracker
@@ -35,6 +36,10 @@ STOPPED_MPS = 0.03
 REACTION_S = 0.35
 #: Echoes that block the path nearer than this are at the robot: left to the monitor.
 MIN_BLOCK_M = 0.05
+#: Echoes within this of where they blocked the path are held for ``PIN_S`` (see
+#: :meth:`core.avoidance.costmap.ObstacleLayer.pin`).
+PIN_RADIUS_M = 0.8
+PIN_S = 120.0
 #: A robot pinned by an obstacle backs off this far along its trail before it replans ...
 BACK_OFF_M = 0.3
 #: ... at this speed (m/s).
@@ -74,6 +79,7 @@ class Replanning:
     _ref_done_t: float | None
     _trail: Trail
     _planning_model: RobotModel
+    _shrink_m: float
 
     def _event(self, kind: EventKind, detail: str) -> None:
         raise NotImplementedError
@@ -111,12 +117,18 @@ class Replanning:
                 return DriveCommand()
             return self._replan(obs, reason)
         clearance = self.model.radius_m + 0.5 * self.grid.resolution_m
-        blocked = tracker.blocked_at(self.layer.marked(), self.grid, clearance, c.block_lookahead_m)
+        marked = self.layer.marked()
+        if self._shrink_m > 0 and marked.any():
+            inside = ndimage.distance_transform_edt(marked) * self.grid.resolution_m
+            marked = inside > self._shrink_m
+        blocked = tracker.blocked_at(marked, self.grid, clearance, c.block_lookahead_m)
         if math.isinf(blocked) or blocked < MIN_BLOCK_M:
             # nothing ahead; or echoes at the robot itself (something beside it, or moving in):
             # no plan from here avoids them, the collision monitor stops it if need be
             return None
         reason = f"an obstacle {blocked:.2f} m ahead on the path"
+        bx, by = tracker.points[tracker.index_at(tracker.progress_m + blocked)]
+        self.layer.pin(float(bx), float(by), PIN_RADIUS_M, PIN_S)  # remember what sent it away
         v = max(0.0, obs.v_mps)
         ahead = self.stopping_distance_m(v) + 0.1
         if v > STOPPED_MPS and blocked - ahead >= self.model.radius_m:

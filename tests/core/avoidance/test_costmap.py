@@ -97,3 +97,28 @@ def test_first_blocked_index_finds_the_pose_entering_an_obstacle() -> None:
     i = first_blocked_index(inflated, poses)
     assert i is not None and math.isclose(poses[i, 0], 4.8, abs_tol=0.11)
     assert first_blocked_index(inflated, poses[:30]) is None
+
+
+def test_a_pinned_obstacle_outlasts_the_fading_until_a_beam_sees_through_it() -> None:
+    layer = ObstacleLayer(EMPTY)
+    pose = Pose(2.0, 5.0, 0.0)
+    for k in range(4):
+        layer.update(0.1 * k, pose, ranges_with(3, 1.0), FRONT)
+    x, y = hit_point(pose, 3, 1.0)
+    layer.pin(x, y, 0.5, duration_s=120.0)
+    layer.update(60.0, pose, [math.inf] * 8, [])  # a minute later, unseen: faded but held
+    assert not layer.combined().is_free(x, y)
+    layer.update(60.1, pose, ranges_with(3, 2.5), FRONT)  # seen through
+    assert layer.combined().is_free(x, y)
+
+
+def test_shrinking_drops_an_arc_seen_from_one_place_but_keeps_the_map() -> None:
+    occ = np.zeros((100, 100), dtype=bool)
+    occ[:, 80:] = True
+    layer = ObstacleLayer(OccupancyGrid.from_array(occ, 0.1))
+    pose = Pose(2.0, 5.0, 0.0)
+    for k in range(4):
+        layer.update(0.1 * k, pose, ranges_with(3, 1.1), FRONT)
+    assert layer.marked().any()
+    shrunk = layer.combined(grow_m=-0.1)
+    assert shrunk.is_free(*hit_point(pose, 3, 1.1)) and not shrunk.is_free(9.0, 5.0)
