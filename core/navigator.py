@@ -44,7 +44,7 @@ from core.errors import (
     PlanningError,
     StartOccupied,
 )
-from core.geometry import Pose
+from core.geometry import Pose, wrap_angle
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation, WheelCommand
 from core.nav.config import (
@@ -90,6 +90,8 @@ REPLAN_WAIT_S = 2.0
 SETTLED_S = 1.0
 #: The last-resort plan shrinks the echoes by this (see compute_plan).
 SHRINK_M = 0.1
+#: The reference clock waits while the robot is this far (rad) off the reference's heading.
+HEADING_HOLD_RAD = 0.8
 #: Commands on a planned path keep within this factor of the mission's speed cap.
 CATCH_UP = 1.25
 #: Kanayama controllers in a mission correct as if the reference moved at least this fast.
@@ -476,6 +478,11 @@ class Navigator(Replanning):
             k = min(int(np.searchsorted(ref.arrive, self.ref_t, side="right")), len(tracker.s) - 1)
             lag = float(tracker.s[max(k - 1, 0)]) - tracker.progress_m
         rate = min(1.0, max(0.0, (hold - lag) / (0.5 * hold))) if hold > 0 else 1.0
+        if self._sample is not None and self._last is not None:
+            # a robot still turning to the reference's heading (a turn on the spot it lags)
+            # must not be led off sideways by a reference that has driven on
+            turn = abs(wrap_angle(self._sample.theta_rad - self._last.pose.theta))
+            rate = min(rate, max(0.0, (HEADING_HOLD_RAD - turn) / (0.5 * HEADING_HOLD_RAD)))
         if self._splice is not None:  # a deferred replan: wait at its junction
             rate = min(rate, max(0.0, (self._splice.t_s - self.ref_t) / JUNCTION_TAPER_S))
         return rate
