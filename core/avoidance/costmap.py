@@ -84,6 +84,7 @@ class ObstacleLayer:
         self._logodds = np.zeros(static.shape)  # log-odds of occupancy, 0 = unknown
         self._t_s: float | None = None
         self._pinned_until = np.full(static.shape, -np.inf)  # see pin()
+        self._scratch = np.zeros(static.cells.size, dtype=bool)  # cells seen free this reading
         o = self.options
         self._offsets = (
             np.linspace(-0.5 * o.cone_rad, 0.5 * o.cone_rad, o.clear_rays)
@@ -190,43 +191,51 @@ class ObstacleLayer:
         self._t_s = t_s
         if n == 0:
             return
-        poses = list(sonar_poses[:n])
+        poses = np.asarray(sonar_poses[:n], dtype=np.float64).reshape(-1, 3)
         expected, offsets = self.expected_ranges(pose, poses, max_range_m)
         self.last_expected = (expected, offsets)
-        free: list[NDArray[np.intp]] = []
+        rng = np.asarray(ranges_m[:n], dtype=np.float64)
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        ox = pose.x + c * poses[:, 0] - s * poses[:, 1]
+        oy = pose.y + s * poses[:, 0] + c * poses[:, 1]
+        heading = pose.theta + poses[:, 2]
+        # free space: every cone up to its echo (or the mark range) less the margin, all
+        # sonars' rays at once, sampled every half cell
+        reach = np.minimum(np.where(np.isfinite(rng), rng, max_range_m), o.mark_range_m + 0.5)
+        clear_to = reach - o.clear_margin_m
+        step = 0.5 * self.static.resolution_m
+        dist = np.arange(0.0, max(float(clear_to.max()), 0.0) + step, step)
+        rays = heading[:, None] + self._offsets[None, :]  # (n, rays)
+        inside = dist[None, None, :] <= clear_to[:, None, None]
+        xs = ox[:, None, None] + np.cos(rays)[:, :, None] * dist[None, None, :]
+        ys = oy[:, None, None] + np.sin(rays)[:, :, None] * dist[None, None, :]
+        free_idx, _ = self._cells(xs[np.broadcast_to(inside, xs.shape)],
+                                  ys[np.broadcast_to(inside, ys.shape)])  # fmt: skip
+        seen = self._scratch
+        seen[free_idx] = True
         occ: list[NDArray[np.intp]] = []
         occ_w: list[NDArray[np.float64]] = []
-        step = 0.5 * self.static.resolution_m
-        for k, ((sx, sy, sth), rng) in enumerate(zip(poses, ranges_m[:n], strict=True)):
-            ox, oy = pose.transform_point(sx, sy)
-            heading = pose.theta + sth
-            reach = min(rng if math.isfinite(rng) else max_range_m, o.mark_range_m + 0.5)
-            clear_to = reach - o.clear_margin_m
-            if clear_to > 0:
-                dist = np.linspace(0.0, clear_to, max(2, int(clear_to / step) + 1))
-                rays = heading + self._offsets
-                cells, _ = self._cells(
-                    ox + np.outer(np.cos(rays), dist), oy + np.outer(np.sin(rays), dist)
-                )
-                free.append(cells)
-            if math.isfinite(rng) and rng <= o.mark_range_m and rng < expected[k] - o.explain_tol_m:
-                cells, weight = self._arc(ox, oy, heading, rng)
-                occ.append(cells)
-                occ_w.append(weight)
+        marks = np.isfinite(rng) & (rng <= o.mark_range_m) & (rng < expected - o.explain_tol_m)
+        for k in np.flatnonzero(marks):
+            cells, weight = self._arc(float(ox[k]), float(oy[k]), float(heading[k]), float(rng[k]))
+            occ.append(cells)
+            occ_w.append(weight)
         before = self.marked()
-        seen_free = np.unique(np.concatenate(free)) if free else np.zeros(0, dtype=np.intp)
-        self._logodds.flat[seen_free] += o.free_logodds
+        flat = self._logodds.reshape(-1)
+        flat[seen] += o.free_logodds
         if occ:
             idx, w = np.concatenate(occ), np.concatenate(occ_w)
-            keep = ~np.isin(idx, seen_free)
+            keep = ~seen[idx]  # seen through in this reading: the arc's obstacle is elsewhere
             idx, w = idx[keep], w[keep]
             if idx.size:
                 order = np.argsort(idx, kind="stable")
                 idx, w = idx[order], w[order]
                 cells, first = np.unique(idx, return_index=True)
-                self._logodds.flat[cells] += o.occ_logodds * np.maximum.reduceat(w, first)
+                best = np.maximum.reduceat(w, first)
+                flat[cells] += o.occ_logodds * best
         np.clip(self._logodds, -o.clamp_logodds, o.clamp_logodds, out=self._logodds)
-        self._pinned_until.flat[seen_free] = -np.inf  # seen through: no longer held
+        self._pinned_until.reshape(-1)[seen] = -np.inf  # seen through: no longer held
+        seen[free_idx] = False
         if not np.array_equal(before, self.marked()):
             self.version += 1
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -76,7 +77,10 @@ class SonarRing:
         )
         self._poses = np.array(o.poses, dtype=np.float64).reshape(-1, 3)
         self._rng = np.random.default_rng(seed)
-        self._normal_cache: tuple[int, NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._normal_cache: (
+            tuple[NDArray[np.uint8], NDArray[np.float64], NDArray[np.float64]] | None
+        ) = None
+        self._last_cells: NDArray[np.uint8] | None = None
 
     @property
     def count(self) -> int:
@@ -107,14 +111,33 @@ class SonarRing:
 
     def _normals(self, visible: OccupancyGrid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Per cell, the unit surface normal (pointing out of obstacles), cached per grid."""
-        key = id(visible.cells)
-        if self._normal_cache is None or self._normal_cache[0] != key:
+        cells = visible.cells
+        if self._normal_cache is None or self._normal_cache[0] is not cells:
             blocked = ndimage.gaussian_filter(visible.occupied().astype(np.float64), 1.0)
             gy = -ndimage.sobel(blocked, axis=0)
             gx = -ndimage.sobel(blocked, axis=1)
             norm = np.maximum(np.hypot(gx, gy), 1e-12)
-            self._normal_cache = (key, gx / norm, gy / norm)
+            self._normal_cache = (cells, gx / norm, gy / norm)  # holds the array: no id reuse
         return self._normal_cache[1], self._normal_cache[2]
+
+    def _normals_at(
+        self, visible: OccupancyGrid, iy: NDArray[np.intp], ix: NDArray[np.intp]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The same normals as :meth:`_normals`, computed only at the given cells.
+
+        A world with moving obstacles is a new grid every cycle; filtering all of it to read
+        a few dozen cells would dominate the simulation, so the smoothed gradient (Gaussian,
+        σ = 1 cell, then Sobel: an 11 × 11 kernel) is applied to patches around those cells.
+        """
+        kx, ky = _gradient_kernels()
+        r = kx.shape[0] // 2
+        occ = np.pad(visible.occupied().astype(np.float64), r, mode="symmetric")
+        offs = np.arange(-r, r + 1)
+        patches = occ[(iy + r)[..., None, None] + offs[:, None], (ix + r)[..., None, None] + offs]
+        gx = -(patches * kx).sum(axis=(-2, -1))
+        gy = -(patches * ky).sum(axis=(-2, -1))
+        norm = np.maximum(np.hypot(gx, gy), 1e-12)
+        return gx / norm, gy / norm
 
     def _grazing(
         self,
@@ -124,7 +147,6 @@ class SonarRing:
         hits: NDArray[np.float64],
     ) -> NDArray[np.bool_]:
         """Rays that meet their surface farther than the grazing limit from its normal."""
-        nx_field, ny_field = self._normals(visible)
         cos_a, sin_a = np.cos(angles), np.sin(angles)
         # the normal is read in the free cell just before the hit: inside a thin wall the
         # smoothed occupancy is symmetric and its gradient vanishes
@@ -134,7 +156,15 @@ class SonarRing:
         ny, nx = visible.shape
         ix = np.clip((px / visible.resolution_m).astype(int), 0, nx - 1)
         iy = np.clip((py / visible.resolution_m).astype(int), 0, ny - 1)
-        facing = -(nx_field[iy, ix] * cos_a + ny_field[iy, ix] * sin_a)  # cos of incidence
+        cells = visible.cells
+        cached = self._normal_cache is not None and self._normal_cache[0] is cells
+        if cached or self._last_cells is cells:  # a grid seen again: a static world, filter once
+            nx_field, ny_field = self._normals(visible)
+            nxv, nyv = nx_field[iy, ix], ny_field[iy, ix]
+        else:  # a new grid (moving obstacles redrawn): only the cells needed
+            self._last_cells = cells
+            nxv, nyv = self._normals_at(visible, iy, ix)
+        facing = -(nxv * cos_a + nyv * sin_a)  # cos of incidence
         return np.asarray(facing < math.cos(self.options.grazing_limit_rad))
 
     def measure(self, visible: OccupancyGrid, pose: Pose) -> tuple[float, ...]:
@@ -148,3 +178,16 @@ class SonarRing:
         if o.dropout_prob:
             noisy = np.where(self._rng.random(ranges.shape) < o.dropout_prob, np.inf, noisy)
         return tuple(float(r) for r in noisy)
+
+
+@lru_cache(maxsize=1)
+def _gradient_kernels() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The x and y kernels of ``sobel(gaussian_filter(·, 1.0))``, as correlation weights."""
+    size = 11
+    delta = np.zeros((size, size))
+    delta[size // 2, size // 2] = 1.0
+    smooth = ndimage.gaussian_filter(delta, 1.0, mode="constant")
+    # response at the centre to a unit cell at offset (dy, dx) is the filter flipped
+    kx = ndimage.sobel(smooth, axis=1, mode="constant")[::-1, ::-1]
+    ky = ndimage.sobel(smooth, axis=0, mode="constant")[::-1, ::-1]
+    return np.ascontiguousarray(kx), np.ascontiguousarray(ky)
