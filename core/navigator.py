@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from core.avoidance.costmap import ObstacleLayer
 from core.avoidance.impedance import ImpedanceFilter
-from core.avoidance.monitor import limit_speed
+from core.avoidance.monitor import ApproachWatch, limit_speed
 from core.avoidance.pathcheck import PathTracker
 from core.control.base import Controller
 from core.control.registry import make_controller
@@ -170,6 +170,8 @@ class Navigator(Replanning):
         self._sample: ReferenceSample | None = None
         self._hold_until = -math.inf
         self._impedance = ImpedanceFilter(self.config.impedance)
+        self._approach = ApproachWatch(self.config.speed_limits)
+        self._ranges: tuple[float, ...] = ()
 
     def _event(self, kind: EventKind, detail: str) -> None:
         t = self._last.t_s if self._last else 0.0
@@ -355,12 +357,15 @@ class Navigator(Replanning):
         self._error = math.hypot(sample.x_m - obs.pose.x, sample.y_m - obs.pose.y)
         rate = self._clock_rate()
         blocked_ahead = False
+        self._ranges = self._approach.update(
+            obs.t_s, obs.sonar_ranges_m, sonar, obs.v_mps, obs.omega_radps
+        )
         if self.mode == "goal" and c.avoid == "costmap" and obs.sonar_ranges_m:
             # the clock runs as fast as the monitor lets the *reference's* motion go, so the
             # rate does not feed back on the command it produces
             ahead = limit_speed(
                 DriveCommand(sample.v_mps, sample.omega_radps),
-                obs.sonar_ranges_m, sonar, c.speed_limits, None, self._mapped(obs, sonar),
+                self._ranges, sonar, c.speed_limits, None, self._mapped(obs, sonar),
             )  # fmt: skip
             rate *= ahead.scale
             blocked_ahead = ahead.zone == "stop"
@@ -386,7 +391,7 @@ class Navigator(Replanning):
         self, cmd: DriveCommand, obs: Observation, sonar: Sequence[tuple[float, float, float]]
     ) -> DriveCommand:
         c = self.config
-        ranges = obs.sonar_ranges_m
+        ranges = self._ranges  # shortened for obstacles coming closer (see ApproachWatch)
         if c.avoid == "none" or not ranges:
             self.zone = "clear"
             return cmd

@@ -150,7 +150,10 @@ class ObstacleLayer:
         return cells, weight[ok]
 
     def expected_ranges(
-        self, pose: Pose, sonar_poses: Sequence[tuple[float, float, float]], max_range_m: float
+        self,
+        pose: Pose,
+        sonar_poses: Sequence[tuple[float, float, float]] | NDArray[np.float64],
+        max_range_m: float,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Per sonar, the nearest mapped surface in its cone (m; ``max_range_m`` if none) and
         the angle (rad, off the beam's axis) of the ray that meets it."""

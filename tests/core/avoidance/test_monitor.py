@@ -86,3 +86,15 @@ def test_reversing_is_capped_blind_and_checked_with_the_rear_ring() -> None:
     # with all 16 sonars the rear ones see a wall 5 cm behind and stop the robot
     seen = limit_speed(back, ranges_with(11, 0.05, 16), RING)
     assert seen.zone == "stop" and seen.command.v_mps == 0.0
+
+
+def test_an_obstacle_coming_closer_is_seen_nearer_than_a_still_one() -> None:
+    from core.avoidance.monitor import ApproachWatch
+
+    still, walker = ApproachWatch(), ApproachWatch()
+    for k in range(6):  # the robot drives at 0.3 m/s toward both; the walker comes at 0.4 m/s
+        t = 0.1 * k
+        seen_still = still.update(t, ranges_with(3, 2.0 - 0.3 * t), FRONT, 0.3)
+        seen_walker = walker.update(t, ranges_with(3, 2.0 - 0.7 * t), FRONT, 0.3)
+    assert math.isclose(seen_still[3], 2.0 - 0.3 * 0.5, abs_tol=1e-9)
+    assert seen_walker[3] < (2.0 - 0.7 * 0.5) - 0.2
