@@ -10,7 +10,8 @@
 * Ties: equal f pops the larger g first (fewer expansions), and among parents of equal cost a
   cell keeps the one it reaches without turning, so equal-length paths come out straight.
 * 8 directions run as Jump Point Search (:mod:`core.planning.jps`): the same optimum, and of
-  the equal-length paths the diagonal-first one, with far fewer queue operations.
+  the equal-length paths a diagonal-first one (straight: it turns only where it must), with
+  far fewer queue operations; equal f there come out last-in first-out.
 
 The kernel is resumable: all state lives in arrays owned by the caller, and it returns after
 ``max_expansions`` so the caller can check the wall clock.
@@ -31,7 +32,7 @@ from core.maps.grid import OccupancyGrid
 from core.planning._heap import heap_pop, heap_push
 from core.planning.base import PlanOptions, PlanResult, poses_from_points
 from core.planning.collision import move_offsets, swept_cells
-from core.planning.jps import expand_jumps, jps_search
+from core.planning.jps import jps_search
 
 RUNNING, FOUND, EXHAUSTED = 0, 1, 2
 _CHUNK = 400_000  # expansions between wall-clock checks
@@ -191,7 +192,7 @@ class AStarPlanner:
         self, grid: OccupancyGrid, start: Pose, goal: Pose, options: PlanOptions
     ) -> PlanResult:
         t0 = time.perf_counter()
-        blocked = np.ascontiguousarray(grid.occupied(), dtype=np.uint8)
+        blocked = grid.occupied()
         nx = blocked.shape[1]
         sx, sy = grid.world_to_cell(start.x, start.y)
         gx, gy = grid.world_to_cell(goal.x, goal.y)
@@ -200,10 +201,11 @@ class AStarPlanner:
         directions = len(move_offsets(options.connect))
         if options.connect == 1:
             # 8 directions on a uniform grid: Jump Point Search finds the same optimum faster
-            status, jumps, cost, expansions = jps_search(blocked, s, gidx, t0 + limit, _CHUNK)
-            cells = expand_jumps(jumps, nx) if status == FOUND else np.zeros(0, dtype=np.int64)
+            status, cells, cost, expansions = jps_search(blocked, s, gidx, t0 + limit, _CHUNK)
         else:
-            search = _Search(blocked, MoveTable(options.connect), [s])
+            search = _Search(
+                np.ascontiguousarray(blocked, dtype=np.uint8), MoveTable(options.connect), [s]
+            )
             status = search.run(gidx, t0 + limit)
             expansions = int(search.state[1])
             found = status == FOUND

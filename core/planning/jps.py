@@ -1,6 +1,6 @@
-"""Jump Point Search (Harabor & Grastien 2011; no-corner-cutting rules as in their 2014
-"Improving Jump Point Search"): A* for 8 directions on a uniform grid, same optimum, far fewer
-queue operations.
+"""Jump Point Search (Harabor & Grastien 2011; no-corner-cutting rules and the pruning of
+intermediate jump points as in their 2014 "Improving Jump Point Search"): A* for 8 directions
+on a uniform grid, same optimum, far fewer queue operations.
 
 Of all optimal paths it keeps the *diagonal-first* ones, so a search never needs to queue a
 cell unless a turn might be required there (a jump point):
@@ -9,13 +9,26 @@ cell unless a turn might be required there (a jump point):
   previous cell is blocked and the cell above (below) n is free (a *forced* neighbour): the
   free region there cannot be entered diagonally from the row behind;
 * a diagonal step needs both side cells free (no corner cutting) and so never forces
-  anything; it stops at a cell whose straight scans along its two components find a jump
-  point;
-* successors: after a diagonal move its diagonal and both components; after a straight move
-  the same direction plus, for each forced side, that side and the diagonal toward it.
+  anything; its successors are the next diagonal step and straight scans along its two
+  components;
+* successors of a cell reached straight: the same direction plus, for each forced side, that
+  side and the diagonal toward it.
 
-Each jump is a straight or a diagonal line, so the path expands to cell centres exactly.
-The search runs on a copy of the grid with a blocked border, so scans need no bounds checks.
+Intermediate pruning (2014): a cell on a diagonal ray is never queued itself. Expanding a cell
+walks the whole ray and queues the jump points its straight scans find, each with an L-shaped
+edge (diagonal first, then straight) from the expanded cell; so every queued cell except the
+goal is reached straight, and the direction that reached it follows from its parent.
+
+Queue: a radix heap (:mod:`core.planning._radix`) on f in fixed point, without decrease-key:
+an improved cell is queued again and its stale entry skipped, because the cell is closed by
+the time that entry comes out. The search state of a cell (seen, closed) lives in spare bits
+of its grid byte, which the scan that reaches the cell has just read, so the check costs no
+memory access of its own; g and parent are read only for cells already queued.
+
+The search runs on a copy of the grid with a blocked border, so scans need no bounds checks,
+and indexes it with unsigned integers, so numba adds no fix-up for negative indices. The
+kernels are inlined into one loop and compiled without reference counting
+(:mod:`core.planning._jit`).
 """
 
 from __future__ import annotations
@@ -27,196 +40,347 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from core.planning._heap import heap_pop, heap_push
+from core.planning._jit import INLINE, KERNEL
+from core.planning._radix import (
+    LAST,
+    USED,
+    Queue,
+    grow_radix,
+    new_radix,
+    radix_pop,
+    radix_push,
+)
 
-RUNNING, FOUND, EXHAUSTED = 0, 1, 2
+RUNNING, FOUND, EXHAUSTED, GROW = 0, 1, 2, 3
 Grid = NDArray[np.uint8]
+Ids = NDArray[np.int64]
+Floats = NDArray[np.float64]
+#: bits of a padded-grid byte: the cell is blocked; it has a g (and a parent); it is closed;
+#: a straight step east / west / north / south into it makes it a jump point (a forced
+#: neighbour: blocked beside the previous cell, free beside this one; the goal has all four)
+BLOCKED, SEEN, CLOSED, FORCED_E, FORCED_W, FORCED_N, FORCED_S = 1, 2, 4, 8, 16, 32, 64
+
+SQRT2 = math.sqrt(2.0)
+_XY_BITS = 29  # payload: x | y << 29 | direction code << 58
+_XY_MASK = (1 << _XY_BITS) - 1
+_START = 4  # direction code (dx + 1) * 3 + (dy + 1) of "no direction"
+
+
+def key_scale(nx: int, ny: int) -> float:
+    """Fixed-point scale of f in the queue key: 2**22, or less where keys would pass 2**62.
+
+    Any queued f is at most √2 · (cells + 2 (nx + ny)) (an optimal g, one jump, a heuristic).
+    Rounding is monotone, so keys never invert two f values, and distinct path costs
+    a + b·√2 on a grid of up to millions of cells differ by far more than 2**-22, so they are
+    never merged: only float noise on equal costs is, which is what we want.
+    """
+    f_max = SQRT2 * (nx * ny + 2 * (nx + ny)) + 2.0
+    return float(2.0 ** min(22, 61 - math.ceil(math.log2(f_max))))
 
 
 @njit(cache=True)
-def _free(blocked: Grid, x: int, y: int) -> bool:
-    return blocked[y, x] == 0  # the padded border keeps (x, y) on the array
+def _prepare(blocked: NDArray[np.bool_], pad: NDArray[np.uint8], grid: NDArray[np.uint8]) -> None:
+    """Fill ``pad`` with ``blocked`` plus a blocked border, then ``grid`` (same shape) with its
+    BLOCKED and FORCED_* bits.
+
+    Row by row into a separate array, so the compiler vectorises both loops (about 0.1 ms for
+    a million cells); the scans then test one byte per step."""
+    ny, nx = blocked.shape
+    pad[0, :] = BLOCKED
+    pad[ny + 1, :] = BLOCKED
+    grid[0, :] = BLOCKED
+    grid[ny + 1, :] = BLOCKED
+    for y in range(ny):
+        row, src = pad[y + 1], blocked[y]
+        row[0] = row[nx + 1] = BLOCKED
+        for x in range(nx):
+            row[x + 1] = src[x]
+    for y in range(1, ny + 1):
+        up, row, dn, out = pad[y + 1], pad[y], pad[y - 1], grid[y]
+        out[0] = out[nx + 1] = BLOCKED
+        for x in range(1, nx + 1):
+            e = (up[x - 1] & ~up[x]) | (dn[x - 1] & ~dn[x])
+            wst = (up[x + 1] & ~up[x]) | (dn[x + 1] & ~dn[x])
+            n = (dn[x + 1] & ~row[x + 1]) | (dn[x - 1] & ~row[x - 1])
+            sth = (up[x + 1] & ~row[x + 1]) | (up[x - 1] & ~row[x - 1])
+            out[x] = row[x] | ((e & 1) << 3) | ((wst & 1) << 4) | ((n & 1) << 5) | ((sth & 1) << 6)
 
 
-@njit(cache=True)
-def _forced(blocked: Grid, x: int, y: int, dx: int, dy: int, side: int) -> bool:
-    """After a straight step (dx, dy) into (x, y): is the neighbour on ``side`` (±1) forced?"""
-    if dx != 0:
-        return not _free(blocked, x - dx, y + side) and _free(blocked, x, y + side)
-    return not _free(blocked, x + side, y - dy) and _free(blocked, x + side, y)
-
-
-@njit(cache=True)
-def _jump_straight(blocked: Grid, x: int, y: int, dx: int, dy: int, gx: int, gy: int) -> int:
-    """Steps to the next jump point along (dx, dy), or 0 if the scan hits a wall."""
-    steps = 0
+@njit(**INLINE)
+def _straight(grid: Grid, c: int, d: int, stop: int) -> int:
+    """Steps from flat cell ``c`` along offset ``d`` to the next jump point (a cell with the
+    ``stop`` bit: FORCED_* of this direction, which the goal has too), or 0 if a blocked cell
+    comes first."""
+    uc, ud = np.uint64(c), np.uint64(d)  # unsigned: no negative-index fix-up
+    mask = stop | BLOCKED
+    k = 0
     while True:
-        x += dx
-        y += dy
-        steps += 1
-        if not _free(blocked, x, y):
-            return 0
-        if (x == gx and y == gy) or _forced(blocked, x, y, dx, dy, 1):
-            return steps
-        if _forced(blocked, x, y, dx, dy, -1):
-            return steps
+        uc += ud
+        k += 1
+        f = grid[uc]
+        if f & mask:
+            return 0 if f & BLOCKED else k
 
 
-@njit(cache=True)
-def _jump_diagonal(blocked: Grid, x: int, y: int, dx: int, dy: int, gx: int, gy: int) -> int:
-    """Diagonal steps to the next jump point, or 0."""
-    steps = 0
-    while True:
-        if not (_free(blocked, x + dx, y) and _free(blocked, x, y + dy)):
-            return 0
-        x += dx
-        y += dy
-        steps += 1
-        if not _free(blocked, x, y):
-            return 0
-        if x == gx and y == gy:
-            return steps
-        if _jump_straight(blocked, x, y, dx, 0, gx, gy) or _jump_straight(
-            blocked, x, y, 0, dy, gx, gy
-        ):
-            return steps
+@njit(**INLINE)
+def _relax(
+    grid: Grid,
+    gval: Floats,
+    parent: Ids,
+    q: Queue,
+    gx: int,
+    gy: int,
+    scale: float,
+    u: int,
+    v: int,
+    vx: int,
+    vy: int,
+    ng: float,
+    code: int,
+) -> None:
+    """Queue cell v = (vx, vy) with cost ``ng`` from u, reached in direction ``code``, unless
+    it is closed or already as cheap."""
+    iv = np.uint64(v)  # unsigned indices: no negative-index fix-up
+    st = grid[iv]  # just read by the scan that found v: in cache
+    if st & CLOSED:
+        return
+    if st & SEEN:
+        if ng >= gval[iv] - 1e-9 * (1.0 + ng):
+            return
+    else:
+        grid[iv] = st | SEEN
+    gval[iv] = ng
+    parent[iv] = u
+    hx, hy = abs(vx - gx), abs(vy - gy)
+    h = max(hx, hy) + (SQRT2 - 1.0) * min(hx, hy)  # octile distance to the goal
+    radix_push(q, int((ng + h) * scale + 0.5), vx | (vy << _XY_BITS) | (code << 58), ng)
 
 
-@njit(cache=True)
-def _jps_kernel(
-    blocked: Grid,
+@njit(**INLINE)
+def _ray(
+    grid: Grid,
+    gval: Floats,
+    parent: Ids,
+    q: Queue,
+    w: int,
     goal: int,
-    g: NDArray[np.float64],
-    hf: NDArray[np.float64],
-    hg: NDArray[np.float64],
-    parent: NDArray[np.int64],
-    pdx: NDArray[np.int64],
-    pdy: NDArray[np.int64],
-    status: NDArray[np.uint8],
-    heap: NDArray[np.int64],
-    pos: NDArray[np.int64],
-    state: NDArray[np.int64],
+    gx: int,
+    gy: int,
+    scale: float,
+    u: int,
+    ux: int,
+    uy: int,
+    g: float,
+    dx: int,
+    dy: int,
+) -> None:
+    """Walk the diagonal ray (dx, dy) from u, queueing what its straight scans find."""
+    ox, oy = dx, dy * w
+    stop_x, stop_y = FORCED_E if dx > 0 else FORCED_W, FORCED_N if dy > 0 else FORCED_S
+    code_x, code_y = (dx + 1) * 3 + 1, 3 + dy + 1
+    c, x, y, k = u, ux, uy, 0
+    while True:
+        if (grid[np.uint64(c + ox)] | grid[np.uint64(c + oy)]) & BLOCKED:  # no corner cutting
+            return
+        c += ox + oy
+        x += dx
+        y += dy
+        k += 1
+        if grid[np.uint64(c)] & BLOCKED:
+            return
+        gk = g + k * SQRT2
+        if c == goal:
+            _relax(grid, gval, parent, q, gx, gy, scale, u, c, x, y, gk, (dx + 1) * 3 + dy + 1)
+            return
+        m = _straight(grid, c, ox, stop_x)
+        if m:
+            _relax(
+                grid, gval, parent, q, gx, gy, scale, u, c + m * ox, x + m * dx, y, gk + m, code_x
+            )
+        m = _straight(grid, c, oy, stop_y)
+        if m:
+            _relax(
+                grid, gval, parent, q, gx, gy, scale, u, c + m * oy, x, y + m * dy, gk + m, code_y
+            )
+
+
+@njit(**INLINE)
+def _scan(
+    grid: Grid,
+    gval: Floats,
+    parent: Ids,
+    q: Queue,
+    w: int,
+    gx: int,
+    gy: int,
+    scale: float,
+    u: int,
+    ux: int,
+    uy: int,
+    g: float,
+    dx: int,
+    dy: int,
+) -> None:
+    """The straight scan (dx, dy) from u, queueing the jump point it finds."""
+    d = dx + dy * w
+    if dx != 0:
+        stop = FORCED_E if dx > 0 else FORCED_W
+    else:
+        stop = FORCED_N if dy > 0 else FORCED_S
+    m = _straight(grid, u, d, stop)
+    if m:
+        vx, vy, code = ux + m * dx, uy + m * dy, (dx + 1) * 3 + dy + 1
+        _relax(grid, gval, parent, q, gx, gy, scale, u, u + m * d, vx, vy, g + m, code)
+
+
+@njit(**KERNEL)
+def _jps_kernel(
+    grid: Grid,
+    gval: Floats,
+    parent: Ids,
+    q: Queue,
+    w: int,
+    goal: int,
+    scale: float,
+    state: Ids,
     max_expansions: int,
 ) -> int:
-    """Run JPS from the queued cells toward ``goal`` (flat index in the padded grid); resumable.
+    """Run JPS from the queued cells toward ``goal`` (flat index into the padded, flattened
+    grid of row width ``w``); resumable. ``state`` = [expansions so far].
 
-    ``status`` 0 = unseen (other arrays unset), 1 = queued, 2 = closed; ``pdx``/``pdy`` are
-    the direction that reached a cell, (0, 0) for a start."""
-    nx = blocked.shape[1]
-    gx, gy = goal % nx, goal // nx
-    sqrt2 = math.sqrt(2.0)
-    dirs = np.empty((8, 2), dtype=np.int64)
-    size = state[0]
+    Returns GROW when the queue might overflow during the next expansion."""
+    rq = q[4]
+    gx, gy = goal % w, goal // w
+    reserve = 8 * (w + grid.shape[0] // w) + 16  # pushes one expansion can make
+    capacity = q[0].shape[0]
     done = 0
-    while size > 0:
-        if done >= max_expansions:
-            state[0] = size
-            state[1] += done
-            return RUNNING
-        u = heap[0]
-        size = heap_pop(hf, hg, heap, pos, size)
-        status[u] = 2
+    while True:
+        if done >= max_expansions or rq[USED] + reserve > capacity:
+            state[0] += done
+            return RUNNING if done >= max_expansions else GROW
+        pl, g = radix_pop(q)
+        if pl < 0:
+            break
+        ux, uy, code = pl & _XY_MASK, (pl >> _XY_BITS) & _XY_MASK, pl >> 58
+        u = uy * w + ux
+        st = grid[np.uint64(u)]
+        if st & CLOSED:  # a stale entry: the cell was closed at a lower cost
+            continue
+        grid[np.uint64(u)] = st | CLOSED
         done += 1
         if u == goal:
-            state[0] = size
-            state[1] += done
+            state[0] += done
             return FOUND
-        ux, uy = u % nx, u // nx
-        ax, ay = pdx[u], pdy[u]
-        n = 0
+        ax, ay = code // 3 - 1, code % 3 - 1
         if ax == 0 and ay == 0:  # a start: every direction
-            for ddx in (-1, 0, 1):
-                for ddy in (-1, 0, 1):
-                    if ddx != 0 or ddy != 0:
-                        dirs[n, 0], dirs[n, 1] = ddx, ddy
-                        n += 1
-        elif ax != 0 and ay != 0:
-            dirs[0, 0], dirs[0, 1] = ax, ay
-            dirs[1, 0], dirs[1, 1] = ax, 0
-            dirs[2, 0], dirs[2, 1] = 0, ay
-            n = 3
+            for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                _scan(grid, gval, parent, q, w, gx, gy, scale, u, ux, uy, g, dx, dy)
+            for dx, dy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                _ray(grid, gval, parent, q, w, goal, gx, gy, scale, u, ux, uy, g, dx, dy)
+        elif ax != 0 and ay != 0:  # reached diagonally (only the goal, kept for completeness)
+            _ray(grid, gval, parent, q, w, goal, gx, gy, scale, u, ux, uy, g, ax, ay)
+            for dx, dy in ((ax, 0), (0, ay)):
+                _scan(grid, gval, parent, q, w, gx, gy, scale, u, ux, uy, g, dx, dy)
         else:
-            dirs[0, 0], dirs[0, 1] = ax, ay
-            n = 1
+            _scan(grid, gval, parent, q, w, gx, gy, scale, u, ux, uy, g, ax, ay)
+            back = ax + ay * w
             for side in (-1, 1):
-                if _forced(blocked, ux, uy, ax, ay, side):
-                    sx, sy = (0, side) if ax != 0 else (side, 0)
-                    dirs[n, 0], dirs[n, 1] = sx, sy
-                    dirs[n + 1, 0], dirs[n + 1, 1] = ax + sx, ay + sy
-                    n += 2
-        for k in range(n):
-            ddx, ddy = dirs[k, 0], dirs[k, 1]
-            if ddx != 0 and ddy != 0:
-                steps = _jump_diagonal(blocked, ux, uy, ddx, ddy, gx, gy)
-                cost = steps * sqrt2
-            else:
-                steps = _jump_straight(blocked, ux, uy, ddx, ddy, gx, gy)
-                cost = float(steps)
-            if steps == 0:
-                continue
-            vx, vy = ux + steps * ddx, uy + steps * ddy
-            v = vy * nx + vx
-            seen = status[v]
-            if seen == 2:
-                continue
-            ng = g[u] + cost
-            if seen == 0 or ng < g[v] - 1e-9 * (1.0 + ng):
-                status[v] = 1
-                g[v] = ng
-                parent[v] = u
-                pdx[v], pdy[v] = ddx, ddy
-                hx, hy = abs(vx - gx), abs(vy - gy)
-                fv = ng + hx + hy + (sqrt2 - 2.0) * min(hx, hy)
-                size = heap_push(hf, hg, heap, pos, size, v, seen == 0, fv, ng)
-    state[0] = size
-    state[1] += done
+                sx, sy = (0, side) if ax != 0 else (side, 0)
+                p = sx + sy * w
+                # a forced neighbour: blocked beside the previous cell, free beside this one
+                if (grid[np.uint64(u - back + p)] & BLOCKED) > (grid[np.uint64(u + p)] & BLOCKED):
+                    _scan(grid, gval, parent, q, w, gx, gy, scale, u, ux, uy, g, sx, sy)
+                    ddx, ddy = ax + sx, ay + sy
+                    _ray(grid, gval, parent, q, w, goal, gx, gy, scale, u, ux, uy, g, ddx, ddy)
+    state[0] += done
     return EXHAUSTED
 
 
-def jps_search(
-    blocked: NDArray[np.uint8], start: int, goal: int, deadline: float, chunk: int
-) -> tuple[int, list[int], float, int]:
-    """(status, jump-point cells start..goal, cost in cells, expansions); flat indices into
-    ``blocked``. Returns RUNNING when the wall clock passed ``deadline``."""
-    ny, nx = blocked.shape
-    padded = np.ones((ny + 2, nx + 2), dtype=np.uint8)
-    padded[1:-1, 1:-1] = blocked
-    w = nx + 2
-
-    def to_padded(c: int) -> int:
-        return (c // nx + 1) * w + c % nx + 1
-
-    n = padded.size
-    status = np.zeros(n, dtype=np.uint8)
-    g, hf, hg = np.empty(n), np.empty(n), np.empty(n)
-    parent = np.empty(n, dtype=np.int64)
-    pdx, pdy = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-    heap, pos = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-    s, t = to_padded(start), to_padded(goal)
-    g[s] = hf[0] = hg[0] = 0.0
-    parent[s], pdx[s], pdy[s], status[s], heap[0], pos[s] = -1, 0, 0, 1, s, 0
-    state = np.array([1, 0], dtype=np.int64)
+@njit(cache=True)
+def _trace(parent: Ids, start: int, goal: int, w: int, nx: int) -> Ids:
+    """Flat indices (unpadded, row width ``nx``) of every cell from start to goal: each edge
+    runs diagonally for min(|dx|, |dy|) steps, then straight."""
+    count = 1
+    c = goal
+    while c != start:
+        p = parent[c]
+        count += max(abs(c % w - p % w), abs(c // w - p // w))
+        c = p
+    out = np.empty(count, dtype=np.int64)
+    i = count - 1
+    c = goal
     while True:
-        result = _jps_kernel(
-            padded, t, g, hf, hg, parent, pdx, pdy, status, heap, pos, state, chunk
-        )
+        cx, cy = c % w, c // w
+        out[i] = (cy - 1) * nx + cx - 1
+        if c == start:
+            return out
+        p = parent[c]
+        px, py = p % w, p // w
+        ddx, ddy = px - cx, py - cy  # walking back toward the parent
+        sx, sy = (ddx > 0) - (ddx < 0), (ddy > 0) - (ddy < 0)
+        straight = abs(abs(ddx) - abs(ddy))
+        for k in range(1, max(abs(ddx), abs(ddy)) + 1):
+            if k <= straight:  # the straight leg comes last from the parent, first from here
+                if abs(ddx) > abs(ddy):
+                    cx += sx
+                else:
+                    cy += sy
+            else:
+                cx += sx
+                cy += sy
+            i -= 1
+            out[i] = (cy - 1) * nx + cx - 1
+        c = p
+
+
+def jps_search(
+    blocked: NDArray[np.bool_] | NDArray[np.uint8],
+    start: int,
+    goal: int,
+    deadline: float,
+    chunk: int,
+    queue_capacity: int | None = None,
+) -> tuple[int, Ids, float, int]:
+    """(status, every cell start..goal, cost in cells, expansions); flat indices into
+    ``blocked`` (row-major, nonzero = blocked). Returns RUNNING when the wall clock passed
+    ``deadline``; the wall clock is read every ``chunk`` expansions. ``queue_capacity``: the
+    queue's first size (it doubles as needed; default: a few expansions' worth)."""
+    ny, nx = blocked.shape
+    if max(nx, ny) + 2 > _XY_MASK:
+        raise ValueError(f"grid {nx} x {ny} too large for JPS (at most {_XY_MASK - 2} a side)")
+    w = nx + 2
+    n = (ny + 2) * w
+    grid = np.empty(n, dtype=np.uint8)
+    shape = (ny + 2, w)
+    _prepare(np.asarray(blocked, dtype=np.bool_), np.empty(shape, np.uint8), grid.reshape(shape))
+    s = (start // nx + 1) * w + start % nx + 1
+    t = (goal // nx + 1) * w + goal % nx + 1
+    grid[t] |= FORCED_E | FORCED_W | FORCED_N | FORCED_S  # every straight scan stops there
+    # g and parent are valid only where the grid byte says SEEN, so neither needs clearing
+    gval = np.empty(n)
+    parent = np.empty(n, dtype=np.int32 if n < 2**31 else np.int64)
+    default = 16 * (w + ny + 2) + 4096  # two expansions' worth of pushes, and more
+    q = new_radix(default if queue_capacity is None else max(1, queue_capacity))
+    grid[s] |= SEEN
+    gval[s], parent[s] = 0.0, -1
+    scale = key_scale(nx, ny)
+    rq = q[4]
+    rq[LAST] = int(_octile(s % w, s // w, t % w, t // w) * scale)  # f of the start
+    radix_push(q, int(rq[LAST]), (s % w) | ((s // w) << _XY_BITS) | (_START << 58), 0.0)
+    state = np.zeros(1, dtype=np.int64)
+    while True:
+        result = _jps_kernel(grid, gval, parent, q, w, t, scale, state, chunk)
+        if result == GROW:
+            q = grow_radix(q)
+            continue
         if result != RUNNING or time.perf_counter() > deadline:
             break
     if result != FOUND:
-        return int(result), [], math.inf, int(state[1])
-    cells = [t]
-    while cells[-1] != s:
-        cells.append(int(parent[cells[-1]]))
-    jumps = [(c // w - 1) * nx + c % w - 1 for c in reversed(cells)]
-    return FOUND, jumps, float(g[t]), int(state[1])
+        return int(result), np.zeros(0, dtype=np.int64), math.inf, int(state[0])
+    cells = _trace(parent, s, t, w, nx)
+    return FOUND, cells, float(gval[t]), int(state[0])
 
 
-def expand_jumps(jump_cells: list[int], nx: int) -> NDArray[np.int64]:
-    """Flat indices of every cell along the straight / diagonal lines between jump points."""
-    out = [jump_cells[0]]
-    for a, b in zip(jump_cells[:-1], jump_cells[1:], strict=True):
-        ax, ay, bx, by = a % nx, a // nx, b % nx, b // nx
-        steps = max(abs(bx - ax), abs(by - ay))
-        sx, sy = np.sign(bx - ax), np.sign(by - ay)
-        out.extend((ay + k * sy) * nx + ax + k * sx for k in range(1, steps + 1))
-    return np.array(out, dtype=np.int64)
+def _octile(x0: int, y0: int, x1: int, y1: int) -> float:
+    dx, dy = abs(x1 - x0), abs(y1 - y0)
+    return max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy)

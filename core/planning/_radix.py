@@ -1,0 +1,117 @@
+"""A radix heap (Ahuja, Mehlhorn, Orlin & Tarjan 1990) for A* with a consistent heuristic.
+
+Keys are non-negative int64 (f in fixed point) that never fall below the last key popped: a
+successor's f is at least its parent's. Bucket b holds the entries whose key first differs
+from the last popped key at bit b - 1 (bucket 0: equal to it). A push is a few integer
+operations; a pop takes from bucket 0, or else finds the minimum of the lowest non-empty
+bucket, makes it the last key and moves that bucket's entries to lower ones. Each entry moves
+a few times at most, with no comparisons that branch unpredictably, which is what makes it
+several times faster here than a binary heap. Equal keys come out last-in first-out (the
+deepest first on a plateau of equal f).
+
+Storage: each bucket is a singly linked list through a pool of entries (``keys``, ``pays``,
+``nexts`` int64 and ``vals`` float64, one slot per entry) recycled through a free list, so the
+memory touched stays the size of the queue, not of the map. ``rq`` (int64) holds the 64
+bucket heads (slot + 1, 0 = empty), then the last key, the mask of non-empty buckets (0 when
+the queue is empty), the free-list head (slot + 1) and the slots used so far, which only
+grows when every used slot is live: the caller keeps it below the pool's size.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from core.planning._jit import INLINE, ctlz
+
+Ids = NDArray[np.int64]
+Floats = NDArray[np.float64]
+#: (keys, pays, vals, nexts, rq), passed around as one tuple
+Queue = tuple[Ids, Ids, Floats, Ids, Ids]
+LAST, MASK, FREE, USED = 64, 65, 66, 67
+
+
+def new_radix(capacity: int) -> Queue:
+    """An empty queue for up to ``capacity`` entries."""
+    return (
+        np.empty(capacity, dtype=np.int64),
+        np.empty(capacity, dtype=np.int64),
+        np.empty(capacity, dtype=np.float64),
+        np.empty(capacity, dtype=np.int64),
+        np.zeros(68, dtype=np.int64),
+    )
+
+
+def grow_radix(q: Queue) -> Queue:
+    """The same queue with twice the capacity (slots keep their numbers)."""
+    keys, pays, vals, nexts, rq = q
+    return (
+        np.concatenate((keys, np.empty_like(keys))),
+        np.concatenate((pays, np.empty_like(pays))),
+        np.concatenate((vals, np.empty_like(vals))),
+        np.concatenate((nexts, np.empty_like(nexts))),
+        rq,
+    )
+
+
+def radix_capacity(q: Queue) -> int:
+    """Entries the pool can hold."""
+    return int(q[0].shape[0])
+
+
+@njit(**INLINE)
+def _bucket(k: int, last: int) -> int:
+    return 64 - int(ctlz(np.uint64(k ^ last)))  # the bit length of k ^ last: 0 when equal
+
+
+@njit(**INLINE)
+def radix_push(q: Queue, k: int, p: int, v: float) -> None:
+    """Queue payload ``p`` and value ``v`` under key ``k`` (raised to the last key popped if
+    rounding put it below)."""
+    keys, pays, vals, nexts, rq = q
+    last = rq[LAST]
+    if k < last:
+        k = last
+    e = rq[FREE] - 1
+    if e >= 0:
+        rq[FREE] = nexts[e]
+    else:
+        e = rq[USED]
+        rq[USED] = e + 1
+    b = _bucket(k, last)
+    keys[e], pays[e], vals[e] = k, p, v
+    nexts[e] = rq[b]
+    rq[b] = e + 1
+
+
+@njit(**INLINE)
+def radix_pop(q: Queue) -> tuple[int, float]:
+    """Remove an entry of smallest key and return its (payload, value), or (-1, 0.0) when the
+    queue is empty."""
+    keys, pays, vals, nexts, rq = q
+    if rq[0] == 0:
+        i = 1
+        while i < 64 and rq[i] == 0:
+            i += 1
+        if i == 64:
+            return -1, 0.0
+        e = rq[i] - 1
+        m = keys[e]
+        while e >= 0:
+            m = min(m, keys[e])
+            e = nexts[e] - 1
+        rq[LAST] = m
+        e = rq[i] - 1
+        rq[i] = 0
+        while e >= 0:
+            nxt = nexts[e] - 1
+            b = _bucket(keys[e], m)  # < i: the key and m agree on every bit from i - 1 up
+            nexts[e] = rq[b]
+            rq[b] = e + 1
+            e = nxt
+    e = rq[0] - 1
+    rq[0] = nexts[e]
+    nexts[e] = rq[FREE]
+    rq[FREE] = e + 1
+    return pays[e], vals[e]
