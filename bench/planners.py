@@ -7,7 +7,8 @@ grid with 20 % random obstacles and on a 2000 × 2000 rooms map (40-cell rooms, 
 RRT / RRT* 3000 iterations, 0.9 m edges, on the 20 × 20 m rectangles map at 0.1 m inflated by
 0.25 m; Hybrid A* r = 0.5 m on the same map and on the courtyard; a fresh ``carga plan``.
 Optimality of our A* is checked against an independent Dijkstra (scipy.sparse.csgraph) on the
-same graph. pyastar2d solves an easier problem (diagonal cost 1, corner cutting allowed).
+same graph. pyastar2d solves an easier problem (diagonal cost 1, corner cutting allowed); the
+A* rows time both interleaved, wall and CPU (bench/astar_speed.py).
 Needs the ``bench`` extra (pip install -e .[bench]). Progress and the table go to stderr.
 """
 
@@ -28,9 +29,8 @@ import numpy as np
 from numpy.typing import NDArray
 from rich.console import Console
 from rich.table import Table
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
+from bench import astar_speed
 from bench.problems import (
     RECTANGLES_GOAL,
     RECTANGLES_START,
@@ -56,58 +56,14 @@ def _median_time(fn: Callable[[], Any], reps: int) -> tuple[float, Any]:
     return statistics.median(times), out
 
 
-def octile_reference(occ: NDArray[np.bool_]) -> float:
-    """Corner-to-corner optimum by scipy's Dijkstra on the Moving AI graph (independent code)."""
-    ny, nx = occ.shape
-    free = ~occ
-    idx = np.arange(ny * nx).reshape(ny, nx)
-    rows, cols, w = [], [], []
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            if dx == dy == 0:
-                continue
-            ys, xs = slice(max(0, -dy), ny - max(0, dy)), slice(max(0, -dx), nx - max(0, dx))
-            yd, xd = slice(max(0, dy), ny - max(0, -dy)), slice(max(0, dx), nx - max(0, -dx))
-            ok = free[ys, xs] & free[yd, xd]
-            if dx and dy:  # both side cells free: no corner cutting
-                ok &= free[ys, xd] & free[yd, xs]
-            rows.append(idx[ys, xs][ok])
-            cols.append(idx[yd, xd][ok])
-            w.append(np.full(int(ok.sum()), math.sqrt(2.0) if dx and dy else 1.0))
-    graph = coo_matrix(
-        (np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), (ny * nx, ny * nx)
-    ).tocsr()
-    return float(dijkstra(graph, indices=0, min_only=True)[ny * nx - 1])
-
-
 def bench_astar(name: str, occ: NDArray[np.bool_], reps: int, with_pmp: bool) -> dict[str, Any]:
-    import pyastar2d
-
-    n = occ.shape[0]
-    grid = OccupancyGrid.from_array(occ, 1.0)
-    err.log(f"A* {name}: ours")
-    t_ours, r = _median_time(lambda: plan(grid, (0.5, 0.5), (n - 0.5, n - 0.5)), reps)
-    weights = np.where(occ, np.inf, 1.0).astype(np.float32)
-    err.log(f"A* {name}: pyastar2d")
-    t_py, p = _median_time(
-        lambda: pyastar2d.astar_path(weights, (0, 0), (n - 1, n - 1), allow_diagonal=True), reps
-    )
-    err.log(f"A* {name}: reference Dijkstra (scipy)")
-    ref = octile_reference(occ)
-    out = {
-        "ours_s": t_ours,
-        "ours_length": r.length_m,
-        "ours_expansions": r.stats["expansions"],
-        "optimum": ref,
-        "optimal": abs(r.length_m - ref) < 1e-6,
-        "pyastar2d_s": t_py,
-        "pyastar2d_steps": len(p) - 1,
-        "ratio_to_pyastar2d": t_ours / t_py,
-    }
+    err.log(f"A* {name}: ours and pyastar2d, interleaved; reference Dijkstra (scipy)")
+    out = astar_speed.bench_astar(occ, reps)
     if with_pmp:
         import python_motion_planning as pmp
         from python_motion_planning.common import TYPES
 
+        n = occ.shape[1]
         err.log(f"A* {name}: python-motion-planning (one run)")
         m = pmp.Grid(bounds=[[0, n], [0, occ.shape[0]]], resolution=1.0)
         m.type_map[occ.T] = TYPES.OBSTACLE
@@ -294,7 +250,8 @@ def _table(results: dict[str, Any]) -> Table:
             f"{a['ours_s'] * 1e3:.1f} ms, {a['ours_length']:.4f} (optimum {a['optimum']:.4f})",
             f"pyastar2d {a['pyastar2d_s'] * 1e3:.1f} ms"
             + (f"; pmp {a['pmp_s']:.1f} s, {a['pmp_length']:.2f}" if "pmp_s" in a else ""),
-            f"ratio {a['ratio_to_pyastar2d']:.2f}×, optimal {a['optimal']}",
+            f"ratio {a['ratio_to_pyastar2d']:.2f}× (CPU {a['ratio_cpu']:.2f}×), "
+            f"optimal {a['optimal']}",
         )
     rr = results["rrt"]
     for kind in ("rrt", "rrtstar"):
