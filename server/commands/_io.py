@@ -14,6 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from core.errors import InvalidOption
+from core.maps import OccupancyGrid
+
 log = logging.getLogger("carga")
 
 
@@ -58,3 +61,31 @@ def parse_floats(text: str, count: tuple[int, ...], what: str) -> tuple[float, .
     if not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError(f"{what}: numbers must be finite, got {text!r}")
     return values
+
+
+def pose_or_station_arg(text: str) -> tuple[float, ...] | str:
+    """``x,y[,theta]`` in metres / radians, or a station name resolved once the map is loaded."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(v) for v in parts)
+    except ValueError:
+        if len(parts) == 1 and text.strip():
+            return text.strip()
+        raise argparse.ArgumentTypeError(
+            f"expected x,y[,theta] in metres/radians or a station name, got {text!r}"
+        ) from None
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected 2 or 3 finite numbers, got {text!r}")
+    return values
+
+
+def resolve_station(
+    value: tuple[float, ...] | str, grid: OccupancyGrid, what: str
+) -> tuple[float, ...]:
+    """Numbers as given; a station name as its (x, y, theta) on ``grid``."""
+    if not isinstance(value, str):
+        return value
+    if value not in grid.stations:
+        known = ", ".join(sorted(grid.stations)) or "none"
+        raise InvalidOption(f"--{what} {value!r}: no such station on the map (stations: {known})")
+    return tuple(grid.stations[value])

@@ -3,45 +3,27 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 from core.control.registry import CONTROLLERS
-from core.errors import InvalidOption
 from core.geometry import Pose
 from core.maps import OccupancyGrid, load_map, load_world
 from core.mission import run_mission
 from core.navigator import NavigatorConfig
 from core.planning import PLANNERS
-from server.commands._io import add_json_flag, emit_json, log
-
-
-def pose_arg(text: str) -> tuple[float, ...] | str:
-    """``x,y[,theta]`` in metres / radians, or a station name on the map."""
-    parts = text.split(",")
-    try:
-        values = tuple(float(v) for v in parts)
-    except ValueError:
-        if len(parts) == 1 and text.strip():
-            return text.strip()
-        raise argparse.ArgumentTypeError(
-            f"expected x,y[,theta] in metres/radians or a station name, got {text!r}"
-        ) from None
-    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"expected 2 or 3 finite numbers, got {text!r}")
-    return values
+from server.commands._io import (
+    add_json_flag,
+    emit_json,
+    log,
+    pose_or_station_arg,
+    resolve_station,
+)
 
 
 def resolve_pose(value: tuple[float, ...] | str, grid: OccupancyGrid, what: str) -> Pose:
     """A pose from numbers (heading 0 if left out) or a station of the map."""
-    if isinstance(value, str):
-        if value not in grid.stations:
-            known = ", ".join(sorted(grid.stations)) or "none"
-            raise InvalidOption(
-                f"--{what} {value!r}: no such station on the map (stations: {known})"
-            )
-        return Pose(*grid.stations[value])
-    return Pose(value[0], value[1], value[2] if len(value) == 3 else 0.0)
+    v = resolve_station(value, grid, what)
+    return Pose(v[0], v[1], v[2] if len(v) == 3 else 0.0)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -54,8 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--map", required=True, type=Path, help="map file (its stations are read too)")
     p.add_argument("--world", type=Path, default=None, help="*.world.yaml: unmapped obstacles")
-    p.add_argument("--start", required=True, type=pose_arg, metavar="X,Y[,TH]|STATION")
-    p.add_argument("--goal", required=True, type=pose_arg, metavar="X,Y[,TH]|STATION")
+    p.add_argument("--start", required=True, type=pose_or_station_arg, metavar="X,Y[,TH]|STATION")
+    p.add_argument("--goal", required=True, type=pose_or_station_arg, metavar="X,Y[,TH]|STATION")
     p.add_argument("--planner", default="hybrid_astar", choices=sorted(PLANNERS))
     p.add_argument("--controller", default="kanayama-pred", choices=sorted(CONTROLLERS))
     p.add_argument("--avoid", default="costmap", choices=("costmap", "impedance", "none"))

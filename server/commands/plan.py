@@ -7,27 +7,16 @@ import math
 from pathlib import Path
 from typing import Any
 
-from core.errors import InvalidOption
 from core.maps import OccupancyGrid, load_map
 from core.planning import PLANNERS, PlanResult, plan
 from core.robot import P3DX
-from server.commands._io import add_json_flag, emit_json, log
-
-
-def _pose_arg(text: str) -> tuple[float, ...] | str:
-    """``x,y`` or ``x,y,theta`` in metres / radians, or a station name on the map."""
-    parts = text.split(",")
-    try:
-        values = tuple(float(v) for v in parts)
-    except ValueError:
-        if len(parts) == 1 and text.strip():
-            return text.strip()  # a station name, resolved once the map is loaded
-        raise argparse.ArgumentTypeError(
-            f"expected x,y[,theta] in metres/radians or a station name, got {text!r}"
-        ) from None
-    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"expected 2 or 3 finite numbers, got {text!r}")
-    return values
+from server.commands._io import (
+    add_json_flag,
+    emit_json,
+    log,
+    pose_or_station_arg,
+    resolve_station,
+)
 
 
 def _finite(text: str) -> float:
@@ -47,8 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--map", required=True, type=Path, help="map file")
     p.add_argument("--resolution", type=_finite, default=None, help="m/pixel for a bare image")
-    p.add_argument("--start", required=True, type=_pose_arg, metavar="X,Y[,TH]|STATION")
-    p.add_argument("--goal", required=True, type=_pose_arg, metavar="X,Y[,TH]|STATION")
+    p.add_argument("--start", required=True, type=pose_or_station_arg, metavar="X,Y[,TH]|STATION")
+    p.add_argument("--goal", required=True, type=pose_or_station_arg, metavar="X,Y[,TH]|STATION")
     p.add_argument("--planner", default="astar", choices=sorted(PLANNERS))
     p.add_argument("--connect", type=int, choices=(1, 2, 3), default=None, help="A*: 8/16/32")
     p.add_argument(
@@ -65,15 +54,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="draw map and path")
     add_json_flag(p)
     p.set_defaults(run=run)
-
-
-def _resolve(value: tuple[float, ...] | str, grid: OccupancyGrid, what: str) -> tuple[float, ...]:
-    if not isinstance(value, str):
-        return value
-    if value not in grid.stations:
-        known = ", ".join(sorted(grid.stations)) or "none"
-        raise InvalidOption(f"--{what} {value!r}: no such station on the map (stations: {known})")
-    return tuple(grid.stations[value])
 
 
 def _options(args: argparse.Namespace) -> dict[str, Any]:
@@ -126,8 +106,8 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, inflate_m: float, path: P
 def run(args: argparse.Namespace) -> int:
     """Load the map, plan, print the result."""
     grid = load_map(args.map, resolution_m=args.resolution)
-    start = _resolve(args.start, grid, "start")
-    goal = _resolve(args.goal, grid, "goal")
+    start = resolve_station(args.start, grid, "start")
+    goal = resolve_station(args.goal, grid, "goal")
     result = plan(grid, start, goal, planner=args.planner, **_options(args))
     if args.plot is not None:
         plot_plan(grid, result, args.inflate, args.plot)
