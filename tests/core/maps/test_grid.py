@@ -101,7 +101,11 @@ def test_collides_circle_agrees_with_dense_sampling_of_the_disc(
     def sampled_hit(radius: float) -> bool:
         rr, aa = np.meshgrid(np.linspace(0, radius, 60), np.linspace(0, 2 * np.pi, 720))
         px, py = x + rr * np.cos(aa), y + rr * np.sin(aa)
-        return bool(occ[np.floor(py / res).astype(int), np.floor(px / res).astype(int)].any())
+        ix, iy = np.floor(px / res).astype(int), np.floor(py / res).astype(int)
+        off = (ix < 0) | (iy < 0) | (ix >= occ.shape[1]) | (iy >= occ.shape[0])
+        if off.any():
+            return True  # off the grid counts as a collision, as in collides_circle
+        return bool(occ[iy, ix].any())
 
     if grid.collides_circle(x, y, r):
         assert sampled_hit(r + 0.01 * res)
