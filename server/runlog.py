@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import io
 import json
 import math
 import time
@@ -125,10 +124,3 @@ class RunStore:
         """The CSV of a run, or None."""
         path = self.directory / f"{Path(run_id).name}.csv"
         return path if path.is_file() else None
-
-    @staticmethod
-    def header() -> str:
-        """The CSV header line."""
-        buf = io.StringIO()
-        csv.writer(buf).writerow(COLUMNS)
-        return buf.getvalue()
