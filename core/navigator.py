@@ -250,7 +250,7 @@ class Navigator(Replanning):
             return
         first = self.reference is None
         poses = np.asarray(result.poses, dtype=np.float64).copy()
-        if result.planner != "hybrid_astar":  # polylines (Hybrid A* paths are curves already)
+        if not result.curved:  # polylines (Hybrid A* and Dubins paths are curves already)
             poses = round_corners(poses)
         v0 = 0.0
         if splice is not None and splice.junction == start and self._tracker is not None:

@@ -114,6 +114,8 @@ class PlanResult:
         planner: name of the planner that made it.
         stats: planner-specific counters (expansions, iterations, nodes, …).
         time_s: wall-clock planning time.
+        curved: the poses sample a drivable curve (headings are the curve's tangent), not a
+            polyline whose corners a follower must round.
     """
 
     poses: NDArray[np.float64]
@@ -121,6 +123,7 @@ class PlanResult:
     planner: str
     stats: dict[str, Any] = field(default_factory=dict)
     time_s: float = 0.0
+    curved: bool = False
 
 
 class Planner(Protocol):

@@ -230,4 +230,5 @@ class _Search:
                 "segments": len(pieces_all),
             },
             time_s=time.perf_counter() - self.t0,
+            curved=True,
         )

@@ -379,4 +379,5 @@ class _DubinsRun:
                 "max_connection_m": self.step,
             },
             time_s=time.perf_counter() - self.t0,
+            curved=True,
         )
