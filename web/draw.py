@@ -140,3 +140,27 @@ def heading_to(x_m: float, y_m: float, toward: tuple[float, float], keep_rad: fl
     if math.hypot(dx, dy) < 0.05:
         return keep_rad
     return math.atan2(dy, dx)
+
+
+def covariance_ellipse(
+    x_m: float, y_m: float, covariance_xy: NDArray[np.float64], sigmas: float, z_m: float
+) -> NDArray[np.float32]:
+    """The ``sigmas``-σ ellipse of a 2 × 2 position covariance around (x, y) as 48 segments.
+
+    The half-axes are ``sigmas`` times the square roots of the covariance's eigenvalues,
+    along its eigenvectors (2.45 σ holds 95 % of a 2-D Gaussian).
+    """
+    values, vectors = np.linalg.eigh(np.asarray(covariance_xy, dtype=np.float64)[:2, :2])
+    radii = sigmas * np.sqrt(np.clip(values, 0.0, None))
+    angles = np.linspace(0.0, 2.0 * math.pi, 49)
+    unit = np.stack([np.cos(angles) * radii[0], np.sin(angles) * radii[1]])
+    xy = (vectors @ unit).T + np.array([x_m, y_m])
+    return segments(xy, z_m)
+
+
+def particle_points(particles: NDArray[np.float64], z_m: float) -> NDArray[np.float32]:
+    """Particle positions (N × 3 map poses) as points at height ``z_m``."""
+    out = np.empty((len(particles), 3), dtype=np.float32)
+    out[:, :2] = particles[:, :2]
+    out[:, 2] = z_m
+    return out

@@ -110,3 +110,21 @@ def test_sonar_cones_sit_on_the_robot_and_reach_the_echo() -> None:
     )
     none, no_hits = sonar_cones(robot, sonars, [], math.radians(30), 0.2)
     assert none.shape == (0, 2, 3) and no_hits.shape == (0, 3)
+
+
+def test_covariance_ellipse_half_axes_follow_the_eigenvectors() -> None:
+    from web.draw import covariance_ellipse
+
+    # σ = 0.2 m along a line at 30°, 0.05 m across it
+    a = math.radians(30.0)
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    cov = rot @ np.diag([0.2**2, 0.05**2]) @ rot.T
+    segs = covariance_ellipse(1.0, 2.0, cov, 2.0, 0.04)
+    pts = segs[:, 0, :2].astype(np.float64) - np.array([1.0, 2.0])
+    radii = np.hypot(pts[:, 0], pts[:, 1])
+    assert segs.shape == (48, 2, 3)
+    assert radii.max() == pytest.approx(0.4, rel=1e-3)  # 2 σ along the long axis
+    assert radii.min() == pytest.approx(0.1, rel=5e-3)
+    far = pts[int(np.argmax(radii))]
+    assert abs(math.sin(math.atan2(far[1], far[0]) - a)) < 1e-3  # the long axis lies at 30°
+    assert np.allclose(segs[:, :, 2], 0.04)
