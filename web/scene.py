@@ -22,6 +22,7 @@ import viser
 from numpy.typing import NDArray
 
 from core.geometry import Pose
+from core.localization.base import PoseEstimate
 from core.maps.grid import FREE, OccupancyGrid
 from core.messages import Observation
 from core.navigator import NavState
@@ -35,6 +36,7 @@ from web.draw import (
     sonar_cones,
     yaw_wxyz,
 )
+from web.localization_view import BeliefLayer
 from web.panel import Panel, SceneActions
 from web.trail import ChunkedTrail
 
@@ -116,6 +118,7 @@ class Scene:
         self._draw_map(grid, stations)
         self._build_robot(o.model)
         self._build_markers()
+        self.belief = BeliefLayer(self.server.scene)
         self.panel = Panel(
             self.server, actions, self.access, self.show_marker, self.clear_trail,
             o.plot_window_s,
@@ -269,6 +272,8 @@ class Scene:
         reference_xy: NDArray[np.float64] | None = None,
         estopped: bool = False,
         link_ok: bool = True,
+        localization: PoseEstimate | None = None,
+        particles: NDArray[np.float64] | None = None,
     ) -> None:
         """Draw one tick: the robot, sonar, trail, mission path and target, and the panel.
 
@@ -280,6 +285,8 @@ class Scene:
             reference_xy: a formula trajectory's curve (N×2, m) when a new one starts.
             estopped: the robot is emergency-stopped.
             link_ok: the robot link is up.
+            localization: the localizer's estimate (None hides the belief).
+            particles: a fresh decimated particle cloud (N×3 map poses); None keeps the last.
         """
         pose = obs.pose if obs is not None else state.pose
         with self.server.atomic():
@@ -301,6 +308,7 @@ class Scene:
             self._draw_mission(state, reference_xy)
             if obstacles is not None:
                 self._draw_obstacles(obstacles)
+            self.belief.show(localization, particles)
         wheels = (obs.left_mps, obs.right_mps) if obs is not None else None
         v = (obs.v_mps, obs.omega_radps) if obs is not None else None
         t_s = obs.t_s if obs is not None else state.t_s
