@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,6 +13,13 @@ import yaml
 from core.errors import MapFormatError
 
 Key = str | int
+
+MAX_YAML_BYTES = 4 * 1024 * 1024
+"""Size of a map-side YAML file (map, stations, world); real ones are a few kilobytes."""
+
+MAX_YAML_NODES = 200_000
+"""Nodes of a YAML document once its aliases are expanded: an alias bomb (a few lines whose
+nested aliases stand for billions of values) is refused before anything is built from it."""
 
 
 def yaml_float(value: float) -> str:
@@ -118,23 +126,77 @@ def _name(keys: tuple[Key, ...]) -> str:
 def _kind(value: Any) -> str:
     if value is None:
         return "nothing (missing)"
-    return f"{type(value).__name__} {value!r}"[:80]
+    return f"{type(value).__name__} {reprlib.repr(value)}"[:80]
 
 
 def read_yaml(path: Path | str) -> YamlDoc:
-    """Parse a YAML file; a syntax error becomes a ``MapFormatError`` naming the line."""
+    """Parse a YAML file; a syntax error becomes a ``MapFormatError`` naming the line.
+
+    Files over ``MAX_YAML_BYTES`` and documents whose aliases expand to more than
+    ``MAX_YAML_NODES`` nodes are refused before any value is built.
+    """
     p = Path(path)
     try:
+        size_bytes = p.stat().st_size
+        if size_bytes > MAX_YAML_BYTES:
+            raise map_error(
+                p,
+                None,
+                f"the file has {size_bytes:,} bytes, more than the limit of "
+                f"{MAX_YAML_BYTES:,} for a map YAML; is it the right file?",
+            )
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise map_error(p, None, f"cannot read the file ({exc})") from exc
+    loader = yaml.SafeLoader(text)
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
+        root = loader.get_single_node()
+        if root is not None:
+            _check_expansion(p, root)
+        data = loader.construct_document(root) if root is not None else None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = int(mark.line) + 1 if mark is not None else None
         raise map_error(p, line, f"not valid YAML: {exc.problem or exc}") from exc
     except yaml.YAMLError as exc:
         raise map_error(p, None, f"not valid YAML: {exc}") from exc
+    except RecursionError as exc:
+        raise map_error(p, None, "the YAML is nested too deeply for a map file") from exc
+    finally:
+        loader.dispose()
     return YamlDoc(p, data, root)
+
+
+def _check_expansion(path: Path, root: yaml.Node) -> None:
+    """Refuse a node graph whose expanded tree (aliases copied out) exceeds ``MAX_YAML_NODES``.
+
+    Aliases share one node object, so each node's expanded size is counted once (memoised by
+    identity) and the check costs the size of the file, not of the expansion.
+    """
+    sizes: dict[int, int] = {}
+    on_path: set[int] = set()
+
+    def expanded(node: yaml.Node) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in on_path:
+            raise map_error(path, int(node.start_mark.line) + 1, "a YAML alias refers to itself")
+        on_path.add(key)
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            total += sum(expanded(child) for child in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            total += sum(expanded(k) + expanded(v) for k, v in node.value)
+        on_path.discard(key)
+        sizes[key] = min(total, MAX_YAML_NODES + 1)
+        if total > MAX_YAML_NODES:
+            raise map_error(
+                path,
+                int(node.start_mark.line) + 1,
+                f"the YAML's aliases (*name) expand to more than {MAX_YAML_NODES:,} values, "
+                "the limit for a map file; write the values out instead of nesting aliases",
+            )
+        return sizes[key]
+
+    expanded(root)

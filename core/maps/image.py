@@ -12,6 +12,8 @@ Written images use the values ROS ``map_saver`` writes: free 254, occupied 0, un
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -19,8 +21,10 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
+from core.errors import MapFormatError
 from core.maps._yamldoc import map_error
 from core.maps.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from core.maps.limits import check_image_pixels
 
 ImageMode = Literal["trinary", "scale"]
 IMAGE_SUFFIXES = (".png", ".bmp", ".pgm", ".ppm", ".pbm", ".jpg", ".jpeg", ".tif", ".tiff", ".gif")
@@ -29,14 +33,36 @@ DEFAULT_FREE_THRESH = 0.196
 SAVED_FREE, SAVED_OCCUPIED, SAVED_UNKNOWN = 254, 0, 205
 
 
-def read_image(path: Path | str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """(lightness, alpha) of an image, each (H, W) in [0, 1], top row first; alpha may be None.
+@dataclass(frozen=True)
+class GreyImage:
+    """An image as integer levels, never widened to floats (a map image may be large).
 
-    Lightness is the mean of the colour channels.
+    Args:
+        level_sum: (H, W) sum of the colour channels, top row first.
+        channels: how many colour channels were summed (1 or 3).
+        full_scale: the value of a fully lit channel (255 or 65535).
+        alpha: (H, W) 8-bit opacity (255 = opaque), or None.
+    """
+
+    level_sum: NDArray[np.integer]
+    channels: int
+    full_scale: int
+    alpha: NDArray[np.uint8] | None
+
+
+def read_image(path: Path | str) -> GreyImage:
+    """An image's integer levels (see ``GreyImage``); lightness is the mean of the channels.
+
+    The size is checked against ``MAX_IMAGE_PIXELS`` from the header, before decoding.
     """
     p = Path(path)
     try:
-        with Image.open(p) as opened:
+        with warnings.catch_warnings():
+            # Our own cap, below Pillow's, is checked before load(); its warning is noise.
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            opened = Image.open(p)
+        with opened:
+            check_image_pixels(p, *opened.size)
             opened.load()
             img: Image.Image = opened
             if img.mode == "P":
@@ -49,39 +75,46 @@ def read_image(path: Path | str) -> tuple[NDArray[np.float64], NDArray[np.float6
             arr = np.asarray(img)
     except FileNotFoundError as exc:
         raise map_error(p, None, "image file not found") from exc
+    except Image.DecompressionBombError as exc:
+        raise map_error(p, None, f"the image is too large to be a map: {exc}") from exc
     except (UnidentifiedImageError, OSError, ValueError) as exc:
+        if isinstance(exc, MapFormatError):
+            raise
         raise map_error(p, None, f"not an image that can be read (PNG, BMP, PGM…): {exc}") from exc
-    if mode in ("L", "RGB"):
-        light = arr.astype(np.float64) / 255.0
-        alpha = None
-    elif mode in ("LA", "RGBA"):
-        light = arr[..., :-1].astype(np.float64) / 255.0
-        alpha = arr[..., -1].astype(np.float64) / 255.0
+    if mode in ("L", "LA", "RGB", "RGBA"):
+        colour = arr[..., :-1] if mode in ("LA", "RGBA") else arr
+        alpha = arr[..., -1] if mode in ("LA", "RGBA") else None
+        full_scale = 255
     elif mode.startswith("I;16") or mode == "I":
-        light = arr.astype(np.float64) / 65535.0
-        alpha = None
+        colour, alpha, full_scale = np.clip(arr, 0, 65535), None, 65535
     else:
         raise map_error(p, None, f"unsupported image mode {mode!r}; save it as 8-bit grey or RGB")
-    if light.ndim == 3:
-        light = light.mean(axis=2)
-    return light, alpha
+    if colour.ndim == 3:
+        return GreyImage(colour.sum(axis=2, dtype=np.uint16), colour.shape[2], full_scale, alpha)
+    return GreyImage(colour, 1, full_scale, alpha)
 
 
 def occupancy_to_cells(
-    light: NDArray[np.float64],
-    alpha: NDArray[np.float64] | None,
+    image: GreyImage,
     negate: bool,
     occupied_thresh: float,
     free_thresh: float,
     mode: ImageMode,
 ) -> NDArray[np.uint8]:
-    """Cells (row 0 = lowest y) from an image's lightness, by the map_server rule."""
+    """Cells (row 0 = lowest y) from an image's levels, by the map_server rule.
+
+    The rule is applied once per possible level (a lookup table), then indexed by the image,
+    so no per-pixel float array is made.
+    """
+    top = image.channels * image.full_scale
+    light = np.arange(top + 1, dtype=np.float64) / image.channels / image.full_scale
     occ = light if negate else 1.0 - light
-    cells = np.full(occ.shape, UNKNOWN, dtype=np.uint8)
-    cells[occ < free_thresh] = FREE
-    cells[occ > occupied_thresh] = OCCUPIED
-    if mode == "scale" and alpha is not None:
-        cells[alpha < 1.0] = UNKNOWN
+    table = np.full(top + 1, UNKNOWN, dtype=np.uint8)
+    table[occ < free_thresh] = FREE
+    table[occ > occupied_thresh] = OCCUPIED
+    cells = table[image.level_sum]
+    if mode == "scale" and image.alpha is not None:
+        cells[image.alpha < 255] = UNKNOWN
     return np.ascontiguousarray(cells[::-1])
 
 
@@ -112,8 +145,7 @@ def load_image_map(
         negate, occupied_thresh, free_thresh, mode: as in the ROS map_server YAML.
     """
     check_thresholds(occupied_thresh, free_thresh)
-    light, alpha = read_image(path)
-    cells = occupancy_to_cells(light, alpha, negate, occupied_thresh, free_thresh, mode)
+    cells = occupancy_to_cells(read_image(path), negate, occupied_thresh, free_thresh, mode)
     return OccupancyGrid(cells, float(resolution_m), origin_xy, name=Path(path).stem)
 
 

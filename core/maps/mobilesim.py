@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from core.maps._yamldoc import map_error
 from core.maps.grid import FREE, OccupancyGrid
+from core.maps.limits import check_grid_cells
 from core.maps.raster import mark_lines, mark_points, mark_polygon
 from core.maps.stations import Station, StationKind, infer_kind, with_stations
 
@@ -135,6 +136,10 @@ class MobileSimMap:
 
         The origin is a multiple of the resolution, so one file gives the same cells each time.
         ``margin_m`` defaults to one cell.
+
+        Raises:
+            MapFormatError: the grid would exceed ``MAX_GRID_CELLS`` (the message gives the
+                extent and a resolution that fits).
         """
         if not (math.isfinite(resolution_m) and resolution_m > 0):
             raise ValueError(f"resolution_m must be > 0; got {resolution_m}")
@@ -146,6 +151,7 @@ class MobileSimMap:
         oy = round(math.floor((y0 - pad) / res) * res, 9)
         nx = math.floor((x1 + pad - ox) / res) + 1
         ny = math.floor((y1 + pad - oy) / res) + 1
+        check_grid_cells(self.path or "<map>", nx, ny, res)
         cells = np.full((ny, nx), FREE, dtype=np.uint8)
         origin = (ox, oy)
         mark_lines(cells, origin, res, self.obstacle_segments_mm() / 1000.0)

@@ -22,6 +22,7 @@ import numpy as np
 
 from core.maps._yamldoc import map_error
 from core.maps.grid import OccupancyGrid
+from core.maps.limits import check_grid_cells
 
 PASSABLE = frozenset(".GS")
 BLOCKED = frozenset("@OTW")
@@ -50,6 +51,7 @@ def load_movingai_map(
     if len(rows) < 4 or rows[3].strip() != "map":
         raise map_error(p, 4, "expected the line 'map' before the grid rows")
     h, w = header["height"], header["width"]
+    check_grid_cells(p, w, h, resolution_m)
     body = rows[4 : 4 + h]
     if len(body) != h:
         raise map_error(p, 4 + len(body), f"expected {h} grid rows (height {h}), got {len(body)}")

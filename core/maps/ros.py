@@ -68,8 +68,8 @@ def load_ros_map(yaml_path: Path | str) -> OccupancyGrid:
         image_path = doc.path.parent / image_path
     if not image_path.is_file():
         raise doc.error(f"image file {str(image_path)!r} not found", "image")
-    light, alpha = read_image(image_path)
-    cells = occupancy_to_cells(light, alpha, negate, occ_th, free_th, cast(ImageMode, mode))
+    image = read_image(image_path)
+    cells = occupancy_to_cells(image, negate, occ_th, free_th, cast(ImageMode, mode))
     return OccupancyGrid(cells, resolution, (ox, oy), name=doc.path.stem)
 
 
