@@ -5,12 +5,35 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+from collections import OrderedDict
+from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
 
 from server.api.deps import websocket_principal
 
 router = APIRouter(tags=["telemetry"])
+
+#: Messages whose JSON text is kept; every client sees the same few newest ones.
+_ENCODED_KEEP = 64
+_encoded: OrderedDict[int, tuple[dict[str, Any], str]] = OrderedDict()
+
+
+def encoded(message: dict[str, Any]) -> str:
+    """``message`` as JSON text, encoded once however many clients send it.
+
+    Keyed by identity (the runtime publishes each message object once, to every client);
+    the entry holds the object, so its id cannot be reused while it is cached.
+    """
+    key = id(message)
+    hit = _encoded.get(key)
+    if hit is not None and hit[0] is message:
+        return hit[1]
+    text = json.dumps(message)
+    _encoded[key] = (message, text)
+    if len(_encoded) > _ENCODED_KEEP:
+        _encoded.popitem(last=False)
+    return text
 
 
 @router.websocket("/telemetry")
@@ -33,4 +56,4 @@ async def telemetry(websocket: WebSocket, rate_hz: float = 10.0) -> None:
                 if message["t_s"] < next_t - 1e-6:
                     continue
                 next_t = message["t_s"] + period
-            await websocket.send_text(json.dumps(message))
+            await websocket.send_text(encoded(message))

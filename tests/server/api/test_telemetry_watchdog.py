@@ -130,3 +130,14 @@ async def test_a_lost_link_fails_the_mission_with_the_reason_and_recovers(tmp_pa
         flaky.cut = False
         await asyncio.sleep(0.3)
         assert runtime.link_ok
+
+
+def test_a_message_is_encoded_once_for_every_client() -> None:
+    from server.api.routes.telemetry import encoded
+
+    tick = {"type": "tick", "t_s": 1.5, "pose": {"x": 1.0, "y": 2.0, "theta": 0.0}}
+    first = encoded(tick)
+    assert json.loads(first) == tick
+    assert encoded(tick) is first  # the second client gets the same text, not a new encoding
+    twin = dict(tick)  # equal content, another message: encoded on its own
+    assert encoded(twin) == first and encoded(twin) is not first
