@@ -8,7 +8,7 @@ import numpy as np
 
 from core.maps.grid import OccupancyGrid
 from core.maps.world import World
-from core.mission import MissionResult
+from core.scenarios.mission import MissionResult
 
 
 def plot_mission(

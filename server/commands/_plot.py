@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from core.tracking import TrackingRun
+from core.scenarios.tracking import TrackingRun
 
 
 def plot_run(run: TrackingRun, path: str | Path, title: str) -> None:

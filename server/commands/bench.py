@@ -14,12 +14,12 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, TypeVar
 
-from core.barn import PUBLIC_TEST_WORLDS, BarnRun, load_course, run_course
 from core.errors import InvalidOption
-from core.mission import run_mission
 from core.navigator import NavigatorConfig
 from core.planning import PLANNERS
-from core.sim.missions import random_mission
+from core.scenarios.barn import PUBLIC_TEST_WORLDS, BarnRun, load_course, run_course
+from core.scenarios.mission import run_mission
+from core.scenarios.missions import random_mission
 from server.commands._io import add_json_flag, emit_json, log
 
 #: The BARN data shipped with the project (see its README).
@@ -73,7 +73,7 @@ def _register_missions(bench: argparse._SubParsersAction) -> None:
         "missions",
         help="randomized transport missions with unmapped obstacles",
         description="Generated floors (rooms with doors, warehouse aisles, clutter), each with "
-        "an unmapped obstacle on the planned route and a few more (core.sim.missions); the "
+        "an unmapped obstacle on the planned route and a few more (core.scenarios.missions); the "
         "navigator drives the simulated P3-DX with costmap avoidance.",
     )
     p.add_argument("--n", type=int, default=40, help="number of missions")

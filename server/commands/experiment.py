@@ -1,7 +1,8 @@
 """``carga experiment thesis|courtyard``: the thesis' experiments beside its values.
 
 ``thesis``: the nine tracking tests for every controller. ``courtyard``: the planning scenario
-(digest §9), four planners × costmap and impedance avoidance (:mod:`core.courtyard`).
+(digest §9), four planners × costmap and impedance avoidance
+(:mod:`core.scenarios.courtyard`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,13 @@ from typing import Any
 
 from core.control.registry import CONTROLLERS
 from core.errors import InvalidParameter
-from core.experiment import TESTS_BY_NAME, THESIS_TESTS, plant_description, result_row, run_test
+from core.scenarios.thesis import (
+    TESTS_BY_NAME,
+    THESIS_TESTS,
+    plant_description,
+    result_row,
+    run_test,
+)
 from server.commands._io import add_json_flag, emit_json, log
 from server.commands._plant import add_plant_flags, plant_options
 
@@ -98,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_courtyard_suite(args: argparse.Namespace) -> int:
     """Four planners × two avoidance methods in the courtyard, beside the thesis."""
-    from core.courtyard import run_courtyard
+    from core.scenarios.courtyard import run_courtyard
 
     if args.test:
         raise InvalidParameter("--test selects thesis tracking tests; courtyard has none")

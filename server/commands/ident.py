@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 
 from core.control.design import MODEL_KINDS
+from core.control.ident import fit_model
 from core.errors import InvalidParameter
-from core.ident import fit_model
 from server.commands._io import add_json_flag, emit_json
 
 

@@ -10,10 +10,10 @@ import numpy as np
 
 from core.control.registry import CONTROLLERS, make_controller
 from core.errors import InvalidParameter
-from core.experiment import plant_description
 from core.robot import P3DX
+from core.scenarios.thesis import plant_description
+from core.scenarios.tracking import COLUMNS, TrackingRun, run_tracking
 from core.sim.plant import DiffDrivePlant
-from core.tracking import COLUMNS, TrackingRun, run_tracking
 from core.trajectory import SHAPES, Reference, make_shape
 from server.commands._io import add_json_flag, emit_json, log, parse_floats
 from server.commands._plant import add_plant_flags, plant_options, split_pairs
@@ -71,7 +71,7 @@ def reference_from_args(args: argparse.Namespace) -> Reference:
 
 
 def write_csv(run: TrackingRun, path: str) -> None:
-    """The run as CSV with the :data:`~core.tracking.COLUMNS` header."""
+    """The run as CSV with the :data:`~core.scenarios.tracking.COLUMNS` header."""
     np.savetxt(path, run.table(), delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.6g")
 
 

@@ -3,9 +3,9 @@ import pytest
 
 from core.control import make_controller
 from core.control.design import ProcessModel
-from core.ident import fit_model, nrmse_fit_percent, simulate
+from core.control.ident import fit_model, nrmse_fit_percent, simulate
+from core.scenarios.tracking import COLUMNS, run_tracking
 from core.sim.plant import DiffDrivePlant
-from core.tracking import COLUMNS, run_tracking
 from core.trajectory import make_shape
 
 

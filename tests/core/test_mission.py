@@ -4,8 +4,8 @@ import pytest
 
 from core.geometry import Pose
 from core.maps import load_map, load_world
-from core.mission import run_mission
 from core.navigator import NavigatorConfig
+from core.scenarios.mission import run_mission
 
 MAPS = Path(__file__).resolve().parents[2] / "maps"
 SUMMARY_KEYS = [

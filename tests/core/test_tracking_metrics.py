@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from core.control import make_controller
-from core.metrics import path_length_m, tracking_errors_m, tracking_metrics
+from core.scenarios.metrics import path_length_m, tracking_errors_m, tracking_metrics
+from core.scenarios.tracking import COLUMNS, TAIL_S, run_tracking
 from core.sim.plant import DiffDrivePlant
-from core.tracking import COLUMNS, TAIL_S, run_tracking
 from core.trajectory import make_shape
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from core.courtyard import run_courtyard
+from core.scenarios.courtyard import run_courtyard
 from server.cli import main
 
 MAPS = Path(__file__).resolve().parents[2] / "maps"

@@ -15,8 +15,8 @@ from typing import Any
 
 from core.geometry import Pose
 from core.maps import load_map, load_world
-from core.mission import MissionResult, run_mission
 from core.navigator import Avoidance, NavigatorConfig
+from core.scenarios.mission import MissionResult, run_mission
 
 PLANNERS: tuple[str, ...] = ("astar", "rrt", "rrtstar", "hybrid_astar")
 AVOIDANCE: tuple[Avoidance, ...] = ("costmap", "impedance")

@@ -14,8 +14,8 @@ from typing import Any
 
 from core.control.registry import make_controller
 from core.robot import P3DX, RobotModel
+from core.scenarios.tracking import TrackingRun, run_tracking
 from core.sim.plant import DiffDrivePlant, PlantOptions
-from core.tracking import TrackingRun, run_tracking
 from core.trajectory import Reference, make_shape
 
 
