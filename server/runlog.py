@@ -1,14 +1,26 @@
-"""Run logs: every control tick of a mission as one CSV row, kept under the data directory."""
+"""Run logs: every control tick of a mission as one CSV row, kept under the data directory.
+
+Logging never stops the robot: a full or read-only disk turns logging off for that run
+(:attr:`RunLog.failed` says why, once, through ``on_failure``) and the mission goes on. The
+store keeps the newest ``keep`` runs and deletes older ones as new runs start.
+"""
 
 from __future__ import annotations
 
 import csv
 import json
+import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
+
+log = logging.getLogger("carga.runlog")
+
+#: Runs kept by default (``CARGA_RUNS_KEEP``).
+DEFAULT_KEEP_RUNS = 200
 
 #: Columns of every run log, in order (SI units).
 COLUMNS: tuple[str, ...] = (
@@ -20,6 +32,14 @@ COLUMNS: tuple[str, ...] = (
     "odom_x_m",
     "odom_y_m",
     "odom_theta_rad",
+    "map_x_m",
+    "map_y_m",
+    "map_theta_rad",
+    "loc_status",
+    "loc_std_xy_m",
+    "true_x_m",
+    "true_y_m",
+    "true_theta_rad",
     "cmd_v_mps",
     "cmd_omega_radps",
     "left_mps",
@@ -52,23 +72,61 @@ def _cell(value: float) -> str:
 
 
 class RunLog:
-    """One mission's log: a CSV file and a JSON file of :class:`RunInfo` beside it."""
+    """One mission's log: a CSV file and a JSON file of :class:`RunInfo` beside it.
 
-    def __init__(self, directory: Path, info: RunInfo) -> None:
-        directory.mkdir(parents=True, exist_ok=True)
+    Args:
+        directory: where the files go.
+        info: the run's summary (updated as ticks arrive).
+        on_failure: told once, with the reason, when the disk refuses a write.
+    """
+
+    def __init__(
+        self,
+        directory: Path,
+        info: RunInfo,
+        on_failure: Callable[[str], None] | None = None,
+    ) -> None:
         self.info = info
         self.csv_path = directory / f"{info.id}.csv"
         self.meta_path = directory / f"{info.id}.json"
-        self._file = self.csv_path.open("w", newline="")
-        self._writer = csv.writer(self._file)
-        self._writer.writerow(COLUMNS)
-        self._save_meta()
+        self.failed: str | None = None
+        self._on_failure = on_failure
+        self._file: IO[str] | None = None
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            self._file = self.csv_path.open("w", newline="")
+            self._writer = csv.writer(self._file)
+            self._writer.writerow(COLUMNS)
+            self._save_meta()
+        except OSError as err:
+            self._fail(err)
+
+    def _fail(self, err: OSError) -> None:
+        """Turn logging off for this run; the mission goes on."""
+        if self.failed is not None:
+            return
+        self.failed = f"run log {self.info.id} turned off: {err.strerror or err}"
+        log.warning("%s", self.failed)
+        if self._file is not None:
+            try:
+                self._file.close()
+            except OSError:
+                pass  # the buffered rows are lost with the disk; nothing more to do
+            self._file = None
+        if self._on_failure is not None:
+            self._on_failure(self.failed)
 
     def _save_meta(self) -> None:
         self.meta_path.write_text(json.dumps(asdict(self.info)))
 
     def write(self, row: dict[str, Any]) -> None:
         """Append one tick (keys of :data:`COLUMNS`; sonar as a sequence of metres)."""
+        self.info.ticks += 1
+        err = row.get("error_m", 0.0)
+        if isinstance(err, float) and math.isfinite(err):
+            self.info.max_error_m = max(self.info.max_error_m, err)
+        if self._file is None:
+            return
         values = []
         for col in COLUMNS:
             v = row.get(col, "")
@@ -77,31 +135,62 @@ class RunLog:
             elif isinstance(v, float):
                 v = _cell(v)
             values.append(v)
-        self._writer.writerow(values)
-        self.info.ticks += 1
-        err = row.get("error_m", 0.0)
-        if isinstance(err, float) and math.isfinite(err):
-            self.info.max_error_m = max(self.info.max_error_m, err)
-        if self.info.ticks % 50 == 0:
-            self._file.flush()
+        try:
+            self._writer.writerow(values)
+            if self.info.ticks % 50 == 0:
+                self._file.flush()
+        except OSError as error:
+            self._fail(error)
 
     def close(self, status: str, reason: str) -> None:
         """Finish the log with the mission's outcome."""
         self.info.status, self.info.reason, self.info.ended_at = status, reason, time.time()
-        self._file.close()
-        self._save_meta()
+        if self.failed is not None and self._file is None and not self.meta_path.exists():
+            return
+        try:
+            if self._file is not None:
+                self._file.close()
+                self._file = None
+            self._save_meta()
+        except OSError as err:
+            self._fail(err)
 
 
 class RunStore:
-    """The run logs in one directory."""
+    """The run logs in one directory, the newest ``keep`` of them.
 
-    def __init__(self, directory: Path) -> None:
+    Args:
+        directory: where the runs are kept.
+        keep: how many runs to keep; older ones are deleted when a run starts.
+    """
+
+    def __init__(self, directory: Path, keep: int = DEFAULT_KEEP_RUNS) -> None:
+        if keep < 1:
+            raise ValueError(f"runs to keep must be at least 1; got {keep}")
         self.directory = directory
+        self.keep = keep
         directory.mkdir(parents=True, exist_ok=True)
 
-    def open(self, info: RunInfo) -> RunLog:
-        """Start a new log."""
-        return RunLog(self.directory, info)
+    def open(self, info: RunInfo, on_failure: Callable[[str], None] | None = None) -> RunLog:
+        """Start a new log (never raises: a disk fault turns that run's logging off)."""
+        self.prune(self.keep - 1)
+        return RunLog(self.directory, info, on_failure)
+
+    def prune(self, keep: int) -> int:
+        """Delete all but the newest ``keep`` runs; how many were deleted."""
+        try:
+            metas = sorted(self.directory.glob("*.json"), key=_started_at, reverse=True)
+        except OSError:
+            return 0
+        deleted = 0
+        for meta in metas[max(keep, 0) :]:
+            for path in (meta, meta.with_suffix(".csv")):
+                try:
+                    path.unlink(missing_ok=True)
+                except OSError as err:
+                    log.warning("could not delete old run file %s: %s", path, err)
+            deleted += 1
+        return deleted
 
     def list(self) -> list[RunInfo]:
         """Every run, newest first."""
@@ -124,3 +213,14 @@ class RunStore:
         """The CSV of a run, or None."""
         path = self.directory / f"{Path(run_id).name}.csv"
         return path if path.is_file() else None
+
+
+def _started_at(meta: Path) -> float:
+    """When the run of a meta file started (its file time if the file is unreadable)."""
+    try:
+        return float(json.loads(meta.read_text())["started_at"])
+    except (OSError, ValueError, KeyError, TypeError):
+        try:
+            return meta.stat().st_mtime
+        except OSError:
+            return 0.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from dataclasses import asdict
 
 from fastapi import APIRouter, HTTPException, status
@@ -16,13 +17,14 @@ router = APIRouter(prefix="/runs", tags=["runs"])
 @router.get("", operation_id="list_runs", response_model=list[RunPublic])
 async def list_runs(runtime: RuntimeDep, _: Reader, limit: int = 50) -> list[RunPublic]:
     """The newest runs first."""
-    return [RunPublic(**asdict(r)) for r in runtime.runs.list()[: max(1, min(limit, 500))]]
+    runs = await asyncio.to_thread(runtime.runs.list)  # file reads stay off the control loop
+    return [RunPublic(**asdict(r)) for r in runs[: max(1, min(limit, 500))]]
 
 
 @router.get("/{run_id}", operation_id="get_run", response_model=RunPublic)
 async def get_run(run_id: str, runtime: RuntimeDep, _: Reader) -> RunPublic:
     """One run's summary."""
-    info = runtime.runs.get(run_id)
+    info = await asyncio.to_thread(runtime.runs.get, run_id)
     if info is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no run {run_id!r}; see GET /api/v1/runs")
     return RunPublic(**asdict(info))

@@ -1,0 +1,47 @@
+"""Run logs fail soft on a full disk and keep only the newest runs."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from server.runlog import RunInfo, RunStore
+
+
+def _info(run_id: str, started_at: float) -> RunInfo:
+    return RunInfo(run_id, "goal", started_at, "astar", "pid", None)
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs Linux's /dev/full")
+def test_a_full_disk_turns_logging_off_once_and_the_mission_goes_on(tmp_path: Path) -> None:
+    store = RunStore(tmp_path)
+    (tmp_path / "r1.csv").symlink_to("/dev/full")  # every write reports ENOSPC, as a full disk
+    told: list[str] = []
+    run = store.open(_info("r1", 1.0), on_failure=told.append)
+    for k in range(120):
+        run.write({"t_s": 0.1 * k, "status": "moving", "error_m": 0.01 * k, "sonar_m": ()})
+    run.close("arrived", "")
+    assert len(told) == 1 and "No space left on device" in told[0]
+    assert run.failed == told[0]
+    # the summary still counts every tick, so the API reports the run truthfully
+    assert run.info.ticks == 120
+    assert run.info.max_error_m == pytest.approx(1.19)
+    assert store.get("r1") is not None and store.get("r1").status == "arrived"  # type: ignore[union-attr]
+
+
+def test_the_store_keeps_the_newest_runs(tmp_path: Path) -> None:
+    store = RunStore(tmp_path, keep=3)
+    for k in range(5):
+        store.open(_info(f"r{k}", 100.0 + k)).close("arrived", "")
+    kept = [r.id for r in store.list()]
+    assert kept == ["r4", "r3", "r2"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        f"r{k}.{ext}" for k in (2, 3, 4) for ext in ("csv", "json")
+    )
+
+
+def test_keeping_no_runs_is_refused() -> None:
+    with pytest.raises(ValueError, match="at least 1"):
+        RunStore(Path("/nonexistent"), keep=0)
