@@ -21,9 +21,12 @@ from __future__ import annotations
 import math
 import random
 from collections import deque
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 from typing import Literal
 
+from core.errors import InvalidParameter
 from core.geometry import Pose
 from core.messages import DriveCommand, Observation, WheelCommand
 from core.robot import P3DX, RobotModel, body_to_wheels, integrate_arc, wheels_to_body
@@ -34,6 +37,9 @@ CommandMode = Literal["vel_rvel", "vel2"]
 VEL2_UNIT_MPS = 0.020
 #: VEL2 carries each wheel in a signed byte.
 VEL2_MAX_UNITS = 127
+#: Plausible range of E_d and E_b: beyond a few percent a robot is broken (a flat tyre, a
+#: loose wheel), not uncalibrated; the bounds only catch typing errors such as 1.5 for 1.005.
+SYSTEMATIC_RANGE = (0.8, 1.25)
 
 
 @dataclass(frozen=True)
@@ -53,10 +59,15 @@ class PlantOptions:
         wheel_lag_s: time constant of the wheels following their set-point (0 = none).
         motor_accel_mps2: wheel acceleration the motors reach with no payload.
         payload_kg: carried mass (0 to the model's rated payload).
-        odom_noise_frac: standard deviation of encoder error per cycle, as a fraction of the
-            distance each wheel travelled in it.
+        odom_noise_frac: standard deviation of each encoder's error per cycle, as a fraction
+            of the distance its wheel travelled in it (left and right drawn independently).
         slip_frac: mean fraction of wheel travel lost to slip (true motion < encoder count).
-        slip_noise_frac: standard deviation of the slip fraction per cycle.
+        slip_noise_frac: standard deviation of each wheel's slip fraction per cycle (left and
+            right drawn independently, so slip noise turns the robot).
+        wheel_diameter_ratio: UMBmark ``E_d`` = D_right / D_left of the true wheels, their
+            mean kept nominal (1.0 = ideal; above 1 the robot curves left on a straight).
+        track_scale: UMBmark ``E_b`` = true effective track / nominal track (1.0 = ideal;
+            above 1 every turn falls short by the factor 1/E_b).
         battery_v: reported battery voltage.
         seed: seed of every random draw (the plant is deterministic for a seed).
     """
@@ -77,6 +88,8 @@ class PlantOptions:
     slip_noise_frac: float = 0.0
     battery_v: float = 13.0
     seed: int = 0
+    wheel_diameter_ratio: float = 1.0
+    track_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -89,7 +102,9 @@ class PlantOptions:
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"plant option {name} must be a positive number; got {value}")
+                raise InvalidParameter(
+                    f"plant option {name} must be a positive number; got {value}"
+                )
         for name in (
             "wheel_lag_s",
             "payload_kg",
@@ -99,13 +114,89 @@ class PlantOptions:
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"plant option {name} must be a number ≥ 0; got {value}")
+                raise InvalidParameter(f"plant option {name} must be a number ≥ 0; got {value}")
+        if self.slip_frac >= 1.0:
+            raise InvalidParameter(
+                f"plant option slip_frac is the fraction of travel lost (0 ≤ slip_frac < 1); "
+                f"got {self.slip_frac}"
+            )
+        low, high = SYSTEMATIC_RANGE
+        for name in ("wheel_diameter_ratio", "track_scale"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and low <= value <= high):
+                raise InvalidParameter(
+                    f"plant option {name} is a ratio near 1.0 (1.0 = ideal, 1.003 = 0.3 % "
+                    f"larger), allowed {low} to {high}; got {value}"
+                )
         if self.command_mode not in ("vel_rvel", "vel2"):
-            raise ValueError(
+            raise InvalidParameter(
                 f"command_mode must be 'vel_rvel' or 'vel2'; got {self.command_mode!r}"
             )
         if self.latency_cycles < 0 or self.substeps < 1:
-            raise ValueError("latency_cycles must be ≥ 0 and substeps ≥ 1")
+            raise InvalidParameter("latency_cycles must be ≥ 0 and substeps ≥ 1")
+
+    @property
+    def wheel_scales(self) -> tuple[float, float]:
+        """(left, right) true travel per nominal encoder metre: D/D_nominal of each wheel.
+
+        With E_d = D_R/D_L and the mean diameter nominal, D_L = 2/(E_d + 1) and
+        D_R = 2·E_d/(E_d + 1) in units of the nominal diameter (exactly 1.0 when E_d = 1).
+        """
+        e_d = self.wheel_diameter_ratio
+        return 2.0 / (e_d + 1.0), 2.0 * e_d / (e_d + 1.0)
+
+
+ProfileName = Literal["ideal", "uncalibrated"]
+
+#: Named plants. ``ideal`` is ``PlantOptions()`` exactly (perfect geometry, no noise; the
+#: thesis tracking experiment and every pinned result use it). ``uncalibrated`` is an
+#: assumption, not a measurement, chosen from these reasons:
+#:
+#: * ``track_scale`` 1.015: the nominal 0.357 m track is derived from DiffConvFactor, not
+#:   measured, and a pneumatic tyre's contact patch is centimetres wide, so the effective
+#:   track of an uncalibrated robot is off by 1-2 % (issue 11, localization notes);
+#: * ``wheel_diameter_ratio`` 1.003: tyre pressure and wear make the rolling diameters differ
+#:   by a few tenths of a percent (UMBmark's order of magnitude); 0.3 % curves a 4 m straight
+#:   by about 1.9°;
+#: * ``odom_noise_frac`` and ``slip_noise_frac`` 0.01 per cycle and per wheel: the 1 % the issue
+#:   tried on the warehouse map; no mean slip, since a scale error is what TicksMM calibrates
+#:   and MCL assumes zero-mean noise.
+PLANT_PROFILES: Mapping[str, PlantOptions] = MappingProxyType(
+    {
+        "ideal": PlantOptions(),
+        "uncalibrated": PlantOptions(
+            wheel_diameter_ratio=1.003,
+            track_scale=1.015,
+            odom_noise_frac=0.01,
+            slip_noise_frac=0.01,
+        ),
+    }
+)
+
+#: What applying a profile keeps from the options it is applied to (the run, not the robot).
+PROFILE_KEEPS = ("payload_kg", "seed", "command_mode")
+
+
+def plant_profile(name: str) -> PlantOptions:
+    """The named profile's options; an unknown name is an error that lists the known ones."""
+    try:
+        return PLANT_PROFILES[name]
+    except KeyError:
+        known = ", ".join(PLANT_PROFILES)
+        raise InvalidParameter(f"unknown plant profile {name!r}; known: {known}") from None
+
+
+def with_profile(options: PlantOptions, name: str) -> PlantOptions:
+    """``options`` turned into profile ``name``, keeping its payload, seed and command mode."""
+    return replace(plant_profile(name), **{k: getattr(options, k) for k in PROFILE_KEEPS})
+
+
+def profile_name(options: PlantOptions) -> str:
+    """The profile ``options`` is (ignoring payload, seed and command mode), else ``"custom"``."""
+    for name in PLANT_PROFILES:
+        if with_profile(options, name) == options:
+            return name
+    return "custom"
 
 
 def quantize_vel_rvel(cmd: DriveCommand) -> tuple[float, float]:
@@ -158,7 +249,7 @@ class DiffDrivePlant:
         self.model = model
         self.options = options or PlantOptions()
         if self.options.payload_kg > model.max_payload_kg:
-            raise ValueError(
+            raise InvalidParameter(
                 f"payload {self.options.payload_kg} kg exceeds the {model.name}'s rated "
                 f"{model.max_payload_kg} kg"
             )
@@ -219,6 +310,19 @@ class DiffDrivePlant:
         s = self._s
         s.v_set = s.w_set = s.left = s.right = 0.0
 
+    def _ground_fractions(self) -> tuple[float, float]:
+        """(left, right) ground travel per encoder metre this cycle: diameter × (1 − slip).
+
+        Each wheel draws its own slip, once per cycle (``slip_noise_frac`` is per cycle).
+        """
+        o = self.options
+        scale_left, scale_right = o.wheel_scales
+        slip_left = slip_right = o.slip_frac
+        if o.slip_noise_frac:
+            slip_left += self._rng.gauss(0.0, o.slip_noise_frac)
+            slip_right += self._rng.gauss(0.0, o.slip_noise_frac)
+        return scale_left * max(0.0, 1.0 - slip_left), scale_right * max(0.0, 1.0 - slip_right)
+
     def step(self, cmd: DriveCommand | WheelCommand) -> Observation:
         """Send ``cmd`` (used by the firmware after the latency) and advance one cycle.
 
@@ -230,6 +334,8 @@ class DiffDrivePlant:
         dt = o.cycle_s / o.substeps
         lag = 1.0 - math.exp(-dt / o.wheel_lag_s) if o.wheel_lag_s > 0 else 1.0
         max_dv = self.wheel_accel_mps2 * dt
+        keep_left, keep_right = self._ground_fractions()
+        true_track = m.track_m * o.track_scale
         enc_left = enc_right = 0.0
         for _ in range(o.substeps):
             s.v_set = _ramp(s.v_set, v_target, o.accel_mps2, o.decel_mps2, dt)
@@ -237,12 +343,8 @@ class DiffDrivePlant:
             left_set, right_set = body_to_wheels(s.v_set, s.w_set, m.track_m)
             s.left += max(-max_dv, min(max_dv, (left_set - s.left) * lag))
             s.right += max(-max_dv, min(max_dv, (right_set - s.right) * lag))
-            slip = o.slip_frac + (
-                self._rng.gauss(0.0, o.slip_noise_frac) if o.slip_noise_frac else 0.0
-            )
-            keep = max(0.0, 1.0 - slip)
-            gl, gr = s.left * keep, s.right * keep
-            v_true, w_true = wheels_to_body(gl, gr, m.track_m)
+            # the firmware servoes encoder speed; the ground sees true diameters, slip, track
+            v_true, w_true = wheels_to_body(s.left * keep_left, s.right * keep_right, true_track)
             s.true_pose = integrate_arc(s.true_pose, v_true, w_true, dt)
             enc_left += s.left * dt
             enc_right += s.right * dt

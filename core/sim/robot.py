@@ -9,12 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
+from core.errors import InvalidParameter
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.maps.world import World
 from core.messages import DriveCommand, Observation, WheelCommand
 from core.robot import P3DX, RobotModel
-from core.sim.plant import DiffDrivePlant, PlantOptions
+from core.sim.plant import DiffDrivePlant, PlantOptions, profile_name
 from core.sim.sonar import SONAR_MIN_VISIBLE_HEIGHT_M, SonarOptions, SonarRing
 
 #: How far a robot must back off from an obstacle before touching it again is a new collision.
@@ -122,8 +123,35 @@ class SimulatedRobot:
 
     @property
     def true_pose(self) -> Pose:
-        """Where the robot really is."""
+        """Where the robot really is (the observations carry odometry, never this)."""
         return self.plant.true_pose
+
+    @property
+    def plant_options(self) -> PlantOptions:
+        """The drive plant's options (with the seed this robot was given)."""
+        return self.plant.options
+
+    @property
+    def profile(self) -> str:
+        """The plant profile the options match (``"ideal"``, ``"uncalibrated"``, ``"custom"``)."""
+        return profile_name(self.plant.options)
+
+    def kidnap(self, pose: Pose) -> None:
+        """Carry the robot to ``pose``: the true pose jumps, the odometry does not.
+
+        This is the kidnapped-robot test: the wheels keep their speed (it is moved while it
+        drives) and the next observations continue the old odometric chain.
+
+        Raises:
+            InvalidParameter: ``pose`` puts the footprint into an obstacle of the true world.
+        """
+        if self.in_collision(pose, self.plant.t_s):
+            raise InvalidParameter(
+                f"cannot kidnap the robot to ({pose.x:.2f}, {pose.y:.2f}) m: its "
+                f"{self.model.radius_m} m footprint would overlap an obstacle; pick a free pose"
+            )
+        self.plant.set_true_pose(pose)
+        self.collisions.in_contact = False
 
     def in_collision(self, pose: Pose, t_s: float) -> bool:
         """Whether the footprint at ``pose`` overlaps the true world."""
