@@ -14,24 +14,29 @@ robot's limits (keeping curvature); the law holds no integral, so it needs no an
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
+from pydantic.dataclasses import dataclass
 
 from core.control.base import Command, ControllerSpec, param
 from core.geometry import Pose, wrap_angle
 from core.messages import DriveCommand, Observation
+from core.params import PARAMS_CONFIG
 from core.robot import RobotModel, saturate_body
 from core.trajectory import Reference, ReferenceSample
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, config=PARAMS_CONFIG)
 class KanayamaParams:
     """Gains of Kanayama's law."""
 
-    kx_ps: float = param(1.0, "along-track gain K_x (1/s)")
-    ky_pm2: float = param(20.0, "cross-track gain K_y (1/m²)")
-    ktheta_pm: float = param(9.0, "heading gain K_θ (1/m); 2√K_y is critically damped")
+    kx_ps: float = param(1.0, "along-track gain K_x", unit="1/s", ge=0)
+    ky_pm2: float = param(20.0, "cross-track gain K_y", unit="1/m²", ge=0)
+    ktheta_pm: float = param(9.0, "heading gain K_θ; 2√K_y is critically damped", unit="1/m", ge=0)
     gain_speed_floor_mps: float = param(
-        0.0, "the ω correction uses at least this speed instead of v_r (0 = the paper's law)"
+        0.0,
+        "the ω correction uses at least this speed instead of v_r (0 = the paper's law)",
+        unit="m/s",
+        ge=0,
     )
 
 
@@ -61,8 +66,6 @@ class Kanayama:
     """Kanayama's law on the odometric pose, reference sampled at the current time."""
 
     def __init__(self, model: RobotModel, cycle_s: float, params: KanayamaParams) -> None:
-        if min(params.kx_ps, params.ky_pm2, params.ktheta_pm) < 0:
-            raise ValueError("Kanayama gains must be ≥ 0")
         self.model, self.p = model, params
 
     def reset(self, start: Pose) -> None:
@@ -82,6 +85,6 @@ def build(model: RobotModel, cycle_s: float, params: KanayamaParams) -> Kanayama
 SPEC = ControllerSpec(
     name="kanayama",
     summary="Kanayama et al. 1990 unicycle tracking law with feed-forward",
-    params_type=KanayamaParams,
+    params=KanayamaParams,
     build=build,
 )

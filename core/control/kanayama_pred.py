@@ -18,30 +18,50 @@ optimization). The command is saturated to the robot's limits.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from pydantic.dataclasses import dataclass
 
 from core.control.base import Command, ControllerSpec, param
 from core.control.kanayama import KanayamaParams, kanayama_law, posture_error
 from core.control.predict import DrivePredictor
 from core.geometry import Pose
 from core.messages import DriveCommand, Observation
+from core.params import PARAMS_CONFIG
 from core.robot import RobotModel, saturate_body
 from core.trajectory import Reference
 
+#: Bounds that keep one controller step cheap: the prediction costs horizon_s / cycle_s
+#: model steps per cycle, so an unbounded horizon would stall the control loop (ours).
+MAX_HORIZON_S = 5.0
+MAX_LAG_S = 5.0
+MAX_LATENCY_CYCLES = 20
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, config=PARAMS_CONFIG)
 class KanayamaPredParams:
     """Gains of the predictive Kanayama law and its drive model."""
 
-    kx_ps: float = param(2.0, "along-track gain K_x (1/s)")
-    ky_pm2: float = param(40.0, "cross-track gain K_y (1/m²)")
-    ktheta_pm: float = param(12.6, "heading gain K_θ (1/m)")
+    kx_ps: float = param(2.0, "along-track gain K_x", unit="1/s", ge=0)
+    ky_pm2: float = param(40.0, "cross-track gain K_y", unit="1/m²", ge=0)
+    ktheta_pm: float = param(12.6, "heading gain K_θ", unit="1/m", ge=0)
     gain_speed_floor_mps: float = param(
-        0.0, "the ω correction uses at least this speed instead of v_r (0 = Kanayama's law)"
+        0.0,
+        "the ω correction uses at least this speed instead of v_r (0 = Kanayama's law)",
+        unit="m/s",
+        ge=0,
     )
-    lag_s: float = param(0.25, "wheel lag of the drive model (s); the thesis identified ~0.25")
-    latency_cycles: int = param(1, "command latency of the drive model (cycles)")
-    horizon_s: float = param(0.4, "how far ahead the posture error is predicted (s)")
+    lag_s: float = param(
+        0.25,
+        "wheel lag of the drive model; the thesis identified ~0.25",
+        unit="s",
+        ge=0,
+        le=MAX_LAG_S,
+    )
+    latency_cycles: int = param(
+        1, "command latency of the drive model", unit="cycles", ge=0, le=MAX_LATENCY_CYCLES
+    )
+    horizon_s: float = param(
+        0.4, "how far ahead the posture error is predicted", unit="s", ge=0, le=MAX_HORIZON_S
+    )
     lag_feedforward: bool = param(True, "feed forward τ·(v̇_r, ω̇_r) to cancel the wheel lag")
 
 
@@ -49,8 +69,6 @@ class KanayamaPred:
     """Feed-forward through the lag, prediction over the delay, Kanayama on the prediction."""
 
     def __init__(self, model: RobotModel, cycle_s: float, params: KanayamaPredParams) -> None:
-        if params.lag_s < 0 or params.horizon_s < 0 or params.latency_cycles < 0:
-            raise ValueError("lag_s, horizon_s and latency_cycles must be ≥ 0")
         self.model, self.dt, self.p = model, cycle_s, params
         self.gains = KanayamaParams(
             params.kx_ps, params.ky_pm2, params.ktheta_pm, params.gain_speed_floor_mps
@@ -103,6 +121,6 @@ SPEC = ControllerSpec(
     name="kanayama-pred",
     summary="Kanayama law on the pose predicted over latency and wheel lag, lag-inverse "
     "feed-forward",
-    params_type=KanayamaPredParams,
+    params=KanayamaPredParams,
     build=build,
 )

@@ -18,26 +18,28 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+
+from pydantic.dataclasses import dataclass
 
 from core.control.base import Command, ControllerSpec, param
 from core.control.mapping import Mapping, saturation_ratio, to_command, velocity_to_body
 from core.geometry import Pose
 from core.messages import Observation
+from core.params import PARAMS_CONFIG
 from core.robot import RobotModel
 from core.trajectory import Reference
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, config=PARAMS_CONFIG)
 class PidParams:
     """Gains and options of the XY PID (and of the 2-DOF PID, which adds weights)."""
 
-    kp: float = param(0.64, "proportional gain Kp (1/s)")
-    ti_s: float = param(2.42, "integral time Ti (s); 0 disables the integral")
-    td_s: float = param(0.65, "derivative time Td (s)")
+    kp: float = param(0.64, "proportional gain Kp", unit="1/s", ge=0)
+    ti_s: float = param(2.42, "integral time Ti; 0 disables the integral", unit="s", ge=0)
+    td_s: float = param(0.65, "derivative time Td", unit="s", ge=0)
     beta: float = param(1.0, "set-point weight β on the proportional term (2-DOF)")
     gamma: float = param(1.0, "set-point weight γ on the derivative term (2-DOF)")
-    heading_gain_ps: float = param(1.0, "turn rate per radian of heading error (1/s)")
+    heading_gain_ps: float = param(1.0, "turn rate per radian of heading error", unit="1/s")
     mapping: Mapping = param("sound", "(Ẋ,Ẏ)→(v,ω): 'sound' or the thesis' eq. 25-26")
     wheels: Mapping = param("sound", "(v,ω)→wheels: 'sound' inverse or the thesis' eq. 34")
     feedforward: bool = param(True, "add the reference velocity q̇_ref (eq. 55)")
@@ -52,8 +54,6 @@ class XYPid:
     """
 
     def __init__(self, model: RobotModel, cycle_s: float, params: PidParams) -> None:
-        if params.kp < 0 or params.ti_s < 0 or params.td_s < 0:
-            raise ValueError("PID gains kp, ti_s, td_s must be ≥ 0")
         self.model, self.dt, self.p = model, cycle_s, params
         #: optional filter on the commanded world velocity U before the (v, ω) mapping (the
         #: navigator puts the thesis' impedance deflection, eq. 52, here)
@@ -119,6 +119,6 @@ def build(model: RobotModel, cycle_s: float, params: PidParams) -> XYPid:
 SPEC = ControllerSpec(
     name="pid",
     summary="thesis PID on X and Y with feed-forward (eq. 55), Kp 0.64, Ti 2.42 s, Td 0.65 s",
-    params_type=PidParams,
+    params=PidParams,
     build=build,
 )

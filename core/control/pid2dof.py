@@ -36,24 +36,25 @@ The reading implemented here:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from pydantic.dataclasses import dataclass
 
 from core.control.base import ControllerSpec, param
 from core.control.mapping import Mapping
 from core.control.pid import PidParams, XYPid
+from core.params import PARAMS_CONFIG
 from core.robot import RobotModel
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, config=PARAMS_CONFIG)
 class Pid2DofParams(PidParams):
     """The 2-DOF PID: the XY PID's options with re-designed gains and set-point weights."""
 
-    kp: float = param(1.92, "proportional gain Kp (1/s); the thesis printed 2.99")
-    ti_s: float = param(3.00, "integral time Ti (s); the thesis printed 1.25")
-    td_s: float = param(0.41, "derivative time Td (s); the thesis printed 0.20")
+    kp: float = param(1.92, "proportional gain Kp; the thesis printed 2.99", unit="1/s", ge=0)
+    ti_s: float = param(3.00, "integral time Ti; the thesis printed 1.25", unit="s", ge=0)
+    td_s: float = param(0.41, "derivative time Td; the thesis printed 0.20", unit="s", ge=0)
     beta: float = param(0.17, "set-point weight β on the reference's start step")
     gamma: float = param(0.0, "set-point weight γ (derivative) on the reference's start step")
-    heading_gain_ps: float = param(1.0, "turn rate per radian of heading error (1/s)")
+    heading_gain_ps: float = param(1.0, "turn rate per radian of heading error", unit="1/s")
     mapping: Mapping = param("sound", "(Ẋ,Ẏ)→(v,ω): 'sound' or the thesis' eq. 25-26")
     wheels: Mapping = param("sound", "(v,ω)→wheels: 'sound' inverse or the thesis' eq. 34")
     feedforward: bool = param(True, "add the reference velocity q̇_ref (eq. 55)")
@@ -69,6 +70,6 @@ SPEC = ControllerSpec(
     name="pid2dof",
     summary="thesis 2-DOF PID (eq. 41) with weights on the start step, gains re-designed "
     "on the identified plant",
-    params_type=Pid2DofParams,
+    params=Pid2DofParams,
     build=build,
 )

@@ -30,9 +30,10 @@ from core.errors import NoPath, PlanningTimeout
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.planning._heap import heap_pop, heap_push
-from core.planning.base import PlanOptions, PlanResult, poses_from_points
+from core.planning.base import PlannerSpec, PlanResult, poses_from_points
 from core.planning.collision import move_offsets, swept_cells
 from core.planning.jps import jps_search
+from core.planning.params import AStarParams
 
 RUNNING, FOUND, EXHAUSTED = 0, 1, 2
 _CHUNK = 400_000  # expansions between wall-clock checks
@@ -186,10 +187,9 @@ class AStarPlanner:
     """Grid A* on cell centres (JPS for 8 directions); options: ``connect``, ``time_limit_s``."""
 
     name = "astar"
-    options_used = frozenset({"connect"})
 
     def plan(
-        self, grid: OccupancyGrid, start: Pose, goal: Pose, options: PlanOptions
+        self, grid: OccupancyGrid, start: Pose, goal: Pose, options: AStarParams
     ) -> PlanResult:
         t0 = time.perf_counter()
         blocked = grid.occupied()
@@ -241,3 +241,11 @@ class AStarPlanner:
             },
             time_s=time.perf_counter() - t0,
         )
+
+
+SPEC = PlannerSpec(
+    name=AStarPlanner.name,
+    summary="grid A* with 8, 16 or 32 directions (connect 1, 2, 3); optimal on the grid",
+    factory=AStarPlanner,
+    params=AStarParams,
+)

@@ -28,12 +28,13 @@ from core.errors import NoPath, PlanningTimeout
 from core.geometry import Pose, wrap_angle
 from core.maps.grid import OccupancyGrid
 from core.planning import dubins, reeds_shepp
-from core.planning.astar import distance_field_cells
-from core.planning.base import PlanOptions, PlanResult, path_length_m
+from core.planning.astar import AStarPlanner, distance_field_cells
+from core.planning.base import PlannerCapabilities, PlannerSpec, PlanResult, path_length_m
 from core.planning.collision import GridChecker
 from core.planning.curves import Segment, collision_pieces, curve_length_m, sample_segments
+from core.planning.params import MAX_TIME_LIMIT_S, HybridAStarParams
 
-_DEFAULT_TIME_LIMIT_S = 30.0
+_DEFAULT_TIME_LIMIT_S = MAX_TIME_LIMIT_S
 _STEER_FRACTIONS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 _FREE_START_HEADINGS = 16
 
@@ -42,27 +43,15 @@ class HybridAStarPlanner:
     """Hybrid A* on the inflated grid (see the module docstring)."""
 
     name = "hybrid_astar"
-    options_used = frozenset(
-        {
-            "turning_radius_m",
-            "reverse",
-            "reverse_penalty",
-            "switch_penalty_m",
-            "steer_penalty",
-            "heading_bins",
-            "heuristic_weight",
-            "iterations",
-        }
-    )
 
     def plan(
-        self, grid: OccupancyGrid, start: Pose, goal: Pose, options: PlanOptions
+        self, grid: OccupancyGrid, start: Pose, goal: Pose, options: HybridAStarParams
     ) -> PlanResult:
         return _Search(grid, goal, options).run(start)
 
 
 class _Search:
-    def __init__(self, grid: OccupancyGrid, goal: Pose, opts: PlanOptions) -> None:
+    def __init__(self, grid: OccupancyGrid, goal: Pose, opts: HybridAStarParams) -> None:
         self.t0 = time.perf_counter()
         self.grid, self.goal, self.opts = grid, goal, opts
         self.checker = GridChecker(grid)
@@ -220,7 +209,7 @@ class _Search:
         return PlanResult(
             poses=poses,
             length_m=path_length_m(poses),
-            planner="hybrid_astar",
+            planner=HybridAStarPlanner.name,
             stats={
                 "expansions": expansions,
                 "nodes": len(xs),
@@ -232,3 +221,16 @@ class _Search:
             time_s=time.perf_counter() - self.t0,
             curved=True,
         )
+
+
+SPEC = PlannerSpec(
+    name=HybridAStarPlanner.name,
+    summary="Hybrid A* (Dolgov et al. 2008): drivable arcs, Reeds-Shepp/Dubins shots",
+    factory=HybridAStarPlanner,
+    params=HybridAStarParams,
+    # its turning radius buys smooth paths but is no limit of a robot that turns on the spot,
+    # so a mission falls back to A* where the arcs find no way (short approaches, tight spots)
+    capabilities=PlannerCapabilities(
+        returns_curves=True, supports_reverse=True, may_fall_back_to=AStarPlanner.name
+    ),
+)

@@ -23,17 +23,30 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import PlanningTimeout
+from core.errors import InvalidOption, PlanningTimeout
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.planning import dubins
-from core.planning.base import PlanOptions, PlanResult, path_length_m, poses_from_points
+from core.planning.base import (
+    PlannerCapabilities,
+    PlannerSpec,
+    PlanResult,
+    path_length_m,
+    poses_from_points,
+)
 from core.planning.collision import GridChecker
 from core.planning.curves import collision_pieces
+from core.planning.params import (
+    MAX_RRT_ITERATIONS,
+    MAX_RRTSTAR_ITERATIONS,
+    MAX_TIME_LIMIT_S,
+    RRTParams,
+    RRTStarParams,
+)
 from core.planning.rrt_kernel import rrt_kernel
 
 _REFERENCE_AREA_M2 = 400.0  # the 20 × 20 m map on which the thesis ran 3000 iterations at 0.9 m
-_DEFAULT_TIME_LIMIT_S = 30.0
+_DEFAULT_TIME_LIMIT_S = MAX_TIME_LIMIT_S
 _CHUNK = 2000  # kernel iterations between wall-clock checks
 
 
@@ -144,26 +157,26 @@ class _Tree:
 class RRTPlanner:
     """RRT or RRT* (``star``) on the inflated grid."""
 
-    options_used = frozenset(
-        {"steering", "turning_radius_m", "max_connection_m", "iterations", "goal_bias"}
-    )
-
     def __init__(self, star: bool) -> None:
         self.star = star
         self.name = "rrtstar" if star else "rrt"
 
-    def plan(
-        self, grid: OccupancyGrid, start: Pose, goal: Pose, options: PlanOptions
-    ) -> PlanResult:
+    def plan(self, grid: OccupancyGrid, start: Pose, goal: Pose, options: RRTParams) -> PlanResult:
         if options.steering == "straight":
             return _plan_straight(grid, start, goal, options, self.star)
         return _DubinsRun(grid, start, goal, options, self.star).solve()
 
 
-def _budget(grid: OccupancyGrid, opts: PlanOptions, star: bool) -> tuple[float, int, int, float]:
+def _budget(grid: OccupancyGrid, opts: RRTParams, star: bool) -> tuple[float, int, int, float]:
     """(edge length, iterations, iteration cap, deadline) from the options and the map."""
     step = opts.max_connection_m or default_max_connection_m(grid)
-    iterations = int(opts.iterations or default_iterations(grid, step, star))
+    if step < grid.resolution_m:  # the near-neighbour buckets would outnumber the cells
+        raise InvalidOption(
+            f"max_connection_m {step:g} m is below the map's resolution "
+            f"{grid.resolution_m:g} m; give at least {grid.resolution_m:g}"
+        )
+    bound = MAX_RRTSTAR_ITERATIONS if star else MAX_RRT_ITERATIONS
+    iterations = int(opts.iterations or min(default_iterations(grid, step, star), bound))
     cap = iterations * (20 if star else 1)
     limit = opts.time_limit_s or _DEFAULT_TIME_LIMIT_S
     return step, iterations, cap, time.perf_counter() + limit
@@ -182,7 +195,7 @@ def _timeout(star: bool, why: str, nodes: int) -> PlanningTimeout:
 
 
 def _plan_straight(
-    grid: OccupancyGrid, start: Pose, goal: Pose, opts: PlanOptions, star: bool
+    grid: OccupancyGrid, start: Pose, goal: Pose, opts: RRTParams, star: bool
 ) -> PlanResult:
     """Straight edges: the numba loop of :mod:`core.planning.rrt_kernel`, in timed chunks."""
     t0 = time.perf_counter()
@@ -242,7 +255,7 @@ class _DubinsRun:
     """One Dubins-edge run in Python: the tree, the sampler, steering along Dubins curves."""
 
     def __init__(
-        self, grid: OccupancyGrid, start: Pose, goal: Pose, opts: PlanOptions, star: bool
+        self, grid: OccupancyGrid, start: Pose, goal: Pose, opts: RRTParams, star: bool
     ) -> None:
         self.t0 = time.perf_counter()
         self.grid, self.opts, self.star = grid, opts, star
@@ -381,3 +394,20 @@ class _DubinsRun:
             time_s=time.perf_counter() - self.t0,
             curved=True,
         )
+
+
+_RRT_CAPABILITIES = PlannerCapabilities(supports_dubins=True)
+RRT_SPEC = PlannerSpec(
+    name="rrt",
+    summary="rapidly-exploring random tree (LaValle 1998), straight or Dubins edges",
+    factory=lambda: RRTPlanner(star=False),
+    params=RRTParams,
+    capabilities=_RRT_CAPABILITIES,
+)
+RRTSTAR_SPEC = PlannerSpec(
+    name="rrtstar",
+    summary="RRT* (Karaman & Frazzoli 2011): RRT with choose-parent and rewiring",
+    factory=lambda: RRTPlanner(star=True),
+    params=RRTStarParams,
+    capabilities=_RRT_CAPABILITIES,
+)

@@ -138,5 +138,5 @@ def test_parameters_accept_cli_strings() -> None:
 
 def test_every_controller_publishes_described_parameters() -> None:
     for spec in CONTROLLERS.values():
-        assert spec.summary and spec.params
-        assert all(p.help for p in spec.params)
+        assert spec.summary and spec.param_specs
+        assert all(p.help for p in spec.param_specs)
