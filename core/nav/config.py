@@ -1,7 +1,7 @@
 """The navigator's settings and the value types it hands out (events, state, plan requests).
 
-Kept apart from :mod:`core.navigator` so that the pipeline module stays about the cycle;
-import them from :mod:`core.navigator`, which re-exports them.
+Kept apart from :mod:`core.nav.navigator` so that the pipeline module stays about the cycle;
+import them from :mod:`core.nav.navigator`, which re-exports them.
 """
 
 from __future__ import annotations
@@ -18,13 +18,16 @@ from core.avoidance.costmap import CostmapOptions
 from core.avoidance.impedance import ImpedanceParams
 from core.avoidance.monitor import SpeedLimits
 from core.geometry import Pose
+from core.localization.base import PoseEstimate
 from core.maps.grid import OccupancyGrid
 from core.robot import P3DX
 from core.trajectory import ReferenceSample
 
 Status = Literal["idle", "planning", "moving", "arrived", "failed", "cancelled"]
 Avoidance = Literal["costmap", "impedance", "none"]
-EventKind = Literal["planned", "replanned", "blocked", "arrived", "failed", "cancelled"]
+EventKind = Literal[
+    "planned", "replanned", "blocked", "arrived", "failed", "cancelled", "lost", "relocalized"
+]
 #: Planners whose paths are polylines (corners turned on the spot) that shortcutting improves.
 POLYLINE_PLANNERS: frozenset[str] = frozenset({"astar", "rrt", "rrtstar"})
 
@@ -163,3 +166,4 @@ class NavState:
     planner: str
     controller: str
     path: NDArray[np.float64] | None
+    localization: PoseEstimate | None = None

@@ -1,0 +1,162 @@
+"""The localizer as the navigator's pose source: frames, a lost robot, an operator's set pose."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from core.geometry import Pose
+from core.localization.base import (
+    LocalizationStatus,
+    OdometryLocalizer,
+    PoseEstimate,
+    PoseSpread,
+)
+from core.messages import DriveCommand, Observation
+from core.nav.navigator import Navigator, NavigatorConfig
+from core.sim.robot import MapWorld, SimulatedRobot
+from tests.core.test_navigator import room
+
+START, GOAL = Pose(2.0, 5.0, 0.0), Pose(8.0, 5.0, 0.0)
+
+
+class ScriptedLocalizer:
+    """Dead reckoning whose status follows a script: ``lost`` on the calls of ``lost_calls``
+    (counted from 0), ``uncertain`` on those of ``uncertain_calls``; a set pose ends the
+    script (the operator's word is trusted)."""
+
+    def __init__(
+        self,
+        lost_calls: range = range(0),
+        uncertain_calls: range = range(0),
+        frame: Pose = Pose(),
+    ) -> None:
+        self.inner = OdometryLocalizer(frame)
+        self.lost_calls, self.uncertain_calls = lost_calls, uncertain_calls
+        self.calls = 0
+        self.status: LocalizationStatus = "localized"
+
+    @property
+    def estimate(self) -> PoseEstimate:
+        return replace(self.inner.estimate, status=self.status)
+
+    def locate(self, obs: Observation) -> Observation:
+        self.status = "localized"
+        if self.calls in self.lost_calls:
+            self.status = "lost"
+        elif self.calls in self.uncertain_calls:
+            self.status = "uncertain"
+        self.calls += 1
+        return self.inner.locate(obs)
+
+    def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
+        self.inner.set_pose(pose, spread)
+        self.lost_calls = self.uncertain_calls = range(0)
+        self.status = "localized"
+
+    def particles(self, max_count: int = 200) -> np.ndarray:
+        return self.inner.particles(max_count)
+
+
+def drive(nav: Navigator, robot: SimulatedRobot, steps: int) -> list[DriveCommand]:
+    """Step the navigator and the robot ``steps`` times; the commands sent."""
+    commands, obs = [], robot.step(DriveCommand())
+    for _ in range(steps):
+        cmd = nav.step(obs)
+        commands.append(cmd)
+        obs = robot.step(cmd)
+    return commands
+
+
+def setup(
+    localizer: ScriptedLocalizer | None = None, **config: object
+) -> tuple[Navigator, SimulatedRobot]:
+    grid = room()
+    robot = SimulatedRobot(MapWorld(grid, None), start=START, seed=3)
+    nav = Navigator(grid, config=NavigatorConfig(planner="astar", **config), localizer=localizer)  # type: ignore[arg-type]
+    nav.go_to(START, GOAL)
+    return nav, robot
+
+
+def test_without_a_localizer_the_navigator_reckons_from_the_map_origin() -> None:
+    nav = Navigator(room())
+    assert isinstance(nav.localizer, OdometryLocalizer)
+    nav.step(Observation(0.0, Pose(2.0, 3.0, 0.5)))
+    state = nav.state()
+    assert state.pose == Pose(2.0, 3.0, 0.5)
+    assert state.localization is not None and state.localization.status == "localized"
+
+
+def test_the_navigator_works_on_the_localized_map_pose() -> None:
+    nav = Navigator(room(), localizer=ScriptedLocalizer(frame=Pose(1.0, -0.5, math.pi / 2)))
+    nav.step(Observation(0.0, Pose(2.0, 0.0, 0.0)))
+    pose = nav.state().pose
+    assert pose is not None
+    assert math.isclose(pose.x, 1.0, abs_tol=1e-12) and math.isclose(pose.y, 1.5, abs_tol=1e-12)
+    assert math.isclose(pose.theta, math.pi / 2, abs_tol=1e-12)
+
+
+def test_a_lost_robot_stops_waits_without_failing_and_resumes_when_localized() -> None:
+    # lost for 25 s: longer than the progress window (15 s) and the arrival settle time (10 s)
+    nav, robot = setup(ScriptedLocalizer(lost_calls=range(30, 280)))
+    drive(nav, robot, 30)
+    ref_t = nav.ref_t
+    nav.drain_events()
+    while_lost = drive(nav, robot, 250)
+    assert all(cmd == DriveCommand() for cmd in while_lost)
+    state = nav.state()
+    assert state.status == "moving" and state.zone == "lost" and nav.ref_t == ref_t
+    assert state.localization is not None and state.localization.status == "lost"
+    assert [e.kind for e in nav.drain_events()] == ["lost"]  # once, however long it lasts
+    drive(nav, robot, 1)
+    kinds = [e.kind for e in nav.drain_events()]
+    assert kinds[:2] == ["relocalized", "replanned"]
+    here = nav.state().pose
+    assert nav.path is not None and here is not None
+    assert math.hypot(nav.path[0, 0] - here.x, nav.path[0, 1] - here.y) <= 0.05
+    drive(nav, robot, 400)
+    assert nav.status == "arrived", nav.reason
+    assert math.hypot(robot.true_pose.x - GOAL.x, robot.true_pose.y - GOAL.y) <= 0.15
+
+
+def test_an_uncertain_estimate_drives_on() -> None:
+    nav, robot = setup(ScriptedLocalizer(uncertain_calls=range(30, 60)))
+    commands = drive(nav, robot, 60)
+    assert min(cmd.v_mps for cmd in commands[30:]) > 0.2
+    assert nav.state().zone != "lost"
+
+
+def test_a_set_pose_replans_from_it_and_the_controller_does_not_chase_the_jump() -> None:
+    nav, robot = setup()
+    drive(nav, robot, 40)
+    here = nav.state().pose
+    assert here is not None
+    jumped = Pose(here.x, here.y + 0.4, here.theta)
+    nav.set_pose(jumped)
+    believed = nav.state().pose
+    assert believed is not None and math.dist((believed.x, believed.y), (jumped.x, jumped.y)) < 1e-9
+    assert nav.path is not None and math.dist(nav.path[0, :2], (jumped.x, jumped.y)) <= 0.05
+    assert "replanned" in [e.kind for e in nav.drain_events()]
+    drive(nav, robot, 1)
+    # tracking the old path, 0.4 m to the side, would leave an error of about 0.4 m
+    # (the new reference starts from rest, so the moving robot leads it by a few centimetres)
+    assert nav.state().error_m <= 0.1
+
+
+def test_a_set_pose_ends_a_lost_spell() -> None:
+    nav, robot = setup(ScriptedLocalizer(lost_calls=range(30, 10_000)))
+    drive(nav, robot, 50)
+    assert nav.state().zone == "lost"
+    true = robot.true_pose
+    nav.set_pose(Pose(true.x, true.y, true.theta), PoseSpread(0.05, 0.05))
+    kinds = [e.kind for e in nav.drain_events()]
+    assert kinds == ["planned", "lost", "relocalized", "replanned"]
+    drive(nav, robot, 400)
+    assert nav.status == "arrived", nav.reason
+
+
+def test_deferred_relocalization_leaves_a_request_from_the_estimate() -> None:
+    nav, robot = setup(ScriptedLocalizer(lost_calls=range(30, 40)), replan="deferred")
+    drive(nav, robot, 41)
+    here = nav.state().pose
+    assert nav.status == "planning" and nav.pending is not None and nav.pending.start == here
