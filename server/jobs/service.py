@@ -8,8 +8,9 @@ from typing import Literal
 from server.jobs.dispatcher import Dispatcher, DispatchOptions
 from server.jobs.errors import InvalidJob
 from server.jobs.events import JobEvents
+from server.jobs.factory import open_store
 from server.jobs.models import Job, JobSpec, JobState
-from server.jobs.store import JobFilter, JobStore, open_store
+from server.jobs.store import JobFilter, JobStore
 from server.runtime import Runtime
 from server.settings import Settings
 

@@ -17,7 +17,6 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator, Sequence
 from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Literal, Protocol, cast
 
 from server.jobs.errors import JobConflict, JobNotFound
@@ -347,29 +346,3 @@ def _job(row: Sequence[Any], history: tuple[HistoryEntry, ...]) -> Job:
         updated_s=float(updated_s),
         history=history,
     )
-
-
-def open_store(database_url: str, data_dir: Path) -> JobStore:
-    """The store a ``CARGA_DATABASE_URL`` names: ``postgresql://…`` (a queue shared by several
-    consoles), ``sqlite:///path`` or empty (``<data_dir>/jobs.sqlite3``)."""
-    url = database_url.strip()
-    if url.startswith(("postgresql://", "postgres://")):
-        from server.jobs.postgres import PostgresJobStore
-
-        return PostgresJobStore(url)
-    if not url:
-        path = data_dir / "jobs.sqlite3"
-    elif url.startswith("sqlite:///"):
-        path = Path(url.removeprefix("sqlite:///"))
-        if not path.is_absolute():
-            path = Path.cwd() / path
-    else:
-        from server.jobs.errors import JobStoreUnavailable
-
-        raise JobStoreUnavailable(
-            f"CARGA_DATABASE_URL {url!r} is neither postgresql://user@host/db nor "
-            "sqlite:///path/to/file; leave it empty for a SQLite file in the data directory"
-        )
-    from server.jobs.sqlite import SqliteJobStore
-
-    return SqliteJobStore(path)

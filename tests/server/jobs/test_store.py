@@ -10,9 +10,10 @@ from pathlib import Path
 import pytest
 
 from server.jobs.errors import JobConflict, JobNotFound, JobStoreUnavailable
+from server.jobs.factory import open_store
 from server.jobs.migrations import latest_version
 from server.jobs.models import JobSpec, JobState
-from server.jobs.store import JobFilter, JobStore, open_store
+from server.jobs.store import JobFilter, JobStore
 
 
 @pytest.fixture
