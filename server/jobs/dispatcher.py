@@ -30,6 +30,7 @@ from server.jobs.errors import JobConflict, JobStoreUnavailable
 from server.jobs.events import JobEvents
 from server.jobs.models import RESUME_STATE, Job, JobState
 from server.jobs.store import JobStore
+from server.jobs.tasks import start_task
 from server.runtime import Cancel, GoTo, Runtime
 
 log = logging.getLogger("carga.jobs")
@@ -116,7 +117,7 @@ class Dispatcher:
     def start(self) -> None:
         """Start dispatching (first resuming the jobs this console had in progress)."""
         if self._task is None:
-            self._task = asyncio.create_task(self._run(), name="carga-dispatcher")
+            self._task = start_task(self._run(), "carga-dispatcher")
 
     async def stop(self) -> None:
         """Stop dispatching; a job in progress stays in its state, to be resumed."""

@@ -19,3 +19,7 @@ class JobConflict(CargaError, RuntimeError):
 
 class JobStoreUnavailable(CargaError, ConnectionError):
     """The jobs database cannot be reached or refused the operation."""
+
+
+class InvalidWebhook(CargaError, ValueError):
+    """The jobs webhook is misconfigured (not an http(s) URL, no attempts)."""

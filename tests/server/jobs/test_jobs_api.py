@@ -4,13 +4,12 @@ from POST to done with its events, confirmation, cancel, retries, battery, webho
 from __future__ import annotations
 
 import asyncio
-import hashlib
-import hmac
 import json
 import math
 from pathlib import Path
 from typing import Any
 
+from server.jobs.events import verify_signature
 from server.robots import SimRobot
 from tests.server.jobs.conftest import (
     auth,
@@ -248,8 +247,7 @@ async def test_job_events_reach_a_webhook_signed(tmp_path: Path, test_map: Path)
             await asyncio.sleep(0.01)
     assert [json.loads(body)["kind"] for _, body in received] == HAPPY
     for headers, body in received:
-        mac = hmac.new(b"s3cret-key", body, hashlib.sha256).hexdigest()
-        assert headers["x-carga-signature"] == f"sha256={mac}"
+        assert verify_signature(b"s3cret-key", headers["x-carga-signature"], body)
 
 
 async def test_list_pages_and_filters(console: Any) -> None:
