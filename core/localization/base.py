@@ -116,13 +116,22 @@ class OdometryLocalizer:
         initial_pose: the map pose of the robot when its odometry reads ``odom_pose``.
         odom_pose: the odometric pose at that moment (a P3-DX starts at zero).
         drift_per_m: position standard deviation gained per metre driven (m/m).
+        anchor_on_first_report: take ``odom_pose`` from the first report instead (for a
+            caller that knows the map pose but not what the odometry will read).
     """
 
     def __init__(
-        self, initial_pose: Pose = Pose(), odom_pose: Pose = Pose(), drift_per_m: float = 0.02
+        self,
+        initial_pose: Pose = Pose(),
+        odom_pose: Pose = Pose(),
+        drift_per_m: float = 0.02,
+        *,
+        anchor_on_first_report: bool = False,
     ) -> None:
         self.drift_per_m = drift_per_m
         self._odom = odom_pose
+        self._initial_pose = initial_pose
+        self._unanchored = anchor_on_first_report
         self._map_from_odom = initial_pose.compose(odom_pose.inverse())
         self._variance_m2 = 0.0
         self._estimate = self._make(0.0)
@@ -147,6 +156,10 @@ class OdometryLocalizer:
 
     def locate(self, obs: Observation) -> Observation:
         """The report with its pose moved to the map by the fixed frame."""
+        if self._unanchored:
+            self._unanchored = False
+            self._odom = obs.pose
+            self._map_from_odom = self._initial_pose.compose(obs.pose.inverse())
         step = math.hypot(obs.pose.x - self._odom.x, obs.pose.y - self._odom.y)
         self._variance_m2 += (self.drift_per_m * step) ** 2 + 1e-4 * self.drift_per_m * step
         self._odom = obs.pose
@@ -155,6 +168,7 @@ class OdometryLocalizer:
 
     def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
         """Re-anchor the frame so the current odometric pose maps to ``pose``."""
+        self._unanchored = False
         self._map_from_odom = pose.compose(self._odom.inverse())
         s = spread or PoseSpread(0.0, 0.0)
         self._variance_m2 = s.xy_m * s.xy_m

@@ -1,0 +1,117 @@
+"""Operations on a weighted particle cloud of map poses (N × 3: x m, y m, θ rad).
+
+Low-variance (systematic) resampling, the effective sample size, the weighted mean with a
+circular mean of the heading, the weighted covariance, and the two ways of making particles
+from nothing: a Gaussian around a pose and a uniform draw over the map's free cells.
+Source of the resampler: Thrun, Burgard and Fox, *Probabilistic Robotics* (2005), Table 4.4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.geometry import Pose, wrap_angles
+from core.localization.base import Covariance
+from core.maps.grid import FREE, OccupancyGrid
+
+
+def normalized(log_weights: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Weights that sum to 1 from log weights (shifted by their maximum so nothing underflows)."""
+    w = np.exp(log_weights - np.max(log_weights))
+    return np.asarray(w / w.sum(), dtype=np.float64)
+
+
+def effective_sample_size(weights: NDArray[np.float64]) -> float:
+    """1 / Σ wᵢ² of normalized weights: N when all are equal, 1 when one holds all."""
+    return float(1.0 / np.sum(weights * weights))
+
+
+def low_variance_indices(
+    weights: NDArray[np.float64], rng: np.random.Generator
+) -> NDArray[np.intp]:
+    """Indices of the particles kept by one systematic pass over the cumulative weights.
+
+    One draw r in [0, 1/N) and the N pointers r + m/N: O(N), less variance than N independent
+    draws, and with equal weights every particle is kept once.
+    """
+    n = weights.shape[0]
+    pointers = (rng.random() + np.arange(n)) / n
+    cumulative = np.cumsum(weights)
+    cumulative[-1] = 1.0  # rounding must not leave the last pointer past the end
+    return np.asarray(np.searchsorted(cumulative, pointers, side="right"), dtype=np.intp)
+
+
+def weighted_mean(particles: NDArray[np.float64], weights: NDArray[np.float64]) -> Pose:
+    """The weighted mean pose; the heading is the circular mean (atan2 of the mean sine, cosine)."""
+    x = float(np.dot(weights, particles[:, 0]))
+    y = float(np.dot(weights, particles[:, 1]))
+    s = float(np.dot(weights, np.sin(particles[:, 2])))
+    c = float(np.dot(weights, np.cos(particles[:, 2])))
+    return Pose(x, y, math.atan2(s, c))
+
+
+def weighted_covariance(
+    particles: NDArray[np.float64], weights: NDArray[np.float64], mean: Pose
+) -> Covariance:
+    """The weighted covariance of (x, y, θ) about ``mean``, headings differenced on the circle."""
+    d = np.empty_like(particles)
+    d[:, 0] = particles[:, 0] - mean.x
+    d[:, 1] = particles[:, 1] - mean.y
+    d[:, 2] = wrap_angles(particles[:, 2] - mean.theta)
+    c = (d * weights[:, None]).T @ d
+    rows = [tuple(float(v) for v in row) for row in c]
+    return (
+        (rows[0][0], rows[0][1], rows[0][2]),
+        (rows[1][0], rows[1][1], rows[1][2]),
+        (rows[2][0], rows[2][1], rows[2][2]),
+    )
+
+
+def gaussian_cloud(
+    pose: Pose, std_xy_m: float, std_theta_rad: float, count: int, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """``count`` poses drawn around ``pose`` (independent x, y, θ)."""
+    draws = rng.standard_normal((count, 3))
+    out = np.empty((count, 3), dtype=np.float64)
+    out[:, 0] = pose.x + std_xy_m * draws[:, 0]
+    out[:, 1] = pose.y + std_xy_m * draws[:, 1]
+    out[:, 2] = wrap_angles(pose.theta + std_theta_rad * draws[:, 2])
+    return out
+
+
+class FreeCellSampler:
+    """Uniform random poses over a map's free cells (for recovery from a kidnapping).
+
+    Args:
+        grid: the map.
+        clearance_m: keep only cells at least this far from any blocked cell (a robot's centre
+            cannot be closer to a wall than its radius).
+    """
+
+    def __init__(self, grid: OccupancyGrid, clearance_m: float = 0.0) -> None:
+        free = grid.cells == FREE
+        if clearance_m > 0:
+            free &= grid.distance_to_obstacle_m() >= clearance_m
+        iy, ix = np.nonzero(free)
+        if ix.size == 0:
+            raise ValueError(
+                f"map {grid.name!r} has no free cell {clearance_m:.2f} m from obstacles: "
+                "a robot cannot be localized on it (check the map's thresholds)"
+            )
+        self._ix = ix.astype(np.float64)
+        self._iy = iy.astype(np.float64)
+        self._res = grid.resolution_m
+        self._origin = grid.origin_xy
+
+    def sample(self, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
+        """``count`` poses, each uniform within a uniformly chosen free cell, any heading."""
+        k = rng.integers(0, self._ix.size, count)
+        jitter = rng.random((count, 3))
+        out = np.empty((count, 3), dtype=np.float64)
+        out[:, 0] = self._origin[0] + (self._ix[k] + jitter[:, 0]) * self._res
+        out[:, 1] = self._origin[1] + (self._iy[k] + jitter[:, 1]) * self._res
+        out[:, 2] = (jitter[:, 2] * 2.0 - 1.0) * math.pi
+        return out

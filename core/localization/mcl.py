@@ -1,0 +1,305 @@
+"""Monte Carlo localization with the sonars (augmented MCL, after AMCL and SONARNL).
+
+Each report: the odometric step since the last sensor update moves the cloud (the motion
+model's noise is drawn for the whole step at the update, so the spread it adds does not
+depend on the SIP rate). Once the robot has moved ``update_min_d_m`` or turned
+``update_min_a_rad`` (AMCL's ``update_min_d`` / ``update_min_a``; updating while standing
+still would reuse one measurement until the cloud locks on), the sonars weigh the particles,
+a low-variance resample follows when the effective sample size falls below a fraction of N,
+and random particles over the free cells are injected when the short-term average weight
+drops below the long-term one (w_fast / w_slow, Thrun et al. *Probabilistic Robotics* §8.3.5)
+so that a robot carried away can relocalize, or at least notice.
+
+The pose handed to the navigator is ``map_from_odom ⊕ odometry`` (REP 105): the filter's
+mean defines the frame it should be, and the reported frame moves toward it by at most a few
+centimetres and a degree per report, so the controller never sees a kick; a large
+correction (a relocalization, an operator's set pose) is taken at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.errors import InvalidParameter
+from core.geometry import Pose, angle_diff
+from core.localization.base import PoseEstimate, PoseSpread, diagonal_covariance
+from core.localization.cloud import (
+    FreeCellSampler,
+    effective_sample_size,
+    gaussian_cloud,
+    low_variance_indices,
+    normalized,
+    weighted_covariance,
+    weighted_mean,
+)
+from core.localization.motion import MotionNoise, apply_odometry_motion, sample_odometry_motion
+from core.localization.sonar_model import SonarLikelihoodField, SonarModelOptions, beams_from_ranges
+from core.localization.status import StatusOptions, StatusTracker
+from core.maps.grid import OccupancyGrid
+from core.messages import Observation
+from core.robot import RobotModel
+
+
+@dataclass(frozen=True)
+class MCLOptions:
+    """How the Monte Carlo localizer filters (defaults after the localization notes §6).
+
+    Args:
+        particle_count: particles in the cloud (fixed; 500 fits the 2 ms budget).
+        initial_spread: σ of the cloud around the constructor's initial pose.
+        motion: the odometry motion model's noise.
+        sonar: the sonar measurement model.
+        beam_exponent: the tempering of the beams' summed log-likelihood (sonar beams that
+            see the same wall are not independent; 1 would make the filter overconfident).
+        update_min_d_m: travel between sensor updates (SONARNL ``TriggerDistance``, 0.2 m).
+        update_min_a_rad: turn between sensor updates (SONARNL ``TriggerAngle``, 5°).
+        resample_ess_frac: resample when the effective sample size drops below this × N.
+        alpha_slow: rate of the long-term average weight (AMCL ``recovery_alpha_slow``).
+        alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
+        max_inject_frac: at most this fraction of the cloud is replaced by random particles
+            per update.
+        inside_log_penalty: log-weight added to a particle whose centre is in a blocked cell
+            or off the map (a robot cannot stand in a wall).
+        frame_step_m: the reported pose moves toward the filter's by at most this per report.
+        frame_step_rad: the same for the heading.
+        frame_jump_m: a correction larger than this is taken at once (a relocalization).
+        frame_jump_rad: the same for the heading.
+        status: thresholds of the verdict.
+    """
+
+    particle_count: int = 500
+    initial_spread: PoseSpread = field(default_factory=PoseSpread)
+    motion: MotionNoise = field(default_factory=MotionNoise)
+    sonar: SonarModelOptions = field(default_factory=SonarModelOptions)
+    beam_exponent: float = 0.5
+    update_min_d_m: float = 0.2
+    update_min_a_rad: float = math.radians(5.0)
+    resample_ess_frac: float = 0.5
+    alpha_slow: float = 0.001
+    alpha_fast: float = 0.1
+    max_inject_frac: float = 0.05
+    inside_log_penalty: float = -8.0
+    frame_step_m: float = 0.03
+    frame_step_rad: float = math.radians(1.0)
+    frame_jump_m: float = 0.5
+    frame_jump_rad: float = math.radians(15.0)
+    status: StatusOptions = field(default_factory=StatusOptions)
+
+    def __post_init__(self) -> None:
+        if self.particle_count < 10:
+            raise InvalidParameter(f"particle_count must be ≥ 10; got {self.particle_count}")
+        if not 0.0 < self.beam_exponent <= 1.0:
+            raise InvalidParameter(f"beam_exponent must be in (0, 1]; got {self.beam_exponent}")
+        if not 0.0 <= self.resample_ess_frac <= 1.0:
+            raise InvalidParameter(
+                f"resample_ess_frac must be in [0, 1]; got {self.resample_ess_frac}"
+            )
+        if not 0.0 <= self.alpha_slow <= self.alpha_fast <= 1.0:
+            raise InvalidParameter(
+                "recovery rates must satisfy 0 ≤ alpha_slow ≤ alpha_fast ≤ 1; got "
+                f"{self.alpha_slow}, {self.alpha_fast}"
+            )
+        if not 0.0 <= self.max_inject_frac <= 1.0:
+            raise InvalidParameter(f"max_inject_frac must be in [0, 1]; got {self.max_inject_frac}")
+        for name in ("update_min_d_m", "update_min_a_rad", "frame_step_m", "frame_step_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InvalidParameter(f"MCL option {name} must be a number ≥ 0; got {value}")
+
+
+class MonteCarloLocalizer:
+    """The ``mcl`` localizer: a particle filter over the map with the sonar ring.
+
+    Deterministic for ``seed``. Reads only the observations (odometric pose, sonar ranges).
+
+    Args:
+        grid: the map to localize on (its distance field is computed here, once).
+        model: the robot (its sonar poses; its radius keeps injected particles off the walls).
+        initial_pose: the robot's map pose at its first report; the cloud starts around it
+            with ``options.initial_spread``.
+        options: filter settings.
+        seed: seed of every random draw.
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        model: RobotModel,
+        initial_pose: Pose = Pose(),
+        options: MCLOptions | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.grid = grid
+        self.model = model
+        self.options = options or MCLOptions()
+        o = self.options
+        if not model.sonar_poses:
+            raise InvalidParameter(
+                f"robot model {model.name!r} has no sonar poses: MCL needs them (use 'odometry')"
+            )
+        self._rng = np.random.default_rng(seed)
+        self._field = SonarLikelihoodField(grid, o.sonar)
+        self._free = FreeCellSampler(grid, clearance_m=model.radius_m)
+        rings = (model.sonar_poses, model.front_sonar_poses)
+        self._rings = {len(p): np.array(p, dtype=np.float64).reshape(-1, 3) for p in rings}
+        self._tracker = StatusTracker(o.status)
+        self._odom_ref: Pose | None = None  # odometric pose of the cloud; None: no report yet
+        self._odom = Pose()
+        self._t_s = 0.0
+        self._score = math.nan
+        self.set_pose(initial_pose, o.initial_spread)
+
+    # -- the Localizer protocol ------------------------------------------------------------
+
+    @property
+    def estimate(self) -> PoseEstimate:
+        """The belief after the latest report or set pose."""
+        return self._estimate
+
+    def locate(self, obs: Observation) -> Observation:
+        """Predict with the odometry, update with the sonars once moved enough, report."""
+        self._t_s = obs.t_s
+        first = self._odom_ref is None
+        if first:  # the first report anchors the cloud's odometric frame
+            self._odom_ref = obs.pose
+        elif self._moved_enough(obs.pose):
+            self._update(obs)
+        self._odom = obs.pose
+        target = self.mean_pose.compose(obs.pose.inverse())
+        self._frame = target if first else self._approach(target, obs.pose)
+        self._estimate = self._make_estimate()
+        return replace(obs, pose=self._estimate.pose)
+
+    def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
+        """Start the cloud again as a Gaussian around ``pose`` (the report jumps there)."""
+        o = self.options
+        s = spread or PoseSpread()
+        n = o.particle_count
+        self._cloud = gaussian_cloud(pose, s.xy_m, s.theta_rad, n, self._rng)
+        self._weights = np.full(n, 1.0 / n)
+        if self._odom_ref is not None:
+            self._odom_ref = self._odom
+        self._mean_ref = pose.wrapped()
+        self._cov = diagonal_covariance(s.xy_m, s.theta_rad)
+        self._w_slow = self._w_fast = 0.0
+        st = o.status
+        tight = s.xy_m <= st.enter_std_xy_m and s.theta_rad <= st.enter_std_theta_rad
+        self._tracker.reset("localized" if tight else "uncertain")
+        self._score = math.nan
+        self._frame = self._mean_ref.compose(self._odom.inverse())
+        self._estimate = self._make_estimate()
+
+    def particles(self, max_count: int = 200) -> NDArray[np.float64]:
+        """Up to ``max_count`` of the particles (evenly picked), moved to the latest report."""
+        cloud = self._cloud_now()
+        n = cloud.shape[0]
+        if max_count <= 0:
+            return np.zeros((0, 3))
+        if n <= max_count:
+            return cloud
+        return cloud[np.linspace(0, n - 1, max_count).astype(np.intp)]
+
+    # -- beyond the protocol -----------------------------------------------------------------
+
+    @property
+    def mean_pose(self) -> Pose:
+        """The filter's own mean now (the reported pose follows it smoothly)."""
+        if self._odom_ref is None:
+            return self._mean_ref
+        return self._mean_ref.compose(self._odom_ref.inverse().compose(self._odom))
+
+    def _cloud_now(self) -> NDArray[np.float64]:
+        if self._odom_ref is None:
+            return self._cloud.copy()
+        return apply_odometry_motion(self._cloud, self._odom_ref, self._odom)
+
+    def _moved_enough(self, odom: Pose) -> bool:
+        ref = self._odom_ref
+        assert ref is not None
+        o = self.options
+        moved = math.hypot(odom.x - ref.x, odom.y - ref.y) >= o.update_min_d_m
+        return moved or abs(angle_diff(odom.theta, ref.theta)) >= o.update_min_a_rad
+
+    def _beams(self, ranges_m: tuple[float, ...]) -> NDArray[np.float64] | None:
+        if not ranges_m:
+            return None
+        ring = self._rings.get(len(ranges_m))
+        if ring is None:
+            raise InvalidParameter(
+                f"{len(ranges_m)} sonar ranges, but robot model {self.model.name!r} has "
+                f"{len(self.model.sonar_poses)} sonars ({len(self.model.front_sonar_poses)} "
+                "in front): give the localizer the model the robot was configured with"
+            )
+        return beams_from_ranges(ring, ranges_m)
+
+    def _update(self, obs: Observation) -> None:
+        """Move the cloud by the noisy step, weigh it by the sonars, resample or inject."""
+        o = self.options
+        ref = self._odom_ref
+        assert ref is not None
+        cloud = sample_odometry_motion(self._cloud, ref, obs.pose, o.motion, self._rng)
+        self._odom_ref = obs.pose
+        weights = self._weights
+        beams = self._beams(obs.sonar_ranges_m)
+        inject = 0.0
+        if beams is not None:
+            scores = self._field.score(cloud, beams)
+            log_w = o.beam_exponent * scores.log_likelihood
+            log_w = log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
+            # the average beam's likelihood (geometric mean): comparable however many echoed
+            w_avg = float(np.dot(weights, np.exp(scores.log_likelihood / scores.beam_count)))
+            inject = self._recovery(w_avg)
+            weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)
+            self._score = float(np.dot(weights, scores.explained)) / scores.beam_count
+        self._mean_ref = weighted_mean(cloud, weights)
+        self._cov = weighted_covariance(cloud, weights, self._mean_ref)
+        if beams is not None:
+            c = np.array(self._cov)
+            std_xy = math.sqrt(max(0.0, float(np.linalg.eigvalsh(c[:2, :2])[-1])))
+            self._tracker.update(std_xy, math.sqrt(max(0.0, c[2, 2])), self._score)
+        n = cloud.shape[0]
+        if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
+            cloud = cloud[low_variance_indices(weights, self._rng)]
+            weights = np.full(n, 1.0 / n)
+            k = int(self._rng.binomial(n, inject)) if inject > 0.0 else 0
+            if k:
+                slots = self._rng.choice(n, k, replace=False)
+                cloud[slots] = self._free.sample(k, self._rng)
+        self._cloud, self._weights = cloud, weights
+
+    def _recovery(self, w_avg: float) -> float:
+        """Update w_slow and w_fast; the fraction of the cloud to replace by random poses."""
+        o = self.options
+        if self._w_slow == 0.0:
+            self._w_slow = self._w_fast = w_avg
+        else:
+            self._w_slow += o.alpha_slow * (w_avg - self._w_slow)
+            self._w_fast += o.alpha_fast * (w_avg - self._w_fast)
+        if self._w_slow <= 0.0:
+            return 0.0
+        return min(o.max_inject_frac, max(0.0, 1.0 - self._w_fast / self._w_slow))
+
+    def _approach(self, target: Pose, odom: Pose) -> Pose:
+        """The reported frame moved toward ``target`` by at most one step (or onto it)."""
+        o = self.options
+        now = self._frame.compose(odom)
+        goal = target.compose(odom)
+        dx, dy = goal.x - now.x, goal.y - now.y
+        dth = angle_diff(goal.theta, now.theta)
+        dist = math.hypot(dx, dy)
+        if dist > o.frame_jump_m or abs(dth) > o.frame_jump_rad:
+            return target
+        scale = 1.0 if dist <= o.frame_step_m else o.frame_step_m / dist
+        turn = max(-o.frame_step_rad, min(o.frame_step_rad, dth))
+        moved = Pose(now.x + scale * dx, now.y + scale * dy, now.theta + turn).wrapped()
+        return moved.compose(odom.inverse())
+
+    def _make_estimate(self) -> PoseEstimate:
+        pose = self._frame.compose(self._odom)
+        return PoseEstimate(
+            self._t_s, pose, self._cov, self._tracker.status, self._score, self._frame
+        )
