@@ -20,14 +20,16 @@ from numpy.typing import NDArray
 
 from core.errors import CargaError
 from core.geometry import Pose
+from core.localization.base import Localizer
 from core.maps.grid import OccupancyGrid
 from core.maps.io import load_map
 from core.maps.world import Obstacle, World
-from core.messages import DriveCommand
-from core.navigator import Navigator, NavigatorConfig
+from core.nav.navigator import NavigatorConfig
 from core.planning.base import check_reachable
 from core.robot import P3DX, RobotModel
-from core.sim.robot import MapWorld, SimulatedRobot
+from core.scenarios.episode import EpisodeSetup, StepView, Stop, run_episode
+from core.scenarios.judge import StationTolerance, json_number
+from core.sim.plant import PlantOptions
 
 Mode = Literal["mapped", "mapless"]
 #: The challenge's public test worlds.
@@ -37,6 +39,8 @@ CELL_M = 0.15
 RESOLUTION_M = 0.05
 SUCCESS_RADIUS_M = 1.0
 TIME_LIMIT_S = 100.0
+#: The challenge judges the position only (any heading).
+BARN_TOLERANCE = StationTolerance(xy_m=SUCCESS_RADIUS_M, theta_rad=math.pi)
 #: The challenge's reference speed for the optimal time (m/s).
 REFERENCE_SPEED_MPS = 2.0
 
@@ -139,6 +143,8 @@ class BarnRun:
         reason: why it failed ('' on success).
         replans: the navigator's replans.
         true_path: (n, 2) true positions.
+        true_error_m: true position to the goal at the end.
+        localization_error_m: the navigator's estimate to the true position at the end.
     """
 
     world: int
@@ -150,6 +156,8 @@ class BarnRun:
     reason: str
     replans: int
     true_path: NDArray[np.float64]
+    true_error_m: float = math.nan
+    localization_error_m: float = math.nan
 
     def row(self) -> dict[str, Any]:
         """The per-world JSON entry."""
@@ -162,6 +170,8 @@ class BarnRun:
             "score": round(self.score, 4),
             "replans": self.replans,
             "reason": self.reason,
+            "true_error_m": json_number(self.true_error_m),
+            "localization_error_m": json_number(self.localization_error_m),
         }
 
 
@@ -182,35 +192,41 @@ def run_course(
     config: NavigatorConfig | None = None,
     seed: int = 0,
     model: RobotModel = P3DX,
+    plant: PlantOptions | None = None,
+    localizer: Localizer | None = None,
 ) -> BarnRun:
-    """One run of the course under the challenge's rules."""
+    """One run of the course under the challenge's rules, judged on the true pose."""
     known = course.grid if mode == "mapped" else course.grid.with_cells(
         np.zeros_like(course.grid.cells)
     )  # fmt: skip
-    cfg = barn_config(mode, config)
-    robot = SimulatedRobot(MapWorld(course.grid), start=course.start, model=model, seed=seed)
-    nav = Navigator(known, model, cfg)
-    path = [(course.start.x, course.start.y)]
+    goal = course.goal
 
-    def done(success: bool, collided: bool, timed_out: bool, t: float, reason: str) -> BarnRun:
-        s = score(success, t, course.optimal_time_s)
-        return BarnRun(course.index, success, collided, timed_out, t, s, reason, nav.replans,
-                       np.array(path))  # fmt: skip
+    def rules(view: StepView) -> Stop | None:
+        p = view.true_pose
+        if view.robot.collisions.count:
+            return Stop(False, f"collision at ({p.x:.2f}, {p.y:.2f})")
+        if math.hypot(p.x - goal.x, p.y - goal.y) <= SUCCESS_RADIUS_M:
+            return Stop(True, "")
+        return None
 
-    try:
-        nav.go_to(course.start, course.goal)
-    except CargaError as err:
-        return done(False, False, False, 0.0, f"no plan: {err}")
-    obs = robot.step(DriveCommand())
-    while obs.t_s < TIME_LIMIT_S:
-        cmd = nav.step(obs)
-        obs = robot.step(cmd)
-        p = robot.true_pose
-        path.append((p.x, p.y))
-        if robot.collisions.count:
-            return done(False, True, False, obs.t_s, f"collision at ({p.x:.2f}, {p.y:.2f})")
-        if math.hypot(p.x - course.goal.x, p.y - course.goal.y) <= SUCCESS_RADIUS_M:
-            return done(True, False, False, obs.t_s, "")
-        if nav.status not in ("moving", "planning"):
-            return done(False, False, False, obs.t_s, nav.reason or nav.status)
-    return done(False, False, True, obs.t_s, f"time limit of {TIME_LIMIT_S:.0f} s")
+    setup = EpisodeSetup(
+        known, course.start, (goal,), config=barn_config(mode, config), true_grid=course.grid,
+        model=model, plant=plant, seed=seed, time_limit_s=TIME_LIMIT_S, record_hits=False,
+        tolerance=BARN_TOLERANCE,
+    )  # fmt: skip
+    ep = run_episode(setup, localizer, rules)
+    leg = ep.legs[0]
+    success = leg.verdict.reached
+    collided = ep.stop is not None and not ep.stop.reached
+    timed_out = not success and not collided and leg.verdict.reason.startswith("time limit")
+    t = leg.t_end_s
+    reason = leg.verdict.reason
+    if not success and not collided and not timed_out and leg.t_end_s == 0.0:
+        reason = f"no plan: {reason}"
+    path = np.vstack([[course.start.x, course.start.y], ep.true_path[:, :2]])
+    if leg.t_end_s == 0.0:
+        path = path[:1]
+    return BarnRun(
+        course.index, success, collided, timed_out, t, score(success, t, course.optimal_time_s),
+        reason, leg.replans, path, leg.verdict.error_xy_m, leg.localization_error_m,
+    )  # fmt: skip

@@ -1,6 +1,7 @@
 """Run one navigation mission offline: a navigator driving a simulated robot in a true world.
 
-Shared by ``carga mission``, ``carga experiment courtyard``, the mission benchmarks and tests.
+Shared by ``carga mission``, ``carga experiment courtyard``, the mission benchmarks and tests;
+the driving is :func:`core.scenarios.episode.run_episode` with one goal, judged on the truth.
 """
 
 from __future__ import annotations
@@ -12,15 +13,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import CargaError
 from core.geometry import Pose
+from core.localization.base import Localizer
 from core.maps.grid import OccupancyGrid
 from core.maps.world import World
-from core.messages import DriveCommand
-from core.navigator import Navigator, NavigatorConfig
+from core.nav.navigator import NavigatorConfig
 from core.robot import P3DX, RobotModel
+from core.scenarios.episode import EpisodeResult, EpisodeSetup, run_episode
+from core.scenarios.judge import StationTolerance, json_number
 from core.sim.plant import PlantOptions
-from core.sim.robot import MapWorld, SimulatedRobot
 from core.sim.sonar import SonarOptions
 
 
@@ -29,20 +30,26 @@ class MissionResult:
     """The outcome of a mission and what is needed to plot it.
 
     Args:
-        reached: the navigator arrived at the goal.
+        reached: the navigator arrived and the true pose is within the station tolerance.
         reason: why it failed ('' when reached).
         time_s: simulated time until arrival (or the end).
         path_length_m: length of the path the robot really drove.
         planned_length_m: length of the first plan.
         collisions: contacts with the true world.
         min_clearance_m: closest the footprint came to any true obstacle.
-        max_track_error_m: largest reference-to-odometry distance while moving.
+        max_track_error_m: largest reference-to-estimate distance while moving.
         replans: how often the navigator replanned.
         true_path: (n, 3) true poses; odom_path: (n, 3) odometric poses.
         plans: every path the navigator followed, first one first.
         sonar_hits: (m, 2) world points of the sonar echoes.
         events: (t_s, kind, detail) of every navigator event.
         marked: the obstacle layer's cells at the end (costmap avoidance).
+        true_error_m: true position to the goal at the end.
+        true_heading_error_rad: |true heading − goal heading| at the end (NaN: free heading).
+        localization_error_m: the navigator's estimate to the true position at the end.
+        nav_status: what the navigator said at the end (``arrived`` even when the truth
+            says the goal was missed).
+        est_path: (n, 3) the localized poses.
     """
 
     reached: bool
@@ -60,9 +67,19 @@ class MissionResult:
     sonar_hits: NDArray[np.float64] = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
     events: list[tuple[float, str, str]] = field(default_factory=list)
     marked: NDArray[np.bool_] | None = field(repr=False, default=None)
+    true_error_m: float = math.nan
+    true_heading_error_rad: float = math.nan
+    localization_error_m: float = math.nan
+    nav_status: str = ""
+    est_path: NDArray[np.float64] | None = field(repr=False, default=None)
 
     def summary(self) -> dict[str, Any]:
         """The JSON fields of ``carga mission --json``."""
+        truth = {
+            "true_error_m": self.true_error_m,
+            "true_heading_error_rad": self.true_heading_error_rad,
+            "localization_error_m": self.localization_error_m,
+        }
         return {
             "reached": self.reached,
             "reason": self.reason,
@@ -72,7 +89,36 @@ class MissionResult:
             "min_clearance_m": round(self.min_clearance_m, 3),
             "max_track_error_m": round(self.max_track_error_m, 3),
             "replans": self.replans,
+            **{k: json_number(v) for k, v in truth.items()},
         }
+
+
+def mission_result(episode: EpisodeResult) -> MissionResult:
+    """The first goal of an episode as a mission."""
+    leg = episode.legs[0]
+    tp = episode.true_path
+    return MissionResult(
+        reached=leg.verdict.reached,
+        reason=leg.verdict.reason,
+        time_s=leg.t_end_s,
+        path_length_m=float(episode.distance_m[-1]),
+        planned_length_m=leg.planned_length_m,
+        collisions=episode.collisions,
+        min_clearance_m=episode.min_clearance_m,
+        max_track_error_m=leg.max_track_error_m,
+        replans=leg.replans,
+        true_path=tp,
+        odom_path=episode.odom_path,
+        plans=episode.plans,
+        sonar_hits=episode.sonar_hits,
+        events=episode.events,
+        marked=episode.marked,
+        true_error_m=leg.verdict.error_xy_m,
+        true_heading_error_rad=leg.verdict.error_theta_rad,
+        localization_error_m=leg.localization_error_m,
+        nav_status=leg.nav_status,
+        est_path=episode.est_path,
+    )
 
 
 def run_mission(
@@ -86,90 +132,19 @@ def run_mission(
     seed: int = 0,
     time_limit_s: float | None = None,
     rear_sonars: bool = False,
+    localizer: Localizer | None = None,
+    tolerance: StationTolerance | None = None,
 ) -> MissionResult:
     """Drive from ``start`` to ``goal`` with the navigator on the map, the robot in the world.
 
     The time limit defaults to three times the first plan's duration plus a minute. With
     ``rear_sonars`` the robot reports all 16 sonars (ARIA's p3dx has a rear ring; the
-    thesis' robot used the 8 front ones).
+    thesis' robot used the 8 front ones). The mission counts as reached only if the true
+    pose ends within ``tolerance`` (default :class:`StationTolerance`).
     """
-    truth = MapWorld(grid, world)
-    sonar = SonarOptions(poses=model.sonar_poses) if rear_sonars else None
-    robot = SimulatedRobot(truth, start=start, model=model, plant=plant, sonar=sonar, seed=seed)
-    nav = Navigator(grid, model, config)
-    wall_distance = grid.distance_to_obstacle_m()
-    plans: list[NDArray[np.float64]] = []
-    try:
-        first = nav.go_to(start, goal)
-    except CargaError as err:
-        empty = np.array([[start.x, start.y, start.theta]])
-        return MissionResult(False, str(err), 0.0, 0.0, 0.0, 0, math.inf, 0.0, 0, empty, empty)
-    limit = time_limit_s or 3.0 * (nav.reference.duration_s if nav.reference else 60.0) + 60.0
-    obs = robot.step(DriveCommand())
-    true_path, odom_path, hits = [], [], []
-    max_err, min_clear = 0.0, math.inf
-    path_seen = None
-    while obs.t_s < limit and nav.status in ("moving", "planning"):
-        if nav.path is not None and nav.path is not path_seen:
-            plans.append(nav.path)
-            path_seen = nav.path
-        cmd = nav.step(obs)
-        if nav.status == "moving":
-            max_err = max(max_err, nav.state().error_m)
-        obs = robot.step(cmd)
-        p = robot.true_pose
-        true_path.append((p.x, p.y, p.theta))
-        odom_path.append((obs.pose.x, obs.pose.y, obs.pose.theta))
-        min_clear = min(min_clear, _clearance(grid, wall_distance, world, obs.t_s, p, model))
-        hits.extend(_echo_points(robot, obs.sonar_ranges_m, p))
-    if nav.status in ("moving", "planning"):
-        nav.fail(f"time limit of {limit:.0f} s reached")
-    tp = np.array(true_path) if true_path else np.array([[start.x, start.y, start.theta]])
-    return MissionResult(
-        reached=nav.status == "arrived",
-        reason=nav.reason,
-        time_s=obs.t_s,
-        path_length_m=float(np.hypot(np.diff(tp[:, 0]), np.diff(tp[:, 1])).sum()),
-        planned_length_m=first.length_m,
-        collisions=robot.collisions.count,
-        min_clearance_m=min_clear,
-        max_track_error_m=max_err,
-        replans=nav.replans,
-        true_path=tp,
-        odom_path=np.array(odom_path) if odom_path else tp,
-        plans=plans,
-        sonar_hits=np.array(hits) if hits else np.zeros((0, 2)),
-        events=[(e.t_s, e.kind, e.detail) for e in nav.drain_events()],
-        marked=nav.layer.marked(),
-    )
-
-
-def _clearance(
-    grid: OccupancyGrid,
-    wall_distance: NDArray[np.float64],
-    world: World | None,
-    t_s: float,
-    pose: Pose,
-    model: RobotModel,
-) -> float:
-    """Gap in metres between the footprint and the nearest true obstacle (walls or world)."""
-    ix, iy = grid.world_to_cell(pose.x, pose.y)
-    walls = float(wall_distance[iy, ix]) if grid.in_bounds(ix, iy) else 0.0
-    walls -= 0.5 * grid.resolution_m  # centre-to-centre distance to the cell's near face
-    nearest = walls
-    if world is not None:
-        for ob in world.obstacles:
-            nearest = min(nearest, ob.at(t_s).distance_to(pose.x, pose.y))
-    return max(0.0, nearest - model.radius_m)
-
-
-def _echo_points(
-    robot: SimulatedRobot, ranges_m: tuple[float, ...], pose: Pose
-) -> list[tuple[float, float]]:
-    """World points of this cycle's echoes (for plots)."""
-    origins = robot.sonar.sensor_origins(pose)
-    return [
-        (ox + r * math.cos(th), oy + r * math.sin(th))
-        for (ox, oy, th), r in zip(origins, ranges_m, strict=False)
-        if math.isfinite(r)
-    ]
+    setup = EpisodeSetup(
+        grid, start, (goal,), config=config, world=world, model=model, plant=plant,
+        sonar=SonarOptions(poses=model.sonar_poses) if rear_sonars else None, seed=seed,
+        time_limit_s=time_limit_s, tolerance=tolerance or StationTolerance(),
+    )  # fmt: skip
+    return mission_result(run_episode(setup, localizer))

@@ -198,15 +198,27 @@ def random_mission(seed: int, kind: Kind | None = None) -> MissionSpec:
             continue
         start = Pose(p[0], p[1], float(rng.uniform(-math.pi, math.pi)))
         goal = Pose(q[0], q[1], float(rng.uniform(-math.pi, math.pi)))
-        try:
-            route = plan(grid, start, goal, "astar", inflate_m=SOLVABLE_INFLATE_M, smooth=True)
-        except PlanningError:
-            continue
-        obstacles = _place(rng, grid, route.poses, start, goal, lane)
+        obstacles = place_unmapped(rng, grid, start, goal, lane)
         if obstacles is not None:
             world = World(tuple(obstacles), name=f"bench-{seed}")
             return MissionSpec(seed, kind, grid, world, start, goal)
     raise RuntimeError(f"seed {seed}: no solvable {kind} mission in 50 draws")
+
+
+def place_unmapped(
+    rng: np.random.Generator, grid: OccupancyGrid, start: Pose, goal: Pose, lane: Lane = None
+) -> list[Obstacle] | None:
+    """The unmapped obstacles of a transport job from ``start`` to ``goal`` on ``grid``.
+
+    A blocker on the route A* plans (in its middle stretch), one to three strays and, with a
+    ``lane``, maybe a walker; every draw keeps the goal reachable (see the module's notes).
+    None when no route or no solvable blocker was found.
+    """
+    try:
+        route = plan(grid, start, goal, "astar", inflate_m=SOLVABLE_INFLATE_M, smooth=True)
+    except PlanningError:
+        return None
+    return _place(rng, grid, route.poses, start, goal, lane)
 
 
 def _along(poses: NDArray[np.float64], frac: float) -> tuple[float, float]:
