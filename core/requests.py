@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER
 from core.geometry import Pose
 from core.navigator import Avoidance
 from core.trajectory import Reference, make_shape
@@ -23,17 +24,18 @@ class GoalRequest:
     Args:
         goal: the goal pose on the map (m, m, rad).
         start: plan from here instead of the robot's pose.
-        planner: planner name (``core.planning.PLANNERS``).
-        controller: controller name (``core.control.registry.CONTROLLERS``).
+        planner: planner name (:mod:`core.catalogue`).
+        controller: controller name (:mod:`core.catalogue`).
         avoid: obstacle avoidance for this mission.
-        planner_options: ``PlanOptions`` fields that differ from the defaults.
+        planner_options: options of the planner's parameter class that differ from the
+            defaults.
         controller_params: controller parameters that differ from the defaults.
     """
 
     goal: Pose
     start: Pose | None = None
-    planner: str = "hybrid_astar"
-    controller: str = "kanayama-pred"
+    planner: str = DEFAULT_PLANNER
+    controller: str = DEFAULT_CONTROLLER
     avoid: Avoidance = "costmap"
     planner_options: Mapping[str, Any] = field(default_factory=dict)
     controller_params: Mapping[str, Any] = field(default_factory=dict)
@@ -67,7 +69,7 @@ class TrajectoryRequest:
     radius_m: float = 1.0
     duration_s: float = 40.0
     to_xy: tuple[float, float] = (3.0, 0.0)
-    controller: str = "kanayama-pred"
+    controller: str = DEFAULT_CONTROLLER
     avoid: Avoidance = "none"
     controller_params: Mapping[str, Any] = field(default_factory=dict)
 

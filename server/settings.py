@@ -1,21 +1,61 @@
-"""The console's one validated settings object, from ``CARGA_*`` environment variables."""
+"""The console's one validated settings object, from ``CARGA_*`` environment variables.
+
+Built on pydantic-settings: each field ``name`` is read from ``CARGA_NAME`` (the map and the
+world from ``CARGA_MAP`` and ``CARGA_WORLD``); lists are comma-separated
+(``CARGA_CORS_ORIGINS=http://a,http://b``) or JSON. Keyword arguments win over the
+environment.
+"""
 
 from __future__ import annotations
 
-import os
+import json
 import socket
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, Field, field_validator
+from pydantic import Field, ValidationError, field_validator
+from pydantic_settings import (
+    BaseSettings,
+    EnvSettingsSource,
+    NoDecode,
+    PydanticBaseSettingsSource,
+    SettingsConfigDict,
+)
 
+from core.catalogue import DEFAULT_PLANNER, PlannerName
 from server.api.auth import parse_tokens
 
 AuthMode = Literal["tokens", "open"]
+#: A list read from one variable: comma-separated, or a JSON array.
+EnvList = Annotated[list[str], NoDecode]
+_MAPS = Path(__file__).resolve().parents[1] / "maps"
+#: The environment :meth:`Settings.from_env` reads instead of ``os.environ`` (per call).
+_ENV: ContextVar[Mapping[str, str] | None] = ContextVar("carga_settings_env", default=None)
 
 
-class Settings(BaseModel):
+class _EnvSource(EnvSettingsSource):
+    """The ``CARGA_*`` variables of ``os.environ``, or of the mapping ``from_env`` was given."""
+
+    def _load_env_vars(self) -> Mapping[str, str | None]:
+        env = _ENV.get()
+        if env is None:
+            return super()._load_env_vars()
+        return {(k if self.case_sensitive else k.lower()): v for k, v in env.items()}
+
+
+@contextmanager
+def _reading(env: Mapping[str, str] | None) -> Iterator[None]:
+    token = _ENV.set(env)
+    try:
+        yield
+    finally:
+        _ENV.reset(token)
+
+
+class Settings(BaseSettings):
     """Console configuration.
 
     Args:
@@ -57,18 +97,31 @@ class Settings(BaseModel):
         jobs_webhook_url: POST every job event here (``CARGA_JOBS_WEBHOOK_URL``).
         jobs_webhook_secret: sign webhook bodies with HMAC-SHA256
             (``CARGA_JOBS_WEBHOOK_SECRET``).
+        trusted_hosts: the names the console answers to in the Host header
+            (``CARGA_TRUSTED_HOSTS``).
+        max_body_bytes: the largest request body accepted (``CARGA_MAX_BODY_BYTES``).
+        localization: where the navigator's pose comes from: ``mcl`` (Monte Carlo
+            localization on the map) or ``odometry`` (``CARGA_LOCALIZATION``).
+        plant_profile: the simulated robot's plant profile (``CARGA_PLANT_PROFILE``).
+        runs_keep: how many run logs are kept; older ones are deleted (``CARGA_RUNS_KEEP``).
     """
+
+    model_config = SettingsConfigDict(
+        env_prefix="CARGA_", extra="forbid", validate_by_name=True, validate_default=True
+    )
 
     data_dir: Path = Path("data")
     tokens: str = ""
     auth: AuthMode = "tokens"
     viser_port: int = Field(default=8080, ge=0, le=65535)
-    cors_origins: list[str] = Field(default_factory=list)
+    cors_origins: EnvList = Field(default_factory=list)
     database_url: str = ""
     max_map_upload_bytes: int = Field(default=8 * 1024 * 1024, gt=0)
     robot: str = "sim"
-    map_path: Path = Path(__file__).resolve().parents[1] / "maps" / "courtyard.yaml"
-    world_path: Path | None = Path(__file__).resolve().parents[1] / "maps" / "courtyard.world.yaml"
+    map_path: Path = Field(default=_MAPS / "courtyard.yaml", validation_alias="CARGA_MAP")
+    world_path: Path | None = Field(
+        default=_MAPS / "courtyard.world.yaml", validation_alias="CARGA_WORLD"
+    )
     sim_speed: float = Field(default=1.0, gt=0, le=1000)
     loop_hz: float = Field(default=10.0, ge=1, le=100)
     scene: bool = True
@@ -81,11 +134,18 @@ class Settings(BaseModel):
     jobs_leg_retries: int = Field(default=3, ge=0, le=100)
     jobs_retry_delay_s: float = Field(default=2.0, ge=0, le=600)
     jobs_battery_min_v: float = Field(default=11.5, ge=0, le=60)
-    jobs_planner: Literal["astar", "rrt", "rrtstar", "hybrid_astar"] = "hybrid_astar"
+    jobs_planner: PlannerName = DEFAULT_PLANNER
     jobs_avoid: Literal["costmap", "impedance", "none"] = "costmap"
     jobs_poll_s: float = Field(default=0.5, gt=0, le=60)
     jobs_webhook_url: str = ""
     jobs_webhook_secret: str = ""
+    trusted_hosts: EnvList = Field(
+        default_factory=lambda: ["localhost", "127.0.0.1", "::1", "testserver"]
+    )
+    max_body_bytes: int = Field(default=16 * 1024 * 1024, gt=0)
+    localization: Literal["mcl", "odometry"] = "mcl"
+    plant_profile: str = Field(default="uncalibrated", min_length=1)
+    runs_keep: int = Field(default=200, ge=1)
 
     @field_validator("tokens")
     @classmethod
@@ -93,45 +153,52 @@ class Settings(BaseModel):
         parse_tokens(value)
         return value
 
+    @field_validator("cors_origins", "trusted_hosts", mode="before")
     @classmethod
-    def from_env(cls, env: Mapping[str, str] | None = None, **overrides: object) -> Settings:
-        """Settings from ``CARGA_*`` variables (``env`` defaults to ``os.environ``)."""
-        env = os.environ if env is None else env
-        values: dict[str, object] = {}
-        names = {
-            "CARGA_DATA_DIR": "data_dir",
-            "CARGA_TOKENS": "tokens",
-            "CARGA_AUTH": "auth",
-            "CARGA_VISER_PORT": "viser_port",
-            "CARGA_DATABASE_URL": "database_url",
-            "CARGA_MAX_MAP_UPLOAD_BYTES": "max_map_upload_bytes",
-            "CARGA_ROBOT": "robot",
-            "CARGA_MAP": "map_path",
-            "CARGA_WORLD": "world_path",
-            "CARGA_SIM_SPEED": "sim_speed",
-            "CARGA_LOOP_HZ": "loop_hz",
-            "CARGA_SCENE": "scene",
-            "CARGA_SCENE_EMBED": "scene_embed",
-            "CARGA_VISER_HOST": "viser_host",
-            "CARGA_PLANNING": "planning",
-            "CARGA_CONSOLE_ID": "console_id",
-            "CARGA_JOBS_DWELL_S": "jobs_dwell_s",
-            "CARGA_JOBS_AUTO_CONFIRM": "jobs_auto_confirm",
-            "CARGA_JOBS_LEG_RETRIES": "jobs_leg_retries",
-            "CARGA_JOBS_RETRY_DELAY_S": "jobs_retry_delay_s",
-            "CARGA_JOBS_BATTERY_MIN_V": "jobs_battery_min_v",
-            "CARGA_JOBS_PLANNER": "jobs_planner",
-            "CARGA_JOBS_AVOID": "jobs_avoid",
-            "CARGA_JOBS_POLL_S": "jobs_poll_s",
-            "CARGA_JOBS_WEBHOOK_URL": "jobs_webhook_url",
-            "CARGA_JOBS_WEBHOOK_SECRET": "jobs_webhook_secret",
-        }
-        for var, field in names.items():
-            if var in env:
-                values[field] = env[var]
-        if "CARGA_CORS_ORIGINS" in env:
-            values["cors_origins"] = [
-                o.strip() for o in env["CARGA_CORS_ORIGINS"].split(",") if o.strip()
-            ]
-        values.update(overrides)
-        return cls.model_validate(values)
+    def _split_list(cls, value: Any) -> Any:
+        """``a, b`` or ``["a", "b"]`` from the environment → ``["a", "b"]``."""
+        if not isinstance(value, str):
+            return value
+        if value.lstrip().startswith("["):
+            return json.loads(value)
+        return [item.strip() for item in value.split(",") if item.strip()]
+
+    @classmethod
+    def settings_customise_sources(
+        cls,
+        settings_cls: type[BaseSettings],
+        init_settings: PydanticBaseSettingsSource,
+        env_settings: PydanticBaseSettingsSource,
+        dotenv_settings: PydanticBaseSettingsSource,
+        file_secret_settings: PydanticBaseSettingsSource,
+    ) -> tuple[PydanticBaseSettingsSource, ...]:
+        """Keyword arguments first, then the environment (``from_env``'s mapping if given)."""
+        return init_settings, _EnvSource(settings_cls), dotenv_settings, file_secret_settings
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
+        """Settings from ``CARGA_*`` variables (``env`` defaults to ``os.environ``); the
+        keyword arguments (field names) win over them."""
+        try:
+            with _reading(env):
+                return cls(**overrides)
+        except ValidationError as err:
+            raise SettingsError(_explain(err, overrides)) from None
+
+
+class SettingsError(ValueError):
+    """A setting is malformed; the message names the variable, its value and what it must be."""
+
+
+def _explain(err: ValidationError, overrides: Mapping[str, Any]) -> str:
+    """One line per bad setting, named as the operator wrote it (variable or keyword)."""
+    lines = []
+    for e in err.errors():
+        name = str(e["loc"][0]) if e["loc"] else ""
+        field = Settings.model_fields.get(name)
+        alias = field.validation_alias if field is not None else None
+        var = alias if isinstance(alias, str) else "CARGA_" + name.upper()
+        where = name if name in overrides else f"{name} ({var})"
+        msg = str(e.get("ctx", {}).get("error", e["msg"]))
+        lines.append(f"setting {where} = {e.get('input')!r}: {msg}")
+    return "; ".join(lines)

@@ -19,15 +19,15 @@ import numpy as np
 import viser
 import viser.uplot
 
-from core.control.registry import CONTROLLERS
+from core.catalogue import CONTROLLERS, DEFAULT_CONTROLLER, DEFAULT_PLANNER, PLANNERS
 from core.geometry import Pose
 from core.navigator import NavState
-from core.planning import PLANNERS
+from core.params import ParamSpec, ParamValue, changed_params
 from core.requests import GoalRequest, TrajectoryRequest
 from core.trajectory import SHAPES
 from web.access import Access
 from web.draw import heading_to, ray_to_ground
-from web.params import Param, ParamValue, changed, controller_params, planner_params
+from web.params import controller_params, planner_params
 from web.series import RollingSeries
 
 log = logging.getLogger("carga.web")
@@ -68,31 +68,39 @@ class _ParamBox:
     def __init__(self, gui: viser.GuiApi, folder: viser.GuiFolderHandle) -> None:
         self._gui = gui
         self._folder = folder
-        self._params: tuple[Param, ...] = ()
+        self._params_type: type | None = None
         self._inputs: dict[str, Any] = {}
 
-    def show(self, params: tuple[Param, ...]) -> None:
+    def show(self, params_type: type, params: tuple[ParamSpec, ...]) -> None:
+        """Inputs for ``params`` (some fields of ``params_type``), at their defaults."""
         for handle in self._inputs.values():
             handle.remove()
         self._inputs = {}
-        self._params = params
+        self._params_type = params_type
         with self._folder:
             for p in params:
                 self._inputs[p.name] = self._input(p)
 
-    def _input(self, p: Param) -> Any:
-        hint = p.help or None
-        if isinstance(p.default, bool):
-            return self._gui.add_checkbox(p.name, p.default, hint=hint)
-        if isinstance(p.default, str):
-            options = p.choices or (p.default,)
-            return self._gui.add_dropdown(p.name, options, initial_value=p.default, hint=hint)
-        step = 1 if isinstance(p.default, int) else 0.001
-        return self._gui.add_number(p.name, p.default, step=step, hint=hint)
+    def _input(self, p: ParamSpec) -> Any:
+        hint = (p.help + (f" ({p.unit})" if p.unit else "")) or None
+        if p.kind == "boolean":
+            return self._gui.add_checkbox(p.name, bool(p.default), hint=hint)
+        if p.kind == "string":
+            options = p.choices or (str(p.default),)
+            return self._gui.add_dropdown(p.name, options, initial_value=str(p.default), hint=hint)
+        step = 1 if p.kind == "integer" else 0.001
+        value = float(p.default) if p.default is not None else 0.0
+        return self._gui.add_number(
+            p.name, value, min=p.minimum, max=p.maximum, step=step, hint=hint
+        )
 
     def values(self) -> dict[str, ParamValue]:
-        """The values that differ from the defaults."""
-        return changed(self._params, {n: h.value for n, h in self._inputs.items()})
+        """The values that differ from the defaults, coerced and checked against their
+        bounds by core (viser does not enforce min/max): a bad one raises a CargaError
+        naming the parameter and its bound."""
+        if self._params_type is None:
+            return {}
+        return changed_params(self._params_type, {n: h.value for n, h in self._inputs.items()})
 
 
 class Panel:
@@ -140,7 +148,7 @@ class Panel:
 
         with gui.add_folder("Planner", expand_by_default=False) as folder:
             self.planner = gui.add_dropdown(
-                "planner", tuple(PLANNERS), initial_value="hybrid_astar"
+                "planner", tuple(PLANNERS), initial_value=DEFAULT_PLANNER
             )
             self.avoid = gui.add_dropdown(
                 "avoidance", ("costmap", "impedance", "none"), initial_value="costmap"
@@ -148,15 +156,13 @@ class Panel:
             self._planner_box = _ParamBox(gui, folder)
         with gui.add_folder("Controller", expand_by_default=False) as folder:
             self.controller = gui.add_dropdown(
-                "controller", tuple(CONTROLLERS), initial_value="kanayama-pred"
+                "controller", tuple(CONTROLLERS), initial_value=DEFAULT_CONTROLLER
             )
             self._controller_box = _ParamBox(gui, folder)
-        self._planner_box.show(planner_params(self.planner.value))
-        self._controller_box.show(controller_params(self.controller.value))
-        self.planner.on_update(lambda _: self._planner_box.show(planner_params(self.planner.value)))
-        self.controller.on_update(
-            lambda _: self._controller_box.show(controller_params(self.controller.value))
-        )
+        self._show_planner_params()
+        self._show_controller_params()
+        self.planner.on_update(lambda _: self._show_planner_params())
+        self.controller.on_update(lambda _: self._show_controller_params())
 
         with gui.add_folder("Trajectory", expand_by_default=False):
             self.shape = gui.add_dropdown("shape", SHAPES, initial_value="circle")
@@ -205,6 +211,14 @@ class Panel:
         self.upload.on_upload(self._on_upload)
         self.clear_trail.on_click(lambda _: on_clear_trail())
 
+    def _show_planner_params(self) -> None:
+        name = self.planner.value
+        self._planner_box.show(PLANNERS[name].params, planner_params(name))
+
+    def _show_controller_params(self) -> None:
+        name = self.controller.value
+        self._controller_box.show(CONTROLLERS[name].params, controller_params(name))
+
     # -- requests -----------------------------------------------------------------------
 
     def _ask(
@@ -242,20 +256,24 @@ class Panel:
         if not self._goal_picked:
             self._refuse(event.client, "Go", "pick a goal on the map (or type it) first")
             return
-        request = self.goal_request()
-        self._ask(event.client, "Go", lambda: self.actions.go(request))
+        # building the request checks the parameters: a bad one is refused like the console's
+        self._ask(event.client, "Go", lambda: self.actions.go(self.goal_request()))
 
     def _on_trajectory(self, event: viser.GuiEvent) -> None:
         if not self.access.may(event.client, "drive"):
             return
-        request = TrajectoryRequest(
-            shape=self.shape.value,
-            radius_m=float(self.radius.value),
-            duration_s=float(self.duration.value),
-            controller=self.controller.value,
-            controller_params=self._controller_box.values(),
-        )
-        self._ask(event.client, "Trajectory", lambda: self.actions.follow(request))
+
+        def follow() -> object:
+            request = TrajectoryRequest(
+                shape=self.shape.value,
+                radius_m=float(self.radius.value),
+                duration_s=float(self.duration.value),
+                controller=self.controller.value,
+                controller_params=self._controller_box.values(),
+            )
+            return self.actions.follow(request)
+
+        self._ask(event.client, "Trajectory", follow)
 
     def _on_control(self, event: viser.GuiEvent) -> None:
         if not self.access.may(event.client, "drive"):

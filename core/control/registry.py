@@ -18,6 +18,17 @@ CONTROLLERS: dict[str, ControllerSpec] = {
 THESIS_CONTROLLERS: tuple[str, ...] = ("pid", "pid2dof")
 
 
+def controller_spec(name: str) -> ControllerSpec:
+    """The registry entry of controller ``name``; an unknown name raises ``InvalidParameter``
+    listing the known ones."""
+    spec = CONTROLLERS.get(name)
+    if spec is None:
+        raise InvalidParameter(
+            f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}"
+        )
+    return spec
+
+
 def make_controller(
     name: str,
     model: RobotModel = P3DX,
@@ -25,9 +36,4 @@ def make_controller(
     params: Mapping[str, object] | None = None,
 ) -> Controller:
     """A fresh controller by registry name, with parameter overrides (``key → value``)."""
-    spec = CONTROLLERS.get(name)
-    if spec is None:
-        raise InvalidParameter(
-            f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}"
-        )
-    return spec.create(model, cycle_s, params)
+    return controller_spec(name).create(model, cycle_s, params)

@@ -7,8 +7,10 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic.types import FiniteFloat
 
+from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER, ControllerName, PlannerName
 from core.geometry import Pose
 from core.navigator import NavState
+from core.params import ParamSpec
 
 NavStatus = Literal["idle", "planning", "moving", "arrived", "failed", "cancelled"]
 
@@ -40,7 +42,7 @@ class PoseOut(BaseModel):
 
 
 Avoid = Literal["costmap", "impedance", "none"]
-PlannerName = Literal["astar", "rrt", "rrtstar", "hybrid_astar"]
+__all__ = ["ControllerName", "PlannerName"]  # the catalogue's literals, re-exported
 
 
 class GoalRequest(BaseModel):
@@ -50,13 +52,13 @@ class GoalRequest(BaseModel):
 
     goal: PoseIn
     start: PoseIn | None = Field(default=None, description="plan from here instead of the robot")
-    planner: PlannerName = "hybrid_astar"
-    controller: str = "kanayama-pred"
+    planner: PlannerName = DEFAULT_PLANNER
+    controller: ControllerName = DEFAULT_CONTROLLER
     avoid: Avoid = Field(default="costmap", description="obstacle avoidance for this mission")
     options: dict[str, Any] = Field(
         default_factory=dict,
-        description="planner options (PlanOptions fields, e.g. connect, seed, inflate_m) and "
-        "controller parameters under the key 'controller'",
+        description="planner options (see GET /planners, e.g. connect, seed, inflate_m) and "
+        "controller parameters under the key 'controller' (see GET /controllers)",
     )
 
 
@@ -69,9 +71,11 @@ class TrajectoryRequest(BaseModel):
     radius_m: FiniteFloat = Field(default=1.0, ge=0.05, le=20, description="size R in metres")
     duration_s: FiniteFloat = Field(default=40.0, ge=1, le=3600, description="T in seconds")
     to: PoseIn | None = Field(default=None, description="line end point, in the robot's frame")
-    controller: str = "kanayama-pred"
+    controller: ControllerName = DEFAULT_CONTROLLER
     avoid: Avoid = "none"
-    params: dict[str, Any] = Field(default_factory=dict, description="controller parameters")
+    params: dict[str, Any] = Field(
+        default_factory=dict, description="controller parameters (see GET /controllers)"
+    )
 
 
 class PlanRequest(BaseModel):
@@ -82,7 +86,9 @@ class PlanRequest(BaseModel):
     start: PoseIn | None = Field(default=None, description="default: the robot's pose")
     goal: PoseIn
     planner: PlannerName = "astar"
-    options: dict[str, Any] = Field(default_factory=dict, description="PlanOptions fields")
+    options: dict[str, Any] = Field(
+        default_factory=dict, description="planner options (see GET /planners)"
+    )
 
 
 class PlanPublic(BaseModel):
@@ -164,12 +170,48 @@ class RobotPublic(BaseModel):
 
 
 class ParamPublic(BaseModel):
-    """One parameter with its default."""
+    """One parameter: its type, default, unit, bounds and help."""
 
     name: str
-    default: Any
+    type: Literal["number", "integer", "boolean", "string"]
+    default: float | int | bool | str | None = Field(
+        description="null: the algorithm chooses (e.g. scaled with the map)"
+    )
+    unit: str = Field(default="", description="empty for plain numbers and flags")
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_minimum: bool = Field(default=False, description="the minimum is not allowed")
+    exclusive_maximum: bool = Field(default=False, description="the maximum is not allowed")
+    nullable: bool = Field(default=False, description="null is allowed")
     help: str
     choices: list[str] = Field(default_factory=list)
+
+    @staticmethod
+    def of(p: ParamSpec) -> ParamPublic:
+        return ParamPublic(
+            name=p.name,
+            type=p.kind,
+            default=p.default,
+            unit=p.unit,
+            minimum=p.minimum,
+            maximum=p.maximum,
+            exclusive_minimum=p.exclusive_minimum,
+            exclusive_maximum=p.exclusive_maximum,
+            nullable=p.nullable,
+            help=p.help,
+            choices=list(p.choices),
+        )
+
+
+class CapabilitiesPublic(BaseModel):
+    """What a planner can do."""
+
+    returns_curves: bool = Field(description="every path is a drivable curve")
+    supports_dubins: bool = Field(description="steering 'dubins' gives Dubins curves")
+    supports_reverse: bool = Field(description="reverse lets paths drive backwards")
+    may_fall_back_to: str | None = Field(
+        description="the planner a mission tries when this one finds no path in its budget"
+    )
 
 
 class AlgorithmPublic(BaseModel):
@@ -178,6 +220,7 @@ class AlgorithmPublic(BaseModel):
     name: str
     description: str
     params: list[ParamPublic]
+    capabilities: CapabilitiesPublic | None = Field(default=None, description="planners only")
 
 
 class MapPublic(BaseModel):

@@ -8,10 +8,18 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from core.catalogue import CONTROLLERS, PLANNERS
+from core.errors import InvalidParameter
+from core.params import changed_params
 from server.scene_link import job_line, job_rows
-from web.params import changed, controller_params, planner_params
+from web.params import controller_params, planner_params
 from web.series import RollingSeries
 from web.trail import ChunkedTrail
+
+PLANNERS_AND_CONTROLLERS = {
+    **{n: s.params for n, s in PLANNERS.items()},
+    **{n: s.params for n, s in CONTROLLERS.items()},
+}
 
 
 def test_trail_chunks_stay_bounded_and_join() -> None:
@@ -49,21 +57,32 @@ def test_series_keeps_the_window_and_restarts_when_time_goes_back() -> None:
         s.add(4.0, 1.0)
 
 
-def test_parameters_come_from_the_registries() -> None:
+def test_parameters_come_from_the_catalogue() -> None:
     astar = {p.name: p for p in planner_params("astar")}
     assert astar["connect"].default == 1
+    assert (astar["connect"].minimum, astar["connect"].maximum) == (1, 3)
     hybrid = {p.name for p in planner_params("hybrid_astar")}
     assert "turning_radius_m" in hybrid and "iterations" not in hybrid  # None = map-scaled
     rrt = {p.name: p for p in planner_params("rrt")}
     assert rrt["steering"].choices == ("straight", "dubins")
-    pid = controller_params("pid")
-    assert {p.name: p.default for p in pid}["kp"] == 0.64
-    # only what differs from the defaults goes into a request, cast to the default's type
-    assert changed(pid, {"kp": 0.64, "ti_s": 3, "feedforward": False}) == {
+    pid = {p.name: p for p in controller_params("pid")}
+    assert pid["kp"].default == 0.64 and pid["kp"].unit == "1/s"
+
+
+def test_gui_values_go_through_cores_one_coercion() -> None:
+    # only what differs from the defaults goes into a request, coerced to the field's type
+    pid = PLANNERS_AND_CONTROLLERS["pid"]
+    assert changed_params(pid, {"kp": 0.64, "ti_s": 3, "feedforward": False}) == {
         "ti_s": 3.0,
         "feedforward": False,
     }
-    assert changed(tuple(astar.values()), {"connect": 2.0}) == {"connect": 2}
+    astar = PLANNERS_AND_CONTROLLERS["astar"]
+    assert changed_params(astar, {"connect": 2.0, "smooth": "true"}) == {
+        "connect": 2,
+        "smooth": True,
+    }
+    with pytest.raises(InvalidParameter, match=r"connect must be ≥ 1 and ≤ 3"):
+        changed_params(astar, {"connect": 4.0})  # viser does not enforce an input's max
 
 
 def test_job_rows_accept_lists_and_wrapped_lists() -> None:

@@ -8,51 +8,43 @@ from typing import Any
 
 from fastapi import APIRouter
 
-from core.control.registry import CONTROLLERS
-from core.planning import PLANNERS, PlanOptions, plan
+from core.catalogue import CONTROLLERS, PLANNERS
+from core.planning import plan
 from server.api.deps import Reader, RuntimeDep
-from server.api.schemas import AlgorithmPublic, ParamPublic, PlanPublic, PlanRequest
+from server.api.schemas import (
+    AlgorithmPublic,
+    CapabilitiesPublic,
+    ParamPublic,
+    PlanPublic,
+    PlanRequest,
+)
 
 router = APIRouter(tags=["planning"])
-
-_PLANNER_SUMMARY = {
-    "astar": "grid A* with 8, 16 or 32 directions (connect 1, 2, 3); optimal on the grid",
-    "rrt": "rapidly-exploring random tree, straight or Dubins edges",
-    "rrtstar": "RRT* (Karaman & Frazzoli): RRT with choose-parent and rewiring",
-    "hybrid_astar": "Hybrid A* (Dolgov et al. 2008): drivable arcs, Reeds-Shepp/Dubins shots",
-}
-
-
-def _planner_params(name: str) -> list[ParamPublic]:
-    used = PLANNERS[name]().options_used | {"seed", "time_limit_s", "inflate_m", "smooth"}
-    defaults = PlanOptions()
-    return [
-        ParamPublic(name=f.name, default=getattr(defaults, f.name), help="")
-        for f in dataclasses.fields(PlanOptions)
-        if f.name in used
-    ]
 
 
 @router.get("/planners", operation_id="list_planners", response_model=list[AlgorithmPublic])
 async def list_planners(_: Reader) -> list[AlgorithmPublic]:
-    """The planners, with the options each reads and their defaults."""
+    """The planners, with the options each reads (type, default, unit, bounds, help) and
+    what each can do."""
     return [
-        AlgorithmPublic(name=n, description=_PLANNER_SUMMARY.get(n, ""), params=_planner_params(n))
-        for n in PLANNERS
+        AlgorithmPublic(
+            name=spec.name,
+            description=spec.summary,
+            params=[ParamPublic.of(p) for p in spec.param_specs],
+            capabilities=CapabilitiesPublic(**dataclasses.asdict(spec.capabilities)),
+        )
+        for spec in PLANNERS.values()
     ]
 
 
 @router.get("/controllers", operation_id="list_controllers", response_model=list[AlgorithmPublic])
 async def list_controllers(_: Reader) -> list[AlgorithmPublic]:
-    """The tracking controllers, with their parameters and defaults."""
+    """The tracking controllers, with their parameters (type, default, unit, bounds, help)."""
     return [
         AlgorithmPublic(
             name=spec.name,
             description=spec.summary,
-            params=[
-                ParamPublic(name=p.name, default=p.default, help=p.help, choices=list(p.choices))
-                for p in spec.params
-            ],
+            params=[ParamPublic.of(p) for p in spec.param_specs],
         )
         for spec in CONTROLLERS.values()
     ]

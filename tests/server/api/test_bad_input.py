@@ -15,7 +15,7 @@ NAN_BODY = b'{"goal": {"x": NaN, "y": 1.0}}'
         ({"goal": {"x": "east", "y": 3.0}}, 422, "valid number"),
         ({"goal": {"x": 1.0}}, 422, "Field required"),
         ({"goal": {"x": 1.5, "y": 4.8}, "planner": "dijkstra"}, 422, "astar"),
-        ({"goal": {"x": 1.5, "y": 4.8}, "controller": "mpc9"}, 422, "choose one of"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "controller": "mpc9"}, 422, "kanayama-pred"),
         ({"goal": {"x": 1.5, "y": 4.8}, "options": {"connect": 7}}, 422, "connect"),
         ({"goal": {"x": 1.5, "y": 4.8}, "speed": 3}, 422, "Extra inputs"),
     ],
