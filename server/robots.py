@@ -19,7 +19,7 @@ from pathlib import Path
 from core.errors import RobotLinkError
 from core.geometry import Pose, angle_diff
 from core.messages import Observation
-from server.arcos.client import ArcosClient, ClientOptions
+from server.arcos.client import ArcosClient, ClientOptions, finite_speeds
 from server.arcos.firmware import SimFirmware
 from server.arcos.sim_world import build_simulated_robot
 from server.arcos.state import RobotState
@@ -36,6 +36,12 @@ class Robot(ABC):
     @abstractmethod
     async def connect(self) -> None:
         """Connect (and switch the motors on); raises :class:`RobotLinkError`."""
+
+    @property
+    @abstractmethod
+    def link_up(self) -> bool:
+        """The link is open and reports arrive. While it is down, commands raise
+        :class:`RobotLinkError` at once and the backend reconnects by itself (if it can)."""
 
     @property
     @abstractmethod
@@ -77,11 +83,22 @@ class Robot(ABC):
 
 
 class ArcosRobot(Robot):
-    """A robot behind an ARCOS link (``tcp://host:port`` or ``serial:///dev/…?baud=N``)."""
+    """A robot behind an ARCOS link (``tcp://host:port`` or ``serial:///dev/…?baud=N``).
+
+    By default the client reconnects by itself with back-off when the link drops (the robot
+    is told to STOP first; motion stays stopped until the next command after the link is back).
+    Observation time runs on across reconnects, so the runtime's clock never steps back.
+    """
 
     def __init__(self, url: str, options: ClientOptions | None = None) -> None:
-        self.client = ArcosClient(url, options)
+        self.client = ArcosClient(url, options or ClientOptions(reconnect=True))
         self._t0 = 0.0
+        self._seq_base = 0
+        self._last_seq = 0
+
+    @property
+    def link_up(self) -> bool:
+        return self.client.connected
 
     @property
     def sonar_count(self) -> int:
@@ -91,8 +108,12 @@ class ArcosRobot(Robot):
     def _obs(self, s: RobotState) -> Observation:
         # robot time: one firmware cycle per SIP. The host's arrival time would run slow
         # against a simulator served faster than real time, and jitters on a real link.
+        # A new session counts SIPs from 1 again: carry on from the last one.
+        if s.seq < self._last_seq:
+            self._seq_base += self._last_seq
+        self._last_seq = s.seq
         obs = s.observation(self.sonar_count, self._t0)
-        return replace(obs, t_s=s.seq * self.cycle_s)
+        return replace(obs, t_s=(self._seq_base + s.seq) * self.cycle_s)
 
     async def connect(self) -> None:
         await self.client.connect()
@@ -114,6 +135,8 @@ class ArcosRobot(Robot):
             yield self._obs(s)
 
     async def next_observation(self, timeout_s: float = 2.0) -> Observation:
+        if not self.client.connected:  # refused at once: no report can come while it is down
+            raise RobotLinkError(f"no robot state: {self.client.link_detail}")
         return self._obs(await self.client.next_state(timeout_s))
 
     async def drive(self, v_mps: float, omega_radps: float) -> None:
@@ -177,6 +200,10 @@ class SimRobot(Robot):
             next_t += period
             await asyncio.sleep(max(0.0, next_t - asyncio.get_running_loop().time()))
 
+    @property
+    def link_up(self) -> bool:
+        return self._task is not None and not self._task.done()
+
     def _require(self) -> None:
         if self._task is None:
             raise RobotLinkError("the simulated robot is not connected; call connect() first")
@@ -197,11 +224,17 @@ class SimRobot(Robot):
 
     async def drive(self, v_mps: float, omega_radps: float) -> None:
         self._require()
+        if not finite_speeds("drive", v_mps, omega_radps):
+            self.firmware.stop()
+            return
         self.firmware.set_vel(v_mps)
         self.firmware.set_rot_vel(omega_radps)
 
     async def set_wheels(self, left_mps: float, right_mps: float) -> None:
         self._require()
+        if not finite_speeds("set_wheels", left_mps, right_mps):
+            self.firmware.stop()
+            return
         self.firmware.set_wheels(left_mps, right_mps)
 
     async def stop(self) -> None:

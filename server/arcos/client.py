@@ -43,6 +43,17 @@ log = logging.getLogger("carga.arcos")
 Motion = tuple[Literal["vel", "vel2"], int, int]
 
 
+def finite_speeds(what: str, *speeds: float) -> bool:
+    """True if every speed is finite; else log what came in (the caller then stops the robot).
+
+    ``max(-v_max, min(v_max, nan))`` is ``v_max``: an unchecked NaN would drive at full speed.
+    """
+    if all(math.isfinite(v) for v in speeds):
+        return True
+    log.error("%s%s: a speed is not finite; sending STOP instead", what, tuple(speeds))
+    return False
+
+
 @dataclass(frozen=True, slots=True)
 class ClientOptions:
     """How the client talks to the robot.
@@ -105,12 +116,25 @@ class ArcosClient:
         self._tasks: set[asyncio.Task[None]] = set()
         self._reader: asyncio.Task[None] | None = None
         self._ticker: asyncio.Task[None] | None = None
+        self._reconnecting = False
+        self._lost_reason = ""
+        #: ENABLE / SONAR as last asked, sent again after a reconnect (motion is not restored)
+        self._restore: dict[int, int] = {}
 
     # ----------------------------------------------------------------- state
     @property
     def connected(self) -> bool:
         """The session is open and SIPs are arriving."""
         return self._phase == "open"
+
+    @property
+    def link_detail(self) -> str:
+        """Why the link is in its phase, for messages: the reason of the loss, if lost."""
+        if self._phase in ("lost", "sync") and self._lost_reason:
+            again = "; reconnecting by itself" if self._reconnecting else ""
+            return f"the robot link is lost ({self._lost_reason}){again}"
+        detail = f" ({self.last_event.detail})" if self.last_event else ""
+        return f"the robot link is {self._phase}{detail}"
 
     @property
     def state(self) -> RobotState | None:
@@ -134,6 +158,8 @@ class ArcosClient:
         """Open the link and run ARIA's connect sequence; raises :class:`RobotLinkError`."""
         if self._phase == "closed":
             raise RobotLinkError("this client was closed; make a new ArcosClient")
+        if self._reconnecting:
+            raise RobotLinkError(f"cannot connect now: {self.link_detail}")
         if self._phase != "open":
             await self._open_session()
             self._emit("connected", f"{self.identity} on {self.url}")
@@ -221,6 +247,8 @@ class ArcosClient:
         if self._phase != "open":
             return
         self._phase, self._motion, self._sent = "lost", None, None
+        self._lost_reason = reason
+        self._reconnecting = self.options.reconnect  # now, so connect() is refused meanwhile
         if self._link is not None:
             with contextlib.suppress(Exception):
                 self._link.write(
@@ -235,6 +263,13 @@ class ArcosClient:
         await self._drop_link()
         if not self.options.reconnect:
             return
+        try:
+            await self._reconnect()
+        finally:
+            self._reconnecting = False
+
+    async def _reconnect(self) -> None:
+        """Retry the session with exponential back-off until it opens or the client closes."""
         delay, attempt = self.options.backoff_initial_s, 0
         while self._phase == "lost":
             attempt += 1
@@ -242,8 +277,13 @@ class ArcosClient:
             await asyncio.sleep(delay)
             try:
                 await self._open_session()
-            except RobotLinkError as err:
+                for number, arg in self._restore.items():
+                    self._write(encode_command(number, arg))
+            except Exception as err:  # any failure is one more attempt, never the loop's end
                 log.info("reconnect attempt %d failed: %s", attempt, err)
+                if self._phase == "open":
+                    self._fault(f"reconnect attempt {attempt} failed after opening: {err}")
+                    return
                 delay = min(2 * delay, self.options.backoff_max_s)
                 continue
             self._emit("reconnected", f"{self.identity} on {self.url}; motion stays stopped")
@@ -315,8 +355,7 @@ class ArcosClient:
 
     def _require_open(self, what: str) -> None:
         if self._phase != "open":
-            detail = f" ({self.last_event.detail})" if self.last_event else ""
-            raise RobotLinkError(f"cannot {what}: the robot link is {self._phase}{detail}")
+            raise RobotLinkError(f"cannot {what}: {self.link_detail}")
 
     def _send_motion(self, resend: bool = False) -> None:
         m, s = self._motion, self._sent
@@ -341,12 +380,14 @@ class ArcosClient:
         self._write(encode_command(number, arg))
 
     async def enable_motors(self, on: bool = True) -> None:
-        """ENABLE 1 / 0."""
+        """ENABLE 1 / 0 (sent again after a reconnect)."""
         await self.send(Cmd.ENABLE, int(on))
+        self._restore[Cmd.ENABLE] = int(on)
 
     async def sonar(self, on: bool = True) -> None:
-        """SONAR 1 / 0."""
+        """SONAR 1 / 0 (sent again after a reconnect)."""
         await self.send(Cmd.SONAR, int(on))
+        self._restore[Cmd.SONAR] = int(on)
 
     def _limits(self) -> tuple[float, float]:
         c, p = self.config, self.params
@@ -355,8 +396,14 @@ class ArcosClient:
         return p.max_vel_mps, p.max_rot_vel_radps
 
     async def drive(self, v_mps: float, omega_radps: float) -> None:
-        """Body velocity: VEL + RVEL (or VEL2 in ``vel2`` mode), kept alive until changed."""
+        """Body velocity: VEL + RVEL (or VEL2 in ``vel2`` mode), kept alive until changed.
+
+        A NaN or infinite speed is a bug upstream, never a speed: it becomes a STOP, logged.
+        """
         self._require_open("drive")
+        if not finite_speeds("drive", v_mps, omega_radps):
+            await self.stop()
+            return
         v_max, w_max = self._limits()
         v = max(-v_max, min(v_max, v_mps))
         w = max(-w_max, min(w_max, omega_radps))
@@ -367,8 +414,11 @@ class ArcosClient:
         self._send_motion()
 
     async def set_wheels(self, left_mps: float, right_mps: float) -> None:
-        """Per-wheel speeds with VEL2 (20 mm/s steps on a P3-DX)."""
+        """Per-wheel speeds with VEL2 (20 mm/s steps on a P3-DX); NaN/inf become a STOP."""
         self._require_open("set wheel speeds")
+        if not finite_speeds("set_wheels", left_mps, right_mps):
+            await self.stop()
+            return
         p = self.params
         self._motion = ("vel2", p.vel2_units(left_mps), p.vel2_units(right_mps))
         self._send_motion()

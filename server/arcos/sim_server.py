@@ -38,14 +38,19 @@ class SimServerOptions:
         params: conversion factors SIPs are encoded with (must match ``identity.subtype``).
         speed: simulated seconds per real second.
         watchdog_s: real seconds without any command after which the robot stops.
-        allow_exit: obey SIM_EXIT (end the server).
+        allow_exit: obey SIM_EXIT (end the server); off by default, since any TCP client
+            could otherwise stop the simulator for everyone.
+        client_timeout_s: real seconds without a command after which the client is dropped,
+            so a silent one does not hold the only session (ARIA's client gives up after 8 s
+            without a packet; its keep-alive comes every 0.5 s).
     """
 
     identity: Identity = MOBILESIM_P3DX
     params: ArcosParams = P3DX_PARAMS
     speed: float = 1.0
     watchdog_s: float = 2.0
-    allow_exit: bool = True
+    allow_exit: bool = False
+    client_timeout_s: float = 8.0
     config: ArcosConfig | None = field(default=None)
 
 
@@ -127,9 +132,22 @@ class _Session:
         with contextlib.suppress(Exception):
             self.link.write(data)
 
+    async def _read(self) -> bytes:
+        """The next bytes, or ``b""`` when the client has sent no command for too long."""
+        timeout_s = self.server.options.client_timeout_s
+        while True:
+            left_s = timeout_s - (time.monotonic() - self.last_command)
+            if left_s <= 0:
+                log.warning("client silent for %.1f s: dropped", timeout_s)
+                return b""
+            try:
+                return await asyncio.wait_for(self.link.read(), left_s)
+            except TimeoutError:
+                continue
+
     async def run(self) -> None:
         try:
-            while data := await self.link.read():
+            while data := await self._read():
                 for packet in self.parser.feed(data):
                     try:
                         self.handle(packet)
@@ -224,8 +242,11 @@ class _Session:
             fw.reset()
         elif n == Cmd.SIM_MESSAGE:
             log.info("client says: %s", cmd.text())
-        elif n == Cmd.SIM_EXIT and self.server.options.allow_exit:
-            self.server.request_exit(a)
+        elif n == Cmd.SIM_EXIT:
+            if self.server.options.allow_exit:
+                self.server.request_exit(a)
+            else:
+                log.warning("SIM_EXIT ignored (start the server with --allow-sim-exit)")
         # anything else (BATTERYINFO, SOUNDTOG, the sim-laser set-up 31/35-38, …) is ignored
 
 

@@ -11,12 +11,15 @@ from collections.abc import AsyncIterator
 
 import pytest
 
+from core.errors import RobotLinkError
 from server.arcos.client import ArcosClient, ClientOptions
+from server.robots import ArcosRobot
 
 CARGA = [sys.executable, "-m", "server.cli"]
 
 
 async def start_sim_server(*args: str) -> tuple[asyncio.subprocess.Process, int]:
+    """``carga sim-server`` on a free port (or the ``--port`` in ``args``) and its port."""
     proc = await asyncio.create_subprocess_exec(
         *CARGA, "sim-server", "--port", "0", *args, stderr=asyncio.subprocess.PIPE
     )
@@ -93,6 +96,49 @@ async def test_a_sim_server_killed_mid_motion(
         again = ArcosClient(f"tcp://127.0.0.1:{port2}")
         await again.connect()
         await again.close()
+    finally:
+        proc2.kill()
+        await proc2.wait()
+
+
+async def test_an_arcos_robot_reports_a_killed_sim_server_and_reconnects_by_itself(
+    sim_server: tuple[asyncio.subprocess.Process, int],
+) -> None:
+    proc, port = sim_server
+    link_timeout_s = 1.0
+    robot = ArcosRobot(
+        f"tcp://127.0.0.1:{port}", ClientOptions(loss_timeout_s=link_timeout_s, reconnect=True)
+    )
+    await robot.connect()
+    await robot.drive(0.3, 0.0)
+    before = [await robot.next_observation() for _ in range(3)]
+    events = robot.client.events.subscribe()
+    proc.send_signal(signal.SIGKILL)
+    killed = time.monotonic()
+    async with asyncio.timeout(link_timeout_s + 0.5):
+        async for event in events:
+            if event.kind == "lost":
+                break
+    assert event.t_s - killed <= link_timeout_s
+    assert not robot.link_up
+    with pytest.raises(RobotLinkError, match="link is lost"):
+        await robot.drive(0.3, 0.0)  # refused at once while down
+    await proc.wait()
+    proc2, port2 = await start_sim_server("--speed", "8", "--port", str(port))
+    try:
+        assert port2 == port
+        async with asyncio.timeout(15):  # back-off tops out at 4 s
+            async for event in events:
+                if event.kind == "reconnected":
+                    break
+        assert robot.link_up
+        after = await robot.next_observation()
+        assert after.t_s > before[-1].t_s  # robot time runs on across the new session
+        await robot.drive(0.2, 0.0)  # the robot takes commands again
+        for _ in range(15):
+            obs = await robot.next_observation()
+        assert obs.v_mps == pytest.approx(0.2, abs=0.03)
+        await robot.close()
     finally:
         proc2.kill()
         await proc2.wait()
