@@ -1,0 +1,1 @@
+"""Odometry calibration: the UMBmark bidirectional square test and the ARIA corrections."""
