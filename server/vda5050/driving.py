@@ -1,0 +1,171 @@
+"""Drives the robot along an order one node at a time: a ``GoTo`` to the next released node,
+planned by carga's own planner (the order's edges carry no trajectory carga must follow), and
+a turn on the spot when the node asks for a heading the plan did not end on."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+
+from core.errors import CargaError
+from core.geometry import Pose, angle_diff
+from server.runtime import GoTo, Runtime, Stop, Teleop
+from server.vda5050.order import MessageRejected, Node
+from server.vda5050.settings import Vda5050Settings
+
+#: Legs tried again after the navigator failed on them before the order reports an error.
+_LEG_RETRIES = 3
+#: Turn-on-the-spot gain (rad/s per rad of heading error) and cap, and how long each turn
+#: command holds (the runtime's teleoperation is a dead-man; the next step renews it).
+_TURN_GAIN, _TURN_MAX_RADPS, _TURN_HOLD_S = 1.5, 0.8, 0.3
+_SAME_GOAL_M = 1e-6
+
+
+class Driver:
+    """One leg at a time through the runtime's public requests.
+
+    Args:
+        runtime: the navigation runtime.
+        settings: the link's settings (planner, default deviations).
+    """
+
+    def __init__(self, runtime: Runtime, settings: Vda5050Settings) -> None:
+        self.runtime = runtime
+        self.settings = settings
+        self.goal: Pose | None = None
+        self.interrupted = False  # the last leg was stopped by someone else (an operator)
+        self._task: asyncio.Task[object] | None = None
+        self._failures = 0
+        self._node_id = ""
+        self._turning = False
+        self._blocked = ""  # a node whose leg failed: held until :meth:`unblock`
+
+    def unblock(self) -> None:
+        """Try a failed leg again (the master resumed the vehicle)."""
+        self._blocked = ""
+
+    async def drive(
+        self, target: Node | None, max_speed_mps: float | None
+    ) -> MessageRejected | None:
+        """Drive to ``target`` (``None``: stand still); an error to report, if a leg failed.
+
+        Args:
+            target: the next released node to reach, or ``None`` to hold the robot.
+            max_speed_mps: the incoming edge's ``maxSpeed``, if it has one.
+        """
+        self.interrupted = False
+        p = target.position if target is not None else None
+        if target is None or p is None or target.node_id == self._blocked or self.runtime.estopped:
+            await self._stand()
+            return None
+        goal = Pose(p.x_m, p.y_m, p.theta_rad if p.theta_rad is not None else math.nan)
+        if self.goal is None or not _same(self.goal, goal) or target.node_id != self._node_id:
+            self._start(target, goal, max_speed_mps)
+            return None
+        return await self._watch(target)
+
+    def _start(self, target: Node, goal: Pose, max_speed_mps: float | None) -> None:
+        d = self.runtime.defaults
+        p = target.position
+        assert p is not None
+        xy = p.deviation_xy_m if p.deviation_xy_m is not None else self.settings.deviation_xy_m
+        overrides: dict[str, object] = {
+            "planner": self.settings.planner,
+            "goal_tolerance_m": min(d.goal_tolerance_m, 0.8 * xy),
+        }
+        if max_speed_mps is not None:
+            overrides["max_speed_mps"] = min(d.max_speed_mps, max_speed_mps)
+        if not math.isfinite(goal.theta):  # no heading asked: keep the one of the straight line
+            here = self.runtime.state().pose or goal
+            goal = Pose(goal.x, goal.y, math.atan2(goal.y - here.y, goal.x - here.x))
+        self.goal, self._node_id, self._failures, self._turning = goal, target.node_id, 0, False
+        self._task = asyncio.get_running_loop().create_task(
+            self.runtime.submit(GoTo(goal, None, overrides))
+        )
+
+    async def _watch(self, target: Node) -> MessageRejected | None:
+        task, goal = self._task, self.goal
+        assert goal is not None
+        if task is not None and task.done():
+            self._task = None
+            err = task.exception()
+            if err is not None:
+                self.goal, self._blocked = None, target.node_id
+                return _leg_error(target, f"{type(err).__name__}: {err}", "noRouteError")
+        if task is not None:
+            return None  # still planning
+        if self._turning:
+            await self._finish_at(target, self.runtime.state().pose)
+            return None
+        nav = self.runtime.state()
+        if nav.goal is None or not _same(nav.goal, goal, ignore_theta=True):
+            self.goal, self.interrupted = None, True  # another mission took the robot
+            return None
+        if nav.status == "cancelled":
+            self.goal, self.interrupted = None, not self.runtime.estopped
+            return None
+        if nav.status == "failed":
+            self._failures += 1
+            if self._failures > _LEG_RETRIES:
+                self.goal, self._blocked = None, target.node_id
+                return _leg_error(target, nav.reason or "navigation failed", "navigationError")
+            self._resubmit()
+        elif nav.status == "arrived":
+            await self._finish_at(target, nav.pose)
+        return None
+
+    async def _finish_at(self, target: Node, pose: Pose | None) -> None:
+        """Arrived but the node is not yet traversed: turn to its heading, or try again."""
+        p = target.position
+        assert p is not None
+        if pose is None:
+            return
+        xy = p.deviation_xy_m if p.deviation_xy_m is not None else self.settings.deviation_xy_m
+        if math.hypot(pose.x - p.x_m, pose.y - p.y_m) > xy:
+            self._failures, self._turning = self._failures + 1, False
+            if self._failures <= _LEG_RETRIES:
+                self._resubmit()
+            return
+        if p.theta_rad is None:
+            return
+        err = angle_diff(p.theta_rad, pose.theta)
+        omega = math.copysign(min(_TURN_MAX_RADPS, _TURN_GAIN * abs(err)), err)
+        with contextlib.suppress(CargaError, TimeoutError):
+            await self.runtime.submit(Teleop(0.0, omega, _TURN_HOLD_S))
+        self._turning = True  # a teleoperation ends the goal mission: the turn goes on from here
+
+    def _resubmit(self) -> None:
+        goal = self.goal
+        assert goal is not None
+        self._task = asyncio.get_running_loop().create_task(
+            self.runtime.submit(GoTo(goal, None, {"planner": self.settings.planner}))
+        )
+
+    async def _stand(self) -> None:
+        """Stop the leg in progress, if any (the robot holds where it is)."""
+        if self.goal is None:
+            return
+        self.goal = None
+        if self._task is not None:
+            self._task.cancel()
+            self._task = None
+        with contextlib.suppress(CargaError, TimeoutError):
+            await self.runtime.submit(Stop())
+
+
+def _same(a: Pose, b: Pose, ignore_theta: bool = False) -> bool:
+    if math.hypot(a.x - b.x, a.y - b.y) > _SAME_GOAL_M:
+        return False
+    if ignore_theta or not (math.isfinite(a.theta) and math.isfinite(b.theta)):
+        return True
+    return abs(angle_diff(a.theta, b.theta)) <= _SAME_GOAL_M
+
+
+def _leg_error(target: Node, why: str, error_type: str) -> MessageRejected:
+    return MessageRejected(
+        error_type,
+        f"cannot reach node {target.node_id!r}: {why}; the order waits there "
+        "(send cancelOrder, or clear the way: the vehicle tries again on stopPause)",
+        [("nodeId", target.node_id)],
+    )

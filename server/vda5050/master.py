@@ -1,0 +1,202 @@
+"""A tiny VDA 5050 master control: builds orders and instant actions, sends them and watches
+the vehicle's messages. For operators who want to try the link (``carga vda5050``), for the
+tests and for the latency bench; not a fleet manager."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import time
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from types import TracebackType
+from typing import Any
+
+import aiomqtt
+
+from server.vda5050.messages import Headers, topic_name
+from server.vda5050.schemas import Topic
+from server.vda5050.settings import Vda5050Settings, broker_address
+
+#: The vehicle's topics a master listens to.
+VEHICLE_TOPICS: tuple[Topic, ...] = ("state", "connection", "factsheet", "visualization")
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """A node of an order to build: where it is, and the actions it carries."""
+
+    node_id: str
+    x_m: float
+    y_m: float
+    theta_rad: float | None = None
+    actions: tuple[dict[str, Any], ...] = ()
+    deviation_xy_m: float | None = None
+
+
+def action(action_type: str, blocking: str = "HARD", **params: Any) -> dict[str, Any]:
+    """An ``action`` object with a fresh UUID."""
+    found: dict[str, Any] = {
+        "actionId": str(uuid.uuid4()),
+        "actionType": action_type,
+        "blockingType": blocking,
+    }
+    if params:
+        found["actionParameters"] = [{"key": k, "value": v} for k, v in params.items()]
+    return found
+
+
+def order_message(
+    headers: Headers,
+    order_id: str,
+    nodes: Sequence[NodeSpec],
+    map_id: str,
+    update_id: int = 0,
+    released: int | None = None,
+    first_sequence_id: int = 0,
+) -> dict[str, Any]:
+    """An ``order`` (or order update) over ``nodes`` with continuous sequenceIds.
+
+    Args:
+        headers: the master's header counters.
+        order_id: the order's id (an update keeps it).
+        nodes: the nodes in traversal order (an update starts at the stitching node).
+        map_id: the map the node positions are on.
+        update_id: ``orderUpdateId``.
+        released: how many nodes form the base (default: all); the edges between them too.
+        first_sequence_id: the first node's sequenceId (an update's stitching node keeps its).
+    """
+    base = len(nodes) if released is None else released
+    node_objs, edge_objs = [], []
+    for i, n in enumerate(nodes):
+        position: dict[str, Any] = {"x": n.x_m, "y": n.y_m, "mapId": map_id}
+        if n.theta_rad is not None:
+            position["theta"] = n.theta_rad
+        if n.deviation_xy_m is not None:
+            position["allowedDeviationXY"] = n.deviation_xy_m
+        node_objs.append({
+            "nodeId": n.node_id, "sequenceId": first_sequence_id + 2 * i,
+            "released": i < base, "nodePosition": position, "actions": list(n.actions),
+        })  # fmt: skip
+        if i + 1 < len(nodes):
+            edge_objs.append({
+                "edgeId": f"{n.node_id}->{nodes[i + 1].node_id}",
+                "sequenceId": first_sequence_id + 2 * i + 1, "released": i + 1 < base,
+                "startNodeId": n.node_id, "endNodeId": nodes[i + 1].node_id, "actions": [],
+            })  # fmt: skip
+    return {
+        **headers.header("order"),
+        "orderId": order_id,
+        "orderUpdateId": update_id,
+        "nodes": node_objs,
+        "edges": edge_objs,
+    }
+
+
+@dataclass
+class Received:
+    """Everything the master has heard from the vehicle, per topic, in arrival order."""
+
+    messages: dict[str, list[dict[str, Any]]] = field(
+        default_factory=lambda: {t: [] for t in VEHICLE_TOPICS}
+    )
+    arrived_s: dict[str, list[float]] = field(
+        default_factory=lambda: {t: [] for t in VEHICLE_TOPICS}
+    )
+
+
+class MasterControl:
+    """An MQTT client on the master's side of one vehicle's topics.
+
+    Args:
+        settings: broker and the vehicle's topic levels (the vehicle's own settings do).
+        client_id: this master's MQTT client id.
+    """
+
+    def __init__(self, settings: Vda5050Settings, client_id: str = "carga-master") -> None:
+        self.settings = settings
+        self.headers = Headers("carga-master", settings.serial_number)
+        self.received = Received()
+        self._client_id = client_id
+        self._client: aiomqtt.Client | None = None
+        self._reader: asyncio.Task[None] | None = None
+        self._changed = asyncio.Event()
+
+    async def __aenter__(self) -> MasterControl:
+        host, port = broker_address(self.settings.broker)
+        self._client = aiomqtt.Client(host, port, identifier=self._client_id, timeout=10.0)
+        await self._client.__aenter__()
+        for topic in VEHICLE_TOPICS:
+            await self._client.subscribe(topic_name(self.settings, topic), 1)
+        self._reader = asyncio.get_running_loop().create_task(self._read())
+        return self
+
+    async def __aexit__(
+        self, kind: type[BaseException] | None, err: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if self._reader is not None:
+            self._reader.cancel()
+            with contextlib.suppress(asyncio.CancelledError, aiomqtt.MqttError):
+                await self._reader
+        if self._client is not None:
+            with contextlib.suppress(aiomqtt.MqttError):
+                await self._client.__aexit__(kind, err, tb)
+
+    async def _read(self) -> None:
+        assert self._client is not None
+        names = {topic_name(self.settings, t): t for t in VEHICLE_TOPICS}
+        async for message in self._client.messages:
+            topic = names.get(message.topic.value)
+            if topic is None or not isinstance(message.payload, bytes | bytearray):
+                continue
+            self.received.messages[topic].append(json.loads(message.payload))
+            self.received.arrived_s[topic].append(time.monotonic())
+            self._changed.set()
+
+    async def send(self, topic: Topic, message: dict[str, Any]) -> None:
+        """Publish ``message`` on one of the vehicle's input topics (QoS 0)."""
+        assert self._client is not None
+        await self._client.publish(topic_name(self.settings, topic), json.dumps(message), 0)
+
+    async def send_order(self, message: dict[str, Any]) -> None:
+        """Send an order (or an order update)."""
+        await self.send("order", message)
+
+    async def instant(self, *actions: dict[str, Any]) -> None:
+        """Send instant actions."""
+        await self.send(
+            "instantActions", {**self.headers.header("instantActions"), "actions": list(actions)}
+        )
+
+    @property
+    def states(self) -> list[dict[str, Any]]:
+        """Every state received."""
+        return self.received.messages["state"]
+
+    async def wait_for(
+        self, topic: Topic, check: Callable[[dict[str, Any]], bool], timeout_s: float
+    ) -> dict[str, Any]:
+        """The first message on ``topic`` from now on (or the latest one) that passes ``check``.
+
+        Raises:
+            TimeoutError: none came within ``timeout_s`` wall seconds (the message says the
+                last one seen).
+        """
+        seen = self.received.messages[topic]
+        start = max(0, len(seen) - 1)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            for message in seen[start:]:
+                if check(message):
+                    return message
+            start = len(seen)
+            left = deadline - time.monotonic()
+            if left <= 0:
+                last = json.dumps(seen[-1])[:600] if seen else "none"
+                raise TimeoutError(f"no matching {topic} within {timeout_s} s; last: {last}")
+            self._changed.clear()
+            with contextlib.suppress(TimeoutError):
+                async with asyncio.timeout(left):
+                    await self._changed.wait()

@@ -1,0 +1,144 @@
+"""A real Mosquitto on a free loopback port, a runtime over the simulated robot on the
+courtyard map, the VDA 5050 bridge on it, and a small master control."""
+
+from __future__ import annotations
+
+import asyncio
+import shutil
+import socket
+import subprocess
+import time
+from collections.abc import AsyncIterator, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from core.maps import load_map
+from server.app import build_robot
+from server.runtime import Runtime, RuntimeOptions
+from server.settings import Settings
+from server.vda5050 import Vda5050Bridge, Vda5050Settings
+from server.vda5050.master import MasterControl
+
+MOSQUITTO = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+#: Simulated seconds per wall second of the robot (legs of a few metres take well under 1 s).
+SIM_SPEED = 30.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Broker:
+    """A mosquitto process the tests may kill and start again on the same port."""
+
+    port: int
+    config: Path
+    process: subprocess.Popen[bytes] | None = None
+
+    @property
+    def url(self) -> str:
+        return f"mqtt://127.0.0.1:{self.port}"
+
+    def start(self) -> None:
+        self.process = subprocess.Popen(
+            [MOSQUITTO, "-c", str(self.config)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", self.port)) == 0:
+                    return
+            time.sleep(0.02)
+        raise RuntimeError(f"mosquitto did not listen on port {self.port} within 10 s")
+
+    def kill(self) -> None:
+        if self.process is not None:
+            self.process.kill()
+            self.process.wait(5.0)
+            self.process = None
+
+
+@pytest.fixture
+def broker(tmp_path: Path) -> Iterator[Broker]:
+    if not Path(MOSQUITTO).exists():
+        pytest.fail("mosquitto is not installed; run tools/install-system-deps")
+    port = free_port()
+    config = tmp_path / "mosquitto.conf"
+    config.write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n")
+    b = Broker(port, config)
+    b.start()
+    yield b
+    b.kill()
+
+
+def link_settings(broker_url: str, **overrides: object) -> Vda5050Settings:
+    """The vehicle's settings for a test broker (fast reconnects)."""
+    values: dict[str, object] = {
+        "broker": broker_url,
+        "manufacturer": "carga",
+        "serial_number": "test-1",
+        "reconnect_min_s": 0.1,
+        "reconnect_max_s": 0.5,
+        "driving_state_interval_s": 0.5,
+        "pick_drop_s": 2.0,
+    }
+    values.update(overrides)
+    return Vda5050Settings.model_validate(values)
+
+
+async def start_runtime(tmp_path: Path, map_name: str = "courtyard") -> Runtime:
+    """A started runtime over the simulated robot on a map in maps/."""
+    maps = Path(__file__).resolve().parents[3] / "maps"
+    world = maps / f"{map_name}.world.yaml"
+    settings = Settings(
+        data_dir=tmp_path,
+        sim_speed=SIM_SPEED,
+        scene=False,
+        planning="thread",
+        map_path=maps / f"{map_name}.yaml",
+        world_path=world if world.exists() else None,
+    )
+    grid = load_map(settings.map_path)
+    robot, initial = build_robot(settings, grid)
+    runtime = Runtime(
+        robot,
+        grid,
+        tmp_path,
+        options=RuntimeOptions(loop_hz=settings.loop_hz, planning="thread"),
+        initial_pose=initial,
+    )
+    await runtime.start()
+    await robot.next_observation(5.0)
+    return runtime
+
+
+@dataclass
+class Rig:
+    runtime: Runtime
+    bridge: Vda5050Bridge
+    master: MasterControl
+    broker: Broker
+
+
+@pytest.fixture
+async def rig(broker: Broker, tmp_path: Path) -> AsyncIterator[Rig]:
+    runtime = await start_runtime(tmp_path)
+    settings = link_settings(broker.url)
+    bridge = Vda5050Bridge(runtime, settings)
+    async with MasterControl(settings) as master:
+        await bridge.start()
+        await master.wait_for("connection", lambda m: m["connectionState"] == "ONLINE", 10.0)
+        await master.wait_for("state", lambda m: True, 10.0)
+        try:
+            yield Rig(runtime, bridge, master, broker)
+        finally:
+            await bridge.stop()
+            await runtime.stop()
+            await asyncio.sleep(0)
