@@ -254,10 +254,11 @@ class MonteCarloLocalizer:
             w_avg = float(np.dot(weights, np.exp(scores.log_likelihood / scores.beam_count)))
             inject = self._recovery(w_avg)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)
-            self._score = float(np.dot(weights, scores.explained)) / scores.beam_count
+            if scores.echo_count:
+                self._score = float(np.dot(weights, scores.explained)) / scores.echo_count
         self._mean_ref = weighted_mean(cloud, weights)
         self._cov = weighted_covariance(cloud, weights, self._mean_ref)
-        if beams is not None:
+        if beams is not None and not math.isnan(self._score):
             c = np.array(self._cov)
             std_xy = math.sqrt(max(0.0, float(np.linalg.eigvalsh(c[:2, :2])[-1])))
             self._tracker.update(std_xy, math.sqrt(max(0.0, c[2, 2])), self._score)

@@ -114,12 +114,18 @@ class SonarModelOptions:
 
 @dataclass(frozen=True, slots=True)
 class BeamScores:
-    """Per particle: Σ log p over the beams, beams explained by the map, centre in a wall."""
+    """Per particle: Σ log p over the beams, echoes explained by the map, centre in a wall.
+
+    An echo is explained when it ends within ``explained_m`` of a mapped surface; the score
+    counts echoes only (after SONARNL's score, the fraction of sonar points on map lines):
+    a missing echo agrees with too many wrong poses to tell anything.
+    """
 
     log_likelihood: NDArray[np.float64]
     explained: NDArray[np.int64]
     inside_obstacle: NDArray[np.bool_]
     beam_count: int
+    echo_count: int
 
 
 @njit(cache=True, inline="always")
@@ -220,8 +226,6 @@ def _score_beams(
                 fade = 1.0 if ramp <= 0.0 else (nearest - (max_range - ramp)) / ramp
                 fade = min(1.0, max(0.0, fade))
                 lik = z_miss + (1.0 - z_miss) * fade
-                if fade >= 1.0:
-                    count += 1
             total += math.log(lik)
         log_lik[i] = total
         explained[i] = count
@@ -277,7 +281,8 @@ class SonarLikelihoodField:
             explained,
             inside,
         )
-        return BeamScores(log_lik, explained, inside, int(bm.shape[0]))
+        echoes = int(np.count_nonzero(bm[:, 3] < self.options.max_range_m))
+        return BeamScores(log_lik, explained, inside, int(bm.shape[0]), echoes)
 
     def _ray_dirs(self, beams: NDArray[np.float64]) -> NDArray[np.float64]:
         """(B, K, 2) unit directions of each beam's rays in the robot frame."""

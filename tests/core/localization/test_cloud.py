@@ -1,0 +1,55 @@
+"""Resampling and the cloud's statistics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from core.localization.cloud import (
+    FreeCellSampler,
+    effective_sample_size,
+    low_variance_indices,
+    weighted_covariance,
+    weighted_mean,
+)
+from core.maps.grid import OccupancyGrid
+
+
+def test_equal_weights_keep_every_particle_once() -> None:
+    n = 100
+    idx = low_variance_indices(np.full(n, 1.0 / n), np.random.default_rng(0))
+    assert np.array_equal(np.sort(idx), np.arange(n))
+
+
+def test_resampling_copies_in_proportion_to_weight() -> None:
+    w = np.array([0.5, 0.25, 0.25, 0.0])
+    idx = low_variance_indices(w, np.random.default_rng(1))
+    # systematic: exactly N·w copies when N·w is whole
+    assert np.bincount(idx, minlength=4).tolist() == [2, 1, 1, 0]
+
+
+def test_effective_sample_size_bounds() -> None:
+    assert effective_sample_size(np.full(10, 0.1)) == pytest.approx(10.0)
+    assert effective_sample_size(np.array([1.0, 0.0, 0.0])) == pytest.approx(1.0)
+
+
+def test_heading_mean_is_circular_across_pi() -> None:
+    cloud = np.array([[0.0, 0.0, math.pi - 0.1], [0.0, 0.0, -math.pi + 0.1]])
+    w = np.array([0.5, 0.5])
+    mean = weighted_mean(cloud, w)
+    assert abs(abs(mean.theta) - math.pi) == pytest.approx(0.0, abs=1e-9)
+    cov = weighted_covariance(cloud, w, mean)
+    assert cov[2][2] == pytest.approx(0.01, rel=1e-6)  # ±0.1 rad about π, not ±3.04
+
+
+def test_free_cell_sampler_keeps_clear_of_walls() -> None:
+    occ = np.zeros((40, 60), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    grid = OccupancyGrid.from_array(occ, 0.05)
+    poses = FreeCellSampler(grid, clearance_m=0.25).sample(500, np.random.default_rng(2))
+    dist = grid.distance_to_obstacle_m()
+    cells = [grid.world_to_cell(x, y) for x, y, _ in poses]
+    assert min(dist[iy, ix] for ix, iy in cells) >= 0.25
+    assert np.abs(poses[:, 2]).max() <= math.pi
