@@ -151,6 +151,8 @@ class MonteCarloLocalizer:
         self._odom = Pose()
         self._t_s = 0.0
         self._score = math.nan
+        #: sensor updates made so far (each weighed the cloud against one set of ranges)
+        self.updates = 0
         self.set_pose(initial_pose, o.initial_spread)
 
     # -- the Localizer protocol ------------------------------------------------------------
@@ -247,6 +249,7 @@ class MonteCarloLocalizer:
         beams = self._beams(obs.sonar_ranges_m)
         inject = 0.0
         if beams is not None:
+            self.updates += 1
             scores = self._field.score(cloud, beams)
             log_w = o.beam_exponent * scores.log_likelihood
             log_w = log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
