@@ -13,10 +13,10 @@ for a sonar's wide beam and for a floor with things the map lacks:
   range, and still possible (a dropout, a grazing wall) where it has one;
 * **random**: a floor under every reading.
 
-The nearest mapped surface along a ray is found by sphere tracing the distance field (step
-by the clearance, stop in a blocked cell), which is cheap in the open aisles where the
-beams are long. Beams are combined in log space; the filter tempers the sum (sonar beams
-are correlated, see :class:`SonarModelOptions`).
+The nearest mapped surface in a cone is found by cone marching on the distance field (step
+the axis by what keeps the whole cone clear, stop when a surface enters it): one walk per
+beam, and cheap in the open aisles where the beams are long. Beams are combined in log
+space; the filter tempers the sum (sonar beams are correlated).
 
 Sensor facts (the same sources as the simulator's ring, ``core.sim.sonar``): ranges up to
 5 m (ARIA ``ArSonarDevice``), a 30° cone (Stage ``p3dxsonar``, SONARNL ``SonarAperture``).
