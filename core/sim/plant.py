@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Literal
 
+from core.calibration.umbmark import umbmark_wheel_factors
 from core.errors import InvalidParameter
 from core.geometry import Pose
 from core.messages import DriveCommand, Observation, WheelCommand
@@ -137,16 +138,9 @@ class PlantOptions:
 
     @property
     def wheel_scales(self) -> tuple[float, float]:
-        """(left, right) true travel per nominal encoder metre: D/D_nominal of each wheel.
+        """(left, right) true travel per nominal encoder metre (UMBmark's c_L, c_R)."""
+        return umbmark_wheel_factors(self.wheel_diameter_ratio)
 
-        With E_d = D_R/D_L and the mean diameter nominal, D_L = 2/(E_d + 1) and
-        D_R = 2·E_d/(E_d + 1) in units of the nominal diameter (exactly 1.0 when E_d = 1).
-        """
-        e_d = self.wheel_diameter_ratio
-        return 2.0 / (e_d + 1.0), 2.0 * e_d / (e_d + 1.0)
-
-
-ProfileName = Literal["ideal", "uncalibrated"]
 
 #: Named plants. ``ideal`` is ``PlantOptions()`` exactly (perfect geometry, no noise; the
 #: thesis tracking experiment and every pinned result use it). ``uncalibrated`` is an

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections.abc import Sequence
 
 from core.control.base import param_specs, parse_params
@@ -19,7 +20,7 @@ def add_plant_flags(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help=f"simulator option (repeatable); keys: {names}",
+        help=f"simulator option (repeatable, on top of the plant profile); keys: {names}",
     )
 
 
@@ -34,9 +35,14 @@ def split_pairs(pairs: Sequence[str], what: str) -> dict[str, str]:
     return out
 
 
-def plant_options(args: argparse.Namespace) -> PlantOptions:
-    """The :class:`PlantOptions` the flags ask for (defaults otherwise)."""
-    values: dict[str, object] = dict(split_pairs(args.plant_option, "--plant-option"))
+def plant_options(args: argparse.Namespace, base: PlantOptions | None = None) -> PlantOptions:
+    """The :class:`PlantOptions` the flags ask for, on top of ``base`` (defaults otherwise).
+
+    Pass a profile as ``base`` (``plant_profile(args.plant)``) so that ``--plant-option``
+    values refine it instead of being replaced by it.
+    """
+    values: dict[str, object] = dataclasses.asdict(base) if base is not None else {}
+    values.update(split_pairs(args.plant_option, "--plant-option"))
     if args.payload_kg is not None:
         values["payload_kg"] = args.payload_kg
     return parse_params(PlantOptions, values)
