@@ -15,8 +15,9 @@ from typing import Any
 
 from core.geometry import Pose
 from core.maps import load_map, load_world
-from core.navigator import Avoidance, NavigatorConfig
+from core.nav.navigator import Avoidance, NavigatorConfig
 from core.scenarios.mission import MissionResult, run_mission
+from core.sim.plant import PlantOptions
 
 PLANNERS: tuple[str, ...] = ("astar", "rrt", "rrtstar", "hybrid_astar")
 AVOIDANCE: tuple[Avoidance, ...] = ("costmap", "impedance")
@@ -58,8 +59,13 @@ def run_courtyard(
     avoidance: tuple[Avoidance, ...] = AVOIDANCE,
     controller: str | None = None,
     seed: int = 1,
+    plant: PlantOptions | None = None,
 ) -> list[CourtyardRun]:
-    """Every planner with every avoidance method, home → goal, on one seed."""
+    """Every planner with every avoidance method, home → goal, on one seed.
+
+    ``plant`` ``None`` is the ideal plant; the CLI passes the ``uncalibrated`` profile. Each
+    run is judged on the true pose (:func:`core.scenarios.mission.run_mission`).
+    """
     root = Path(maps_dir)
     grid = load_map(root / "courtyard.yaml")
     world = load_world(root / "courtyard.world.yaml")
@@ -72,6 +78,6 @@ def run_courtyard(
             config = NavigatorConfig(
                 planner=planner, planner_options=options, controller=ctrl, avoid=avoid
             )
-            result = run_mission(grid, start, goal, config, world=world, seed=seed)
+            result = run_mission(grid, start, goal, config, world=world, plant=plant, seed=seed)
             runs.append(CourtyardRun(planner, avoid, ctrl, result))
     return runs

@@ -1,4 +1,7 @@
-"""``carga bench``: benchmarks, one sub-command each (``missions``, ``barn``).
+"""``carga bench``: benchmarks, one sub-command each (``missions``, ``barn``, ``shift``).
+
+Every navigation benchmark is judged on the simulator's true pose
+(:mod:`core.scenarios.judge`) and drives the ``uncalibrated`` plant unless ``--plant ideal``.
 
 Other benchmarks join as further sub-commands: add a ``_register_<name>(sub)`` here.
 """
@@ -18,9 +21,13 @@ from core.errors import InvalidOption
 from core.navigator import NavigatorConfig
 from core.planning import PLANNERS
 from core.scenarios.barn import PUBLIC_TEST_WORLDS, BarnRun, load_course, run_course
+from core.scenarios.judge import error_summary
 from core.scenarios.mission import run_mission
 from core.scenarios.missions import random_mission
+from core.sim.plant import plant_profile
 from server.commands._io import add_json_flag, emit_json, log
+from server.commands._scenario import add_scenario_flags, scenario_localizer
+from server.commands._shift import register_shift
 
 #: The BARN data shipped with the project (see its README).
 BARN_DATA = Path(__file__).resolve().parents[2] / "bench" / "data" / "barn"
@@ -35,6 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bench = p.add_subparsers(dest="bench", required=True, metavar="BENCHMARK")
     _register_missions(bench)
     _register_barn(bench)
+    register_shift(bench)
 
 
 def _workers_arg(p: argparse.ArgumentParser) -> None:
@@ -80,18 +88,32 @@ def _register_missions(bench: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1, help="first seed (missions use seed..seed+n-1)")
     p.add_argument("--planner", default="astar", choices=sorted(PLANNERS),
                    help="planner (default astar: smoothed, fast replans)")  # fmt: skip
+    add_scenario_flags(p)
     _workers_arg(p)
     add_json_flag(p)
     p.set_defaults(run=run_missions)
 
 
-def _mission(job: tuple[int, str]) -> dict[str, Any]:
-    seed, planner = job
+def _mission(job: tuple[int, str, str, str]) -> dict[str, Any]:
+    seed, planner, plant, localization = job
     m = random_mission(seed)
     options = {"seed": seed} if planner in ("rrt", "rrtstar") else {}
-    r = run_mission(m.grid, m.start, m.goal, NavigatorConfig(planner=planner,
-                    planner_options=options), world=m.world, seed=seed)  # fmt: skip
-    return {"seed": seed, "kind": m.kind, **r.summary()}
+    config = NavigatorConfig(planner=planner, planner_options=options)
+    localizer = scenario_localizer(localization, m.grid, m.start, seed)
+    r = run_mission(m.grid, m.start, m.goal, config, world=m.world, plant=plant_profile(plant),
+                    seed=seed, localizer=localizer)  # fmt: skip
+    return {"seed": seed, "kind": m.kind, "nav_status": r.nav_status, **r.summary()}
+
+
+def _truth_fields(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The true error at each arrival the navigator claimed, and the final localization error."""
+    arrived = [r["true_error_m"] for r in rows if r["nav_status"] == "arrived"]
+    return {
+        "true_error_m": error_summary(arrived),
+        "localization_error_m": error_summary(
+            [r["localization_error_m"] for r in rows if r["localization_error_m"] is not None]
+        ),
+    }
 
 
 def run_missions(args: argparse.Namespace) -> int:
@@ -99,7 +121,7 @@ def run_missions(args: argparse.Namespace) -> int:
     if args.n < 1:
         raise InvalidOption(f"--n must be at least 1; got {args.n}")
     t0 = time.perf_counter()
-    jobs = [(args.seed + k, args.planner) for k in range(args.n)]
+    jobs = [(args.seed + k, args.planner, args.plant, args.localization) for k in range(args.n)]
     rows = _parallel(_mission, jobs, args.workers, "missions")
     reached = [r for r in rows if r["reached"]]
     out = {
@@ -110,14 +132,16 @@ def run_missions(args: argparse.Namespace) -> int:
         if reached
         else None,
         "failures": [{"seed": r["seed"], "reason": r["reason"]} for r in rows if not r["reached"]],
+        **_truth_fields(rows),
     }
     log.info("%d missions in %.1f s wall", args.n, time.perf_counter() - t0)
     if args.json:
         emit_json(out)
         return 0
     print(
-        f"{args.n} missions: {out['success_rate']:.1%} reached, {out['collisions']} collisions, "
-        f"mean time {out['mean_time_s']} s"
+        f"{args.n} missions ({args.plant} plant, {args.localization}): {out['success_rate']:.1%} "
+        f"reached on the truth, {out['collisions']} collisions, mean time {out['mean_time_s']} s; "
+        f"true error at arrival {out['true_error_m']}"
     )
     by_kind: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
@@ -148,14 +172,18 @@ def _register_barn(bench: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", default="mapped", choices=("mapped", "mapless"),
                    help="mapped: the navigator has the grid; mapless: sonar only")  # fmt: skip
     p.add_argument("--data", type=Path, default=BARN_DATA, help="BARN data directory")
+    add_scenario_flags(p)
     _workers_arg(p)
     add_json_flag(p)
     p.set_defaults(run=run_barn)
 
 
-def _barn_job(job: tuple[Path, int, str, int]) -> BarnRun:
-    data, world, mode, seed = job
-    return run_course(load_course(data, world), mode, seed=seed)  # type: ignore[arg-type]
+def _barn_job(job: tuple[Path, int, str, int, str, str]) -> BarnRun:
+    data, world, mode, seed, plant, localization = job
+    course = load_course(data, world)
+    localizer = scenario_localizer(localization, course.grid, course.start, seed)
+    return run_course(course, mode, seed=seed, plant=plant_profile(plant),  # type: ignore[arg-type]
+                      localizer=localizer)  # fmt: skip
 
 
 def _worlds(text: str | None, data: Path) -> list[int]:
@@ -174,8 +202,12 @@ def run_barn(args: argparse.Namespace) -> int:
     """Run the courses, print per-world results and the score."""
     if args.runs < 1:
         raise InvalidOption(f"--runs must be at least 1; got {args.runs}")
+    if args.mode == "mapless" and args.localization != "odometry":
+        raise InvalidOption("--mode mapless gives the robot no map to localize on; "
+                            "use --localization odometry")  # fmt: skip
     worlds = _worlds(args.worlds, args.data)
-    jobs = [(args.data, w, args.mode, seed) for w in worlds for seed in range(1, args.runs + 1)]
+    jobs = [(args.data, w, args.mode, seed, args.plant, args.localization)
+            for w in worlds for seed in range(1, args.runs + 1)]  # fmt: skip
     runs = _parallel(_barn_job, jobs, args.workers, "runs")
     per_world: list[dict[str, Any]] = []
     for w in worlds:
@@ -199,6 +231,8 @@ def run_barn(args: argparse.Namespace) -> int:
         "collisions": sum(r.collided for r in runs),
         "timeouts": sum(r.timed_out for r in runs),
         "score": round(sum(row["score"] for row in per_world) / len(per_world), 4),
+        "true_error_m": error_summary([r.true_error_m for r in runs if r.success]),
+        "localization_error_m": error_summary([r.localization_error_m for r in runs]),
         "per_world": per_world,
     }
     if args.json:

@@ -20,8 +20,10 @@ from core.scenarios.thesis import (
     result_row,
     run_test,
 )
+from core.sim.plant import PLANT_PROFILES, with_profile
 from server.commands._io import add_json_flag, emit_json, log
 from server.commands._plant import add_plant_flags, plant_options
+from server.commands._scenario import DEFAULT_PLANT
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +50,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"run only these tests (repeatable): {', '.join(TESTS_BY_NAME)}",
     )
     p.add_argument("--plot-dir", default=None, help="write one three-panel PNG per run here")
+    p.add_argument(
+        "--plant", default=None, choices=sorted(PLANT_PROFILES),
+        help="plant profile (default: ideal for thesis, whose table measures reference vs "
+        "odometry as the thesis did; uncalibrated for courtyard, judged on the true pose)",
+    )  # fmt: skip
     add_plant_flags(p)
     add_json_flag(p)
     p.set_defaults(run=run)
@@ -75,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
     if args.suite == "courtyard":
         return run_courtyard_suite(args)
     options = plant_options(args)
+    if args.plant is not None:
+        options = with_profile(options, args.plant)
     controllers = args.controller or list(CONTROLLERS)
     names = args.test or list(TESTS_BY_NAME)
     unknown = [n for n in names if n not in TESTS_BY_NAME]
@@ -112,7 +121,9 @@ def run_courtyard_suite(args: argparse.Namespace) -> int:
     if args.controller and len(args.controller) > 1:
         raise InvalidParameter("courtyard runs one controller for both methods; give one")
     maps = Path(__file__).resolve().parents[2] / "maps"
-    runs = run_courtyard(maps, controller=args.controller[0] if args.controller else None)
+    plant = with_profile(plant_options(args), args.plant or DEFAULT_PLANT)
+    controller = args.controller[0] if args.controller else None
+    runs = run_courtyard(maps, controller=controller, plant=plant)
     rows = [r.row() for r in runs]
     if args.plot_dir:
         from core.maps import load_map, load_world
@@ -128,7 +139,7 @@ def run_courtyard_suite(args: argparse.Namespace) -> int:
             plot_mission(grid, world, run_.result, plot_dir / name, title)
         log.info("wrote %d plots to %s", len(runs), plot_dir)
     if args.json:
-        emit_json({"scenario": "courtyard", "rows": rows})
+        emit_json({"scenario": "courtyard", "plant": plant_description(plant), "rows": rows})
         return 0
     head = f"{'planner':13s} {'avoid':9s} {'controller':13s} {'reached':7s} {'time':>6s} "
     print(head + f"{'path':>6s} {'replans':>7s} {'coll':>4s} {'clear':>6s} {'max err':>7s}  thesis")

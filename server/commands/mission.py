@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from core.control.registry import CONTROLLERS
@@ -18,12 +19,15 @@ from server.commands._io import (
     pose_or_station_arg,
     resolve_station,
 )
+from server.commands._scenario import add_scenario_flags, scenario_localizer, scenario_plant
 
 
-def resolve_pose(value: tuple[float, ...] | str, grid: OccupancyGrid, what: str) -> Pose:
-    """A pose from numbers (heading 0 if left out) or a station of the map."""
+def resolve_pose(
+    value: tuple[float, ...] | str, grid: OccupancyGrid, what: str, free: float = 0.0
+) -> Pose:
+    """A pose from numbers (heading ``free`` if left out) or a station of the map."""
     v = resolve_station(value, grid, what)
-    return Pose(v[0], v[1], v[2] if len(v) == 3 else 0.0)
+    return Pose(v[0], v[1], v[2] if len(v) == 3 else free)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -32,7 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "mission",
         help="drive the simulated robot to a goal (plan, track, avoid, replan)",
         description="Plan on the map, track with a controller and avoid what the map lacks "
-        "(sonar only) on the simulated P3-DX in the true world: map + --world obstacles.",
+        "(sonar only) on the simulated P3-DX in the true world: map + --world obstacles. "
+        "Reached only if the TRUE pose ends within 0.15 m and 10° of the goal (position only "
+        "for a goal given without a heading).",
     )
     p.add_argument("--map", required=True, type=Path, help="map file (its stations are read too)")
     p.add_argument("--world", type=Path, default=None, help="*.world.yaml: unmapped obstacles")
@@ -46,6 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rear-sonars", action="store_true", help="use all 16 sonars, not the 8 front")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="simulated s")
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="draw the mission")
+    add_scenario_flags(p)
     add_json_flag(p)
     p.set_defaults(run=run)
 
@@ -55,15 +62,17 @@ def run(args: argparse.Namespace) -> int:
     grid = load_map(args.map)
     world = load_world(args.world) if args.world else None
     start = resolve_pose(args.start, grid, "start")
-    goal = resolve_pose(args.goal, grid, "goal")
+    goal = resolve_pose(args.goal, grid, "goal", free=math.nan)  # judged on position only
     options = {"seed": args.seed} if args.planner in ("rrt", "rrtstar") else {}
     extra = {} if args.max_speed is None else {"max_speed_mps": args.max_speed}
     config = NavigatorConfig(
         planner=args.planner, planner_options=options, controller=args.controller,
         avoid=args.avoid, **extra,
     )  # fmt: skip
-    result = run_mission(grid, start, goal, config, world=world, seed=args.seed,
-                         time_limit_s=args.time_limit, rear_sonars=args.rear_sonars)  # fmt: skip
+    localizer = scenario_localizer(args.localization, grid, start, args.seed)
+    result = run_mission(grid, start, goal, config, world=world, plant=scenario_plant(args),
+                         seed=args.seed, time_limit_s=args.time_limit,
+                         rear_sonars=args.rear_sonars, localizer=localizer)  # fmt: skip
     if args.plot is not None:
         from server.commands._mission_plot import plot_mission
 
@@ -76,7 +85,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         state = "reached the goal" if result.reached else f"failed: {result.reason}"
         print(
-            f"{state} in {summary['time_s']:.1f} s; {summary['path_length_m']:.2f} m driven, "
+            f"{state} in {summary['time_s']:.1f} s; true pose {summary['true_error_m']} m from "
+            f"the goal, localization error {summary['localization_error_m']} m; "
+            f"{summary['path_length_m']:.2f} m driven, "
             f"{summary['replans']} replans, {summary['collisions']} collisions, "
             f"min clearance {summary['min_clearance_m']:.2f} m, "
             f"max tracking error {summary['max_track_error_m']:.2f} m"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,8 @@ from server.cli import main
 MAPS = Path(__file__).resolve().parents[2] / "maps"
 MISSION_KEYS = [
     "reached", "reason", "time_s", "path_length_m", "collisions", "min_clearance_m",
-    "max_track_error_m", "replans",
+    "max_track_error_m", "replans", "true_error_m", "true_heading_error_rad",
+    "localization_error_m",
 ]  # fmt: skip
 
 
@@ -29,12 +31,14 @@ def test_mission_json_has_exactly_the_summary_and_the_plot_is_written(
     png = tmp_path / "mission.png"
     code, out, _ = _run(
         capsys, "mission", "--map", str(MAPS / "courtyard.yaml"),
-        "--world", str(MAPS / "courtyard.world.yaml"), "--start", "home", "--goal", "7.87,2.98,0",
-        "--planner", "hybrid_astar", "--plot", str(png), "--json",
+        "--world", str(MAPS / "courtyard.world.yaml"), "--start", "home", "--goal", "7.87,2.98",
+        "--planner", "hybrid_astar", "--plant", "ideal", "--plot", str(png), "--json",
     )  # fmt: skip
     doc = json.loads(out)
     assert code == 0 and list(doc) == MISSION_KEYS
     assert doc["reached"] and doc["collisions"] == 0 and doc["replans"] >= 1
+    # a goal without a heading is judged on position only, on the true pose
+    assert doc["true_error_m"] <= 0.15 and doc["true_heading_error_rad"] is None
     assert png.stat().st_size > 10_000
 
 
@@ -53,21 +57,28 @@ def test_bench_missions_json(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _run(capsys, "bench", "missions", "--n", "2", "--seed", "3", "--workers", "1",
                         "--json")  # fmt: skip
     doc = json.loads(out)
-    assert code == 0 and list(doc) == ["n", "success_rate", "collisions", "mean_time_s", "failures"]
+    assert code == 0 and list(doc) == [
+        "n", "success_rate", "collisions", "mean_time_s", "failures", "true_error_m",
+        "localization_error_m",
+    ]  # fmt: skip
     assert doc["n"] == 2 and 0.0 <= doc["success_rate"] <= 1.0
     assert all(set(f) == {"seed", "reason"} for f in doc["failures"])
+    assert set(doc["true_error_m"]) == {"p50", "p95", "max"}
 
 
 def test_bench_barn_json_on_one_world(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = _run(capsys, "bench", "barn", "--worlds", "12", "--workers", "1", "--json")
+    code, out, _ = _run(capsys, "bench", "barn", "--worlds", "12", "--workers", "1", "--plant",
+                        "ideal", "--json")  # fmt: skip
     doc = json.loads(out)
     assert code == 0
     assert list(doc) == [
-        "worlds", "runs", "success_rate", "collisions", "timeouts", "score", "per_world",
+        "worlds", "runs", "success_rate", "collisions", "timeouts", "score", "true_error_m",
+        "localization_error_m", "per_world",
     ]  # fmt: skip
     assert doc["worlds"] == 1 and doc["runs"] == 1 and doc["per_world"][0]["world"] == 12
     assert doc["success_rate"] == 1.0 and doc["collisions"] == 0
     assert 0.0 < doc["score"] <= 0.5  # success × t_opt / clip(t, 2 t_opt, 8 t_opt)
+    assert doc["true_error_m"]["max"] <= 1.0  # success is the true pose within 1 m
 
 
 def test_bench_barn_refuses_a_world_it_does_not_have(capsys: pytest.CaptureFixture[str]) -> None:
@@ -82,4 +93,33 @@ def test_courtyard_rows_carry_the_thesis_errors_for_impedance() -> None:
         ("costmap", "kanayama-pred"), ("impedance", "pid"),
     ]  # fmt: skip
     assert all(r["thesis_max_error"] == "0.2-0.5 m" for r in rows)
-    assert rows[0]["reached"] and rows[0]["collisions"] == 0
+    assert rows[0]["reached"] and rows[0]["collisions"] == 0  # Hybrid A* ends on the heading
+    assert rows[0]["true_error_m"] <= 0.15 and rows[0]["true_heading_error_rad"] <= 0.175
+
+
+def test_bench_shift_json_has_exactly_the_issue_keys(
+    capsys: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.INFO, logger="carga")
+    code, out, _ = _run(capsys, "bench", "shift", "--legs", "1", "--seed", "2",
+                          "--localization", "odometry", "--json")  # fmt: skip
+    doc = json.loads(out)
+    assert code == 0 and list(doc) == [
+        "legs", "reached", "success_rate", "collisions", "distance_m", "true_error_m",
+        "localization_error_m", "failures", "wall_s",
+    ]  # fmt: skip
+    assert doc["legs"] == 1 and set(doc["localization_error_m"]) == {"p50", "p95", "max"}
+    assert "leg 1/1" in caplog.text  # progress goes to the log (stderr)
+
+
+def test_bench_shift_refuses_no_legs(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = _run(capsys, "bench", "shift", "--legs", "0")
+    assert code == 2 and "--legs must be at least 1" in err
+
+
+def test_experiment_courtyard_json_names_its_plant(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(capsys, "experiment", "courtyard", "--plant", "ideal", "--json")
+    doc = json.loads(out)
+    assert code == 0 and list(doc) == ["scenario", "plant", "rows"]
+    assert doc["plant"]["track_scale"] == 1.0 and len(doc["rows"]) == 8
+    assert all(r["localization_error_m"] is not None for r in doc["rows"])

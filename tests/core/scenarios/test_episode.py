@@ -1,0 +1,84 @@
+"""One episode loop: mission and BARN give what their own loops gave (ideal plant, fixed seed)."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.geometry import Pose
+from core.maps import load_map, load_world
+from core.navigator import NavigatorConfig
+from core.scenarios.barn import load_course, run_course
+from core.scenarios.episode import EpisodeSetup, StepView, Stop, run_episode
+from core.scenarios.mission import run_mission
+from core.scenarios.missions import random_mission
+
+ROOT = Path(__file__).resolve().parents[3]
+
+#: What core/mission.py's and core/barn.py's own loops gave before the episode loop
+#: (commit 338e798; /tmp/h4_ref.py in the refactor's report): (time_s, path_m, replans, end x, y).
+BEFORE_COURTYARD_ASTAR = (44.0, 9.30329, 4, 7.877437444557793, 2.97601868363045)
+BEFORE_MISSION_3 = (30.0, 9.83485, 0, 9.177350558695338, 2.074204339870567)
+BEFORE_BARN = {12: (28.5, -2.0199086555328254, 12.054671753632322),
+               0: (50.5, -2.224399848757758, 12.00575238625339)}  # fmt: skip
+
+
+def test_courtyard_mission_is_the_one_the_old_loop_drove() -> None:
+    grid = load_map(ROOT / "maps" / "courtyard.yaml")
+    world = load_world(ROOT / "maps" / "courtyard.world.yaml")
+    r = run_mission(grid, Pose(*grid.stations["home"]), Pose(*grid.stations["goal"]),
+                    NavigatorConfig(planner="astar"), world=world, seed=1)  # fmt: skip
+    t, length, replans, x, y = BEFORE_COURTYARD_ASTAR
+    assert r.time_s == pytest.approx(t, abs=1e-6) and r.replans == replans
+    assert r.path_length_m == pytest.approx(length, abs=1e-4)
+    assert r.true_path[-1, 0] == pytest.approx(x, abs=1e-9)
+    assert r.true_path[-1, 1] == pytest.approx(y, abs=1e-9)
+    assert r.nav_status == "arrived" and r.true_error_m <= 0.15
+
+
+def test_random_mission_is_the_one_the_old_loop_drove() -> None:
+    m = random_mission(3)
+    r = run_mission(m.grid, m.start, m.goal, NavigatorConfig(planner="astar"), world=m.world,
+                    seed=3)  # fmt: skip
+    t, length, replans, x, y = BEFORE_MISSION_3
+    assert r.time_s == pytest.approx(t, abs=1e-6) and r.replans == replans
+    assert r.path_length_m == pytest.approx(length, abs=1e-4)
+    assert (r.true_path[-1, 0], r.true_path[-1, 1]) == pytest.approx((x, y), abs=1e-9)
+
+
+@pytest.mark.parametrize("world", [12, 0])
+def test_barn_run_is_the_one_the_old_loop_drove(world: int) -> None:
+    run = run_course(load_course(ROOT / "bench" / "data" / "barn", world), "mapped", seed=1)
+    t, x, y = BEFORE_BARN[world]
+    assert run.success and not run.collided and run.time_s == pytest.approx(t, abs=1e-6)
+    assert (run.true_path[-1, 0], run.true_path[-1, 1]) == pytest.approx((x, y), abs=1e-9)
+    assert run.true_error_m <= 1.0  # the challenge's success radius, on the truth
+
+
+def test_observer_sees_every_cycle_and_can_stop_the_episode() -> None:
+    grid = load_map(ROOT / "maps" / "courtyard.yaml")
+    seen: list[float] = []
+
+    def stop_at_5_s(view: StepView) -> Stop | None:
+        seen.append(view.t_s)
+        return Stop(False, "stopped by the test") if view.t_s >= 5.0 - 1e-9 else None
+
+    setup = EpisodeSetup(grid, Pose(1.0, 3.05, 0.0), (Pose(6.0, 3.05, math.nan),), seed=1)
+    ep = run_episode(setup, observer=stop_at_5_s)
+    assert ep.stop == Stop(False, "stopped by the test")
+    assert len(seen) == len(ep.t_s) == 49  # cycles at 0.2 … 5.0 s (the first is before planning)
+    assert ep.legs[0].verdict.reason == "stopped by the test" and not ep.legs[0].verdict.reached
+
+
+def test_two_goals_are_one_drive_with_odometry_never_reset() -> None:
+    grid = load_map(ROOT / "maps" / "courtyard.yaml")
+    goals = (Pose(4.0, 3.05, math.nan), Pose(1.0, 3.05, math.nan))
+    config = NavigatorConfig(planner="astar")
+    ep = run_episode(EpisodeSetup(grid, Pose(1.0, 3.05, 0.0), goals, config=config, seed=1))
+    assert [leg.verdict.reached for leg in ep.legs] == [True, True]
+    assert ep.legs[1].t_start_s == ep.legs[0].t_end_s  # the second leg starts where the first ended
+    assert ep.distance_m[-1] == pytest.approx(6.0, abs=0.3)  # 3 m out, 3 m back
+    steps = np.hypot(np.diff(ep.odom_path[:, 0]), np.diff(ep.odom_path[:, 1]))
+    assert steps.max() < 0.06  # one chain: no jump at the second goal (0.5 m/s × 0.1 s)
+    assert ep.collisions == 0

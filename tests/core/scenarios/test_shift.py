@@ -1,0 +1,46 @@
+"""``bench shift``: consecutive legs between the warehouse stations, judged on the truth."""
+
+from pathlib import Path
+
+import pytest
+
+from core.errors import InvalidParameter
+from core.maps import load_map
+from core.scenarios.shift import run_shift, shift_goals
+
+WAREHOUSE = Path(__file__).resolve().parents[3] / "maps" / "warehouse.yaml"
+SHIFT_KEYS = [
+    "legs", "reached", "success_rate", "collisions", "distance_m", "true_error_m",
+    "localization_error_m", "failures", "wall_s",
+]  # fmt: skip
+
+
+def test_legs_alternate_pickups_and_dropoffs_from_the_dock() -> None:
+    grid = load_map(WAREHOUSE)
+    start, names = shift_goals(grid, 6, seed=4)
+    assert start.x == 29.0 and start.y == 17.5  # the dock
+    assert [n.split("_")[0] for n in names] == ["pickup", "dropoff"] * 3
+    assert shift_goals(grid, 6, seed=4)[1] == names  # the seed fixes the stations
+
+
+def test_a_shift_without_legs_is_refused() -> None:
+    with pytest.raises(InvalidParameter, match="at least 1 leg"):
+        shift_goals(load_map(WAREHOUSE), 0, seed=1)
+
+
+def test_three_leg_shift_on_odometry_and_the_ideal_plant() -> None:
+    grid = load_map(WAREHOUSE)
+    result = run_shift(grid, 3, seed=1, localization="odometry")
+    doc = result.summary(wall_s=1.0)
+    assert list(doc) == SHIFT_KEYS
+    assert doc["legs"] == 3 and len(result.episode.legs) == 3
+    assert set(doc["true_error_m"]) == {"p50", "p95", "max"}
+    assert doc["reached"] == 3 - len(doc["failures"])
+    # one continuous drive: every leg starts where the one before ended
+    legs = result.episode.legs
+    assert all(b.t_start_s == a.t_end_s for a, b in zip(legs, legs[1:], strict=False))
+    assert doc["distance_m"] > 30.0  # the dock is 13 m or more from every pickup
+    # the ideal plant does not drift: the estimate stays on the truth
+    assert doc["localization_error_m"]["max"] < 0.1
+    for f in doc["failures"]:
+        assert f["leg"] in (0, 1, 2) and f["goal"] == result.stations[f["leg"]] and f["reason"]
