@@ -9,6 +9,15 @@ who cancels the robot's mission, e-stops it or gives it another goal ends the jo
 instead, so that automation never overrides a person. Below ``battery_min_v`` the dispatcher
 takes no job and sends the robot to its dock.
 
+Every job this console works on is held by its :class:`Lease` (a token of this process), which
+a heartbeat task renews every ``heartbeat_s``. A console that stops renewing (killed, frozen,
+cut off from the database) loses its jobs: once the lease has expired another idle console
+takes the job over and resumes it from its current leg. The loser's next change is refused by
+the store, and its heartbeat notices the missing renewal; either way it stops its robot and
+logs why. A job of this console's id that another live lease holds (a second console with the
+same id, or this console's previous process whose lease has not run out) is left alone, and
+no new job is taken meanwhile: the robot may still carry that job's load.
+
 Dwell times are robot (simulated) seconds; polling intervals are wall seconds.
 """
 
@@ -28,7 +37,8 @@ from core.geometry import Pose
 from core.navigator import Avoidance
 from server.jobs.errors import JobConflict, JobStoreUnavailable
 from server.jobs.events import JobEvents
-from server.jobs.models import RESUME_STATE, Job, JobState
+from server.jobs.lease import HEARTBEAT_S, LEASE_S, LeaseKeeper
+from server.jobs.models import Job, JobState, iso
 from server.jobs.store import JobStore
 from server.jobs.tasks import start_task
 from server.runtime import Cancel, GoTo, Runtime
@@ -58,6 +68,8 @@ class DispatchOptions:
         poll_s: wall seconds between looks at the queue (and at a running job in the store).
         planner: the planner of job legs.
         avoid: obstacle avoidance of job legs.
+        lease_s: wall seconds a claim or a renewal holds a job.
+        heartbeat_s: wall seconds between renewals (at most a third of ``lease_s``).
     """
 
     robot_id: str
@@ -70,6 +82,8 @@ class DispatchOptions:
     poll_s: float = 0.5
     planner: str = "hybrid_astar"
     avoid: Avoidance = "costmap"
+    lease_s: float = LEASE_S
+    heartbeat_s: float = HEARTBEAT_S
 
 
 @dataclass(frozen=True)
@@ -105,9 +119,12 @@ class Dispatcher:
         self.options = options
         self.completed: list[int] = []  # ids of the jobs this console delivered, in order
         self.current: Job | None = None
+        self._keeper = LeaseKeeper(store, options.lease_s, options.heartbeat_s,
+                                   self._renewed, self._lapsed)  # fmt: skip
+        self.lease = self._keeper.lease
         self._wake = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
-        self._check_resume = True
+        self._held_logged: set[int] = set()
         self._resume_why = "after a restart"
         self._docking = False
         self._target: Pose | None = None
@@ -115,17 +132,21 @@ class Dispatcher:
     # -- lifecycle ----------------------------------------------------------------------
 
     def start(self) -> None:
-        """Start dispatching (first resuming the jobs this console had in progress)."""
+        """Start dispatching (first resuming the jobs this console had in progress) and the
+        lease heartbeat."""
         if self._task is None:
             self._task = start_task(self._run(), "carga-dispatcher")
+            self._keeper.start()
 
     async def stop(self) -> None:
-        """Stop dispatching; a job in progress stays in its state, to be resumed."""
+        """Stop dispatching; a job in progress stays in its state, released to be resumed by
+        this console id at once (by others when its lease expires)."""
         if self._task is not None:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await self._task
             self._task = None
+        await self._keeper.stop()
 
     def wake(self) -> None:
         """Look at the queue (and at the running job) now rather than at the next poll."""
@@ -146,26 +167,53 @@ class Dispatcher:
                     log.warning("jobs database unavailable (%s); retrying", err)
                 else:
                     log.exception("dispatcher error; resuming the job in progress")
-                self._check_resume = True
                 self._resume_why = f"after an error ({type(err).__name__}: {err})"
                 await self._pause(4 * self.options.poll_s)
 
     async def _next_job(self) -> Job | None:
+        """This console's jobs in progress first, then (robot idle) another console's whose
+        lease expired, then the queue."""
         robot = self.options.robot_id
-        if self._check_resume:
-            jobs = await self._db(self.store.in_progress, robot)
-            self._check_resume = len(jobs) > 1
-            if jobs:
-                job = jobs[0]
-                to = RESUME_STATE[job.state]
-                detail = f"resumed on {robot} {self._resume_why} (was {job.state})"
-                return await self._set(job, to, detail)
-        if not self._robot_idle() or await self._battery_low():
+        takeable, held = await self._db(self.store.resumable, robot, self.lease)
+        self._log_held(held)
+        own = [j for j in takeable if j.robot == robot]
+        if own:
+            return await self._take(own[0])
+        if held or not self._robot_idle() or await self._battery_low():
             return None
-        claimed = await self._db(self.store.claim, robot)
+        for job in takeable:
+            taken = await self._take(job)
+            if taken is not None:
+                return taken
+        claimed = await self._db(self.store.claim, robot, None, self.lease)
         if claimed is not None:
             self.events.job_changed(claimed, f"claimed by {robot}")
         return claimed
+
+    async def _take(self, job: Job) -> Job | None:
+        """Hold ``job`` by this console's lease where it resumes; ``None`` if someone else
+        got there first."""
+        try:
+            new = await self._db(self.store.take_over, job.id, self.options.robot_id,
+                                 self.lease, self._resume_why)  # fmt: skip
+        except JobConflict as err:
+            log.info("dispatcher: not taking job %d: %s", job.id, err)
+            return None
+        self.events.job_changed(new, new.history[-1].detail)
+        return new
+
+    def _log_held(self, held: list[Job]) -> None:
+        """Say once per job why this console leaves a job of its own id alone."""
+        for job in held:
+            if job.id not in self._held_logged:
+                self._held_logged.add(job.id)
+                self._event(
+                    f"job {job.id} ({job.state}) of console id {job.robot!r} is held by another "
+                    f"running console until {iso(job.lease_expires_s)}: if this console just "
+                    "restarted it resumes the job when that lease expires, taking no new job "
+                    "meanwhile; if not, two consoles share this id: give each its own "
+                    "CARGA_CONSOLE_ID"
+                )
 
     async def _carry(self, job: Job) -> None:
         self.current = job
@@ -174,9 +222,15 @@ class Dispatcher:
                 job = await self._step(job)
         except _JobChanged as changed:
             job = changed.job
+            if not job.final and not job.held_by(self.lease):
+                log.warning("dispatcher: job %d was taken over by %s (lease generation %d): "
+                            "this console's lease lapsed; stopping the robot", job.id,
+                            job.robot, job.lease_generation)  # fmt: skip
             await self._stop_robot_if_ours()
+            self._target = None
         finally:
             self.current = None
+        if job.final:
             self._target = None
         if job.final:
             with contextlib.suppress(ValueError):
@@ -288,7 +342,7 @@ class Dispatcher:
     async def _check(self, job: Job) -> Job:
         """The job as stored; :class:`_JobChanged` if its state moved under us."""
         current = await self._db(self.store.get, job.id)
-        if current.state != job.state or current.robot != job.robot:
+        if current.state != job.state or not current.held_by(self.lease):
             raise _JobChanged(current)
         return current
 
@@ -299,6 +353,20 @@ class Dispatcher:
         if math.hypot(s.goal.x - target.x, s.goal.y - target.y) <= 1e-6:
             with contextlib.suppress(CargaError, TimeoutError):
                 await self.runtime.submit(Cancel())
+
+    # -- the lease ------------------------------------------------------------------------
+
+    def _renewed(self, held: list[int]) -> None:
+        current = self.current
+        if current is not None and not current.final and current.id not in held:
+            self.wake()  # the next look at the store finds the job gone, and stops the robot
+
+    async def _lapsed(self, late_s: float) -> None:
+        if self._target is not None:
+            self._event(f"jobs lease lapsed ({late_s:.0f} s without the database): stopping "
+                        "the robot; another console may take the job over")  # fmt: skip
+            await self._stop_robot_if_ours()
+            self._target = None
 
     # -- robot state ----------------------------------------------------------------------
 
@@ -345,7 +413,7 @@ class Dispatcher:
         try:
             new = await self._db(
                 self.store.transition, job.id, to, detail,
-                robot=self.options.robot_id, expect=job.state, **fields,
+                robot=self.options.robot_id, expect=job.state, lease=self.lease, **fields,
             )  # fmt: skip
         except JobConflict:
             raise _JobChanged(await self._db(self.store.get, job.id)) from None

@@ -17,6 +17,14 @@ class JobConflict(CargaError, RuntimeError):
     """The job's state does not allow this (e.g. cancelling a job that is done)."""
 
 
+class LeaseLost(JobConflict):
+    """This console no longer holds the job's lease: another console took the job over."""
+
+
+class LeaseHeld(JobConflict):
+    """Another running console holds the job's lease, which has not expired."""
+
+
 class JobStoreUnavailable(CargaError, ConnectionError):
     """The jobs database cannot be reached or refused the operation."""
 

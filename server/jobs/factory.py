@@ -9,17 +9,20 @@ from __future__ import annotations
 from pathlib import Path
 
 from server.jobs.errors import JobStoreUnavailable
-from server.jobs.postgres import PostgresJobStore
+from server.jobs.postgres import STATEMENT_TIMEOUT_S, PostgresJobStore
 from server.jobs.sqlite import SqliteJobStore
 from server.jobs.store import JobStore
 
 
-def open_store(database_url: str, data_dir: Path) -> JobStore:
+def open_store(
+    database_url: str, data_dir: Path, statement_timeout_s: float = STATEMENT_TIMEOUT_S
+) -> JobStore:
     """The store a ``CARGA_DATABASE_URL`` names: ``postgresql://…`` (a queue shared by several
-    consoles), ``sqlite:///path`` or empty (``<data_dir>/jobs.sqlite3``)."""
+    consoles, its statements cancelled after ``statement_timeout_s``), ``sqlite:///path`` or
+    empty (``<data_dir>/jobs.sqlite3``)."""
     url = database_url.strip()
     if url.startswith(("postgresql://", "postgres://")):
-        return PostgresJobStore(url)
+        return PostgresJobStore(url, statement_timeout_s=statement_timeout_s)
     if not url:
         return SqliteJobStore(data_dir / "jobs.sqlite3")
     if url.startswith("sqlite:///"):

@@ -30,6 +30,11 @@ class Migration:
 _HISTORY_INDEX = "CREATE INDEX job_history_job ON job_history (job_id, id)"
 _QUEUE_INDEX = "CREATE INDEX jobs_queue ON jobs (state, priority DESC, id)"
 _ROBOT_INDEX = "CREATE INDEX jobs_robot ON jobs (robot, state)"
+#: in-progress jobs of a database upgraded to leases get this long for their console to come back
+#: (and resume them) before another console may take them over
+_UPGRADE_GRACE_S = 300
+_LEASE_INDEX = "CREATE INDEX jobs_lease ON jobs (state, lease_expires_s)"
+_IN_PROGRESS = "WHERE state IN ('assigned', 'to_pickup', 'loading', 'to_dropoff', 'unloading')"
 
 MIGRATIONS: tuple[Migration, ...] = (
     Migration(
@@ -92,6 +97,25 @@ MIGRATIONS: tuple[Migration, ...] = (
             _HISTORY_INDEX,
             _QUEUE_INDEX,
             _ROBOT_INDEX,
+        ),
+    ),
+    Migration(
+        2,
+        "job leases (fencing token, expiry, generation)",
+        sqlite=(
+            "ALTER TABLE jobs ADD COLUMN lease_token TEXT",
+            "ALTER TABLE jobs ADD COLUMN lease_expires_s REAL NOT NULL DEFAULT 0",
+            "ALTER TABLE jobs ADD COLUMN lease_generation INTEGER NOT NULL DEFAULT 0",
+            f"UPDATE jobs SET lease_expires_s = unixepoch() + {_UPGRADE_GRACE_S} {_IN_PROGRESS}",
+            _LEASE_INDEX,
+        ),
+        postgresql=(
+            "ALTER TABLE jobs ADD COLUMN lease_token TEXT",
+            "ALTER TABLE jobs ADD COLUMN lease_expires_s DOUBLE PRECISION NOT NULL DEFAULT 0",
+            "ALTER TABLE jobs ADD COLUMN lease_generation INTEGER NOT NULL DEFAULT 0",
+            "UPDATE jobs SET lease_expires_s = "
+            f"extract(epoch FROM clock_timestamp()) + {_UPGRADE_GRACE_S} {_IN_PROGRESS}",
+            _LEASE_INDEX,
         ),
     ),
 )

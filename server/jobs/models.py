@@ -9,12 +9,18 @@ Two more edges exist for a console that restarts while a job is in progress: ``l
 back to ``to_pickup`` and ``unloading`` back to ``to_dropoff`` (the robot drives to the station
 again and the dwell starts over), and a leg may repeat (``to_pickup → to_pickup``) when it is
 retried. Every change is kept in the job's history with its time.
+
+A console works on a job only while it holds the job's lease (see :class:`Lease`): a token of
+its own, renewed by a heartbeat. A console that stops renewing loses the job to another
+console once the lease has expired, and a console whose lease was taken is refused its next
+change (fencing), so two consoles never drive one job.
 """
 
 from __future__ import annotations
 
 import datetime as dt
-from dataclasses import dataclass
+import uuid
+from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
 from server.jobs.errors import JobConflict
@@ -70,6 +76,24 @@ def check_transition(job_id: int, src: JobState, dst: JobState) -> None:
 
 
 @dataclass(frozen=True)
+class Lease:
+    """The right of one running dispatcher to work on the jobs it holds.
+
+    Args:
+        duration_s: how long a claim, a take-over or a renewal holds a job (wall seconds).
+        token: this dispatcher's own fencing token; a fresh one per process, so that two
+            consoles configured with the same console id still hold different leases.
+    """
+
+    duration_s: float
+    token: str = field(default_factory=lambda: uuid.uuid4().hex)
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > 0:
+            raise ValueError(f"a lease must last more than 0 s, not {self.duration_s}")
+
+
+@dataclass(frozen=True)
 class JobSpec:
     """What the MES asks for.
 
@@ -114,6 +138,9 @@ class Job:
         confirmed: the dwell state (``loading``/``unloading``) an operator or the MES confirmed.
         created_s, updated_s: Unix seconds.
         history: every step, oldest first.
+        lease_token: the token of the dispatcher holding the job (``None``: released).
+        lease_expires_s: Unix seconds after which another console may take the job over.
+        lease_generation: how many times a dispatcher took the job (claim or take-over).
     """
 
     id: int
@@ -126,11 +153,18 @@ class Job:
     created_s: float
     updated_s: float
     history: tuple[HistoryEntry, ...] = ()
+    lease_token: str | None = None
+    lease_expires_s: float = 0.0
+    lease_generation: int = 0
 
     @property
     def final(self) -> bool:
         """Whether the job has ended (done, failed or cancelled)."""
         return self.state in FINAL
+
+    def held_by(self, lease: Lease) -> bool:
+        """Whether ``lease`` is the one holding this job."""
+        return self.lease_token == lease.token
 
 
 def iso(t_s: float | None) -> str | None:
@@ -156,6 +190,7 @@ def job_to_dict(job: Job) -> dict[str, Any]:
         "robot": job.robot,
         "reason": job.reason,
         "attempts": job.attempts,
+        "lease_expires_at": iso(job.lease_expires_s) if job.state in IN_PROGRESS else None,
         "created_at": iso(job.created_s),
         "updated_at": iso(job.updated_s),
         "history": [

@@ -23,7 +23,8 @@ from psycopg.conninfo import conninfo_to_dict, make_conninfo
 
 from server.jobs.errors import JobStoreUnavailable
 from server.jobs.migrations import CREATE_VERSIONS, pending
-from server.jobs.store import Cursor, JobStore
+from server.jobs.rows import Cursor
+from server.jobs.store import JobStore
 
 #: key of the advisory lock held while migrating (any constant shared by every console)
 _MIGRATION_LOCK = 0x6361726761  # "carga"

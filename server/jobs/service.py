@@ -9,7 +9,9 @@ from server.jobs.dispatcher import Dispatcher, DispatchOptions
 from server.jobs.errors import InvalidJob
 from server.jobs.events import JobEvents
 from server.jobs.factory import open_store
+from server.jobs.lease import HEARTBEAT_S, LEASE_S
 from server.jobs.models import Job, JobSpec, JobState
+from server.jobs.postgres import STATEMENT_TIMEOUT_S
 from server.jobs.store import JobFilter, JobStore
 from server.runtime import Runtime
 from server.settings import Settings
@@ -34,9 +36,25 @@ class Jobs:
         self.dispatcher = dispatcher
 
     @classmethod
-    async def start(cls, settings: Settings, runtime: Runtime) -> Jobs:
-        """Open the store the settings name and start the dispatcher and the webhook."""
-        store = await asyncio.to_thread(open_store, settings.database_url, settings.data_dir)
+    async def start(
+        cls,
+        settings: Settings,
+        runtime: Runtime,
+        *,
+        lease_s: float = LEASE_S,
+        heartbeat_s: float = HEARTBEAT_S,
+        statement_timeout_s: float = STATEMENT_TIMEOUT_S,
+    ) -> Jobs:
+        """Open the store the settings name and start the dispatcher and the webhook.
+
+        Args:
+            lease_s: wall seconds a console holds a job without renewing it.
+            heartbeat_s: wall seconds between renewals (at most ``lease_s / 3``).
+            statement_timeout_s: longest PostgreSQL statement (or lock wait).
+        """
+        store = await asyncio.to_thread(
+            open_store, settings.database_url, settings.data_dir, statement_timeout_s
+        )
 
         def robot_s() -> float:
             obs = runtime.observation
@@ -59,6 +77,8 @@ class Jobs:
             poll_s=settings.jobs_poll_s,
             planner=settings.jobs_planner,
             avoid=settings.jobs_avoid,
+            lease_s=lease_s,
+            heartbeat_s=heartbeat_s,
         )
         jobs = cls(store, runtime, events, Dispatcher(store, runtime, events, options))
         events.start()

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from server.jobs.errors import JobStoreUnavailable
 from server.jobs.migrations import CREATE_VERSIONS, pending
-from server.jobs.store import Cursor, JobStore
+from server.jobs.rows import Cursor
+from server.jobs.store import JobStore
 
 
 class SqliteJobStore(JobStore):

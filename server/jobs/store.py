@@ -5,6 +5,12 @@ machine and writes the new state with a history row, so two consoles racing on a
 both win: SQLite serialises writers (``BEGIN IMMEDIATE``), PostgreSQL locks the row
 (``SELECT … FOR UPDATE``), and a claim skips rows another console holds (``SKIP LOCKED``).
 
+A dispatcher holds the jobs it works on by a :class:`Lease`: a claim or a take-over writes its
+token and an expiry, a heartbeat (:meth:`JobStore.renew`) pushes the expiry on, and every change
+a dispatcher makes names its lease and is refused (:class:`LeaseLost`) once another took the job.
+Expiry times are compared with the clock of whichever console asks, so the consoles of a fleet
+need clocks that agree (NTP) to well within a lease.
+
 Methods are synchronous (callers in asyncio run them in a worker thread); a store is safe to
 share between threads.
 """
@@ -17,32 +23,20 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator, Sequence
 from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol, cast
+from typing import Any, Literal, cast
 
-from server.jobs.errors import JobConflict, JobNotFound
+from server.jobs.errors import JobConflict, JobNotFound, LeaseHeld, LeaseLost
 from server.jobs.models import (
     IN_PROGRESS,
+    RESUME_STATE,
     HistoryEntry,
     Job,
     JobSpec,
     JobState,
+    Lease,
     check_transition,
 )
-
-_COLUMNS = (
-    "id, external_id, pickup, dropoff, payload_kg, priority, deadline_s, state, robot, reason, "
-    "attempts, confirmed, created_s, updated_s"
-)
-
-
-class Cursor(Protocol):
-    """The part of a DB-API cursor the store uses (sqlite3 and psycopg both fit)."""
-
-    def execute(self, sql: str, params: Sequence[Any] = ...) -> Any: ...
-
-    def fetchone(self) -> Any: ...
-
-    def fetchall(self) -> list[Any]: ...
+from server.jobs.rows import COLUMNS, IN_PROGRESS_SQL, Cursor, Locked, job_from_row
 
 
 @dataclass(frozen=True)
@@ -159,16 +153,18 @@ class JobStore(ABC):
             total = int(self._one(cur, f"SELECT COUNT(*) FROM jobs{cond}", params)[0])
             cur.execute(
                 self._sql(
-                    f"SELECT {_COLUMNS} FROM jobs{cond} ORDER BY id {direction} LIMIT ? OFFSET ?"
+                    f"SELECT {COLUMNS} FROM jobs{cond} ORDER BY id {direction} LIMIT ? OFFSET ?"
                 ),
                 (*params, limit, offset),
             )
             rows = cur.fetchall()
             return self._with_history(cur, rows), total
 
-    def claim(self, robot: str, now_s: float | None = None) -> Job | None:
-        """Take the highest-priority, oldest queued job for ``robot`` (``None``: queue empty).
-        Two consoles claiming at once never get the same job."""
+    def claim(
+        self, robot: str, now_s: float | None = None, lease: Lease | None = None
+    ) -> Job | None:
+        """Take the highest-priority, oldest queued job for ``robot`` (``None``: queue empty),
+        held by ``lease`` if given. Two consoles claiming at once never get the same job."""
         now = time.time() if now_s is None else now_s
         with self._tx() as cur:
             row = self._one(
@@ -187,6 +183,8 @@ class JobStore(ABC):
                 ),
                 (robot, now, job_id),
             )
+            if lease is not None:
+                self._hold(cur, job_id, lease, now)
             self._history(cur, job_id, "assigned", now, f"claimed by {robot}", robot)
             return self._load(cur, job_id)
 
@@ -200,6 +198,7 @@ class JobStore(ABC):
         expect: JobState | None = None,
         reason: str | None = None,
         attempts: int | None = None,
+        lease: Lease | None = None,
         now_s: float | None = None,
     ) -> Job:
         """Move a job to ``to`` (or record a repeat of its state) with a history entry.
@@ -209,13 +208,24 @@ class JobStore(ABC):
                 has changed meanwhile (another console or a cancel got there first).
             reason: set the job's reason (failure or cancellation).
             attempts: set the failed tries of the current leg.
+            lease: the caller's lease; :class:`LeaseLost` unless it still holds the job (the
+                change also renews it).
         """
         now = time.time() if now_s is None else now_s
         with self._tx() as cur:
-            state = self._state_for_update(cur, job_id)
+            row = self._locked(cur, job_id)
+            state = row.state
+            if lease is not None and row.token != lease.token:
+                raise LeaseLost(
+                    f"job {job_id} is no longer this console's: {row.robot or 'nobody'} holds "
+                    f"it now (lease generation {row.generation}); this console's change to {to} "
+                    "was refused"
+                )
             if expect is not None and state != expect:
                 raise JobConflict(f"job {job_id} is {state} now, not {expect}")
             check_transition(job_id, state, to)
+            if lease is not None:
+                self._renew_one(cur, job_id, lease, now)
             self._set_state(cur, job_id, to, now, reason, attempts)
             self._history(cur, job_id, to, now, detail, robot)
             return self._load(cur, job_id)
@@ -256,11 +266,95 @@ class JobStore(ABC):
             return self._load(cur, job_id)
 
     def in_progress(self, robot: str) -> list[Job]:
-        """The jobs ``robot`` was working on (oldest first): what a restarted console resumes."""
+        """The jobs ``robot`` was working on (oldest first)."""
         jobs, _ = self.find(
             JobFilter(states=tuple(sorted(IN_PROGRESS)), robot=robot), limit=1000, order="oldest"
         )
         return jobs
+
+    # -- leases -------------------------------------------------------------------------
+
+    def resumable(
+        self, robot: str, lease: Lease, now_s: float | None = None
+    ) -> tuple[list[Job], list[Job]]:
+        """Jobs in progress this dispatcher may take (:meth:`take_over`): its own, ``robot``'s
+        released ones and any whose lease expired, ``robot``'s first, then oldest first; and
+        ``robot``'s jobs that another live lease holds (a console with the same id running, or
+        this console's previous process whose lease has not expired yet)."""
+        now = time.time() if now_s is None else now_s
+        with self._tx(write=False) as cur:
+            cur.execute(
+                self._sql(
+                    f"SELECT {COLUMNS} FROM jobs WHERE {IN_PROGRESS_SQL} "
+                    "AND (robot = ? OR lease_expires_s <= ?) "
+                    "ORDER BY CASE WHEN robot = ? THEN 0 ELSE 1 END, id LIMIT 1000"
+                ),
+                (robot, now, robot),
+            )
+            jobs = self._with_history(cur, cur.fetchall())
+        takeable: list[Job] = []
+        held: list[Job] = []
+        for job in jobs:
+            free = job.lease_token is None and job.robot == robot
+            ok = job.held_by(lease) or free or job.lease_expires_s <= now
+            (takeable if ok else held).append(job)
+        return takeable, held
+
+    def take_over(
+        self, job_id: int, robot: str, lease: Lease, why: str, now_s: float | None = None
+    ) -> Job:
+        """Hold a job in progress by ``lease`` for ``robot`` and move it to where it resumes
+        (``RESUME_STATE``); :class:`LeaseHeld` if another live lease holds it, and
+        :class:`JobConflict` if it is no longer in progress. ``why`` says why ``robot``
+        resumes its own job (e.g. "after a restart")."""
+        now = time.time() if now_s is None else now_s
+        with self._tx() as cur:
+            row = self._locked(cur, job_id)
+            if row.state not in IN_PROGRESS:
+                raise JobConflict(f"job {job_id} is {row.state}; only a job in progress resumes")
+            free = row.token is None and row.robot == robot
+            if row.token != lease.token and not free and row.expires_s > now:
+                raise LeaseHeld(
+                    f"job {job_id} is held by a running console named {row.robot!r} for "
+                    f"another {row.expires_s - now:.1f} s; it is taken over only when that "
+                    "lease expires"
+                )
+            if row.robot == robot:
+                detail = f"resumed on {robot} {why} (was {row.state})"
+            else:
+                detail = (f"taken over by {robot} from {row.robot}, whose lease expired "
+                          f"(was {row.state})")  # fmt: skip
+            to = RESUME_STATE[row.state]
+            cur.execute(self._sql("UPDATE jobs SET robot = ? WHERE id = ?"), (robot, job_id))
+            self._hold(cur, job_id, lease, now)
+            self._set_state(cur, job_id, to, now, None, None)
+            self._history(cur, job_id, to, now, detail, robot)
+            return self._load(cur, job_id)
+
+    def renew(self, lease: Lease, now_s: float | None = None) -> list[int]:
+        """Extend every lease ``lease`` still holds (the heartbeat); the ids of those jobs."""
+        now = time.time() if now_s is None else now_s
+        with self._tx() as cur:
+            cur.execute(
+                self._sql(
+                    f"UPDATE jobs SET lease_expires_s = ? WHERE lease_token = ? "
+                    f"AND {IN_PROGRESS_SQL} RETURNING id"
+                ),
+                (now + lease.duration_s, lease.token),
+            )
+            return sorted(int(r[0]) for r in cur.fetchall())
+
+    def release(self, lease: Lease) -> None:
+        """Let go of ``lease``'s jobs at a clean stop: the same console id resumes them at once
+        after a restart, other consoles only when the lease expires."""
+        with self._tx() as cur:
+            cur.execute(
+                self._sql(
+                    "UPDATE jobs SET lease_token = NULL "
+                    f"WHERE lease_token = ? AND {IN_PROGRESS_SQL}"
+                ),
+                (lease.token,),
+            )
 
     # -- helpers ----------------------------------------------------------------------
 
@@ -269,10 +363,33 @@ class JobStore(ABC):
         return cur.fetchone()
 
     def _state_for_update(self, cur: Cursor, job_id: int) -> JobState:
-        row = self._one(cur, "SELECT state FROM jobs WHERE id = ?" + self._row_lock, (job_id,))
+        return self._locked(cur, job_id).state
+
+    def _locked(self, cur: Cursor, job_id: int) -> Locked:
+        """The job's row locked for a change."""
+        row = self._one(
+            cur,
+            "SELECT state, robot, lease_token, lease_expires_s, lease_generation FROM jobs "
+            "WHERE id = ?" + self._row_lock,
+            (job_id,),
+        )
         if row is None:
             raise JobNotFound(f"no job has id {job_id}")
-        return cast(JobState, row[0])
+        return Locked(cast(JobState, row[0]), row[1], row[2], float(row[3]), int(row[4]))
+
+    def _hold(self, cur: Cursor, job_id: int, lease: Lease, now: float) -> None:
+        """Give the job to ``lease`` (a new generation)."""
+        cur.execute(
+            self._sql(
+                "UPDATE jobs SET lease_token = ?, lease_expires_s = ?, "
+                "lease_generation = lease_generation + 1 WHERE id = ?"
+            ),
+            (lease.token, now + lease.duration_s, job_id),
+        )
+
+    def _renew_one(self, cur: Cursor, job_id: int, lease: Lease, now: float) -> None:
+        cur.execute(self._sql("UPDATE jobs SET lease_expires_s = ? WHERE id = ?"),
+                    (now + lease.duration_s, job_id))  # fmt: skip
 
     def _set_state(
         self, cur: Cursor, job_id: int, to: JobState, now: float, reason: str | None,
@@ -302,7 +419,7 @@ class JobStore(ABC):
         )
 
     def _load(self, cur: Cursor, job_id: int) -> Job:
-        row = self._one(cur, f"SELECT {_COLUMNS} FROM jobs WHERE id = ?", (job_id,))
+        row = self._one(cur, f"SELECT {COLUMNS} FROM jobs WHERE id = ?", (job_id,))
         if row is None:
             raise JobNotFound(f"no job has id {job_id}")
         return self._with_history(cur, [row])[0]
@@ -321,28 +438,4 @@ class JobStore(ABC):
         history: dict[int, list[HistoryEntry]] = {i: [] for i in ids}
         for job_id, state, at_s, detail, robot in cur.fetchall():
             history[int(job_id)].append(HistoryEntry(state, float(at_s), detail or "", robot))
-        return [_job(r, tuple(history[int(r[0])])) for r in rows]
-
-
-def _job(row: Sequence[Any], history: tuple[HistoryEntry, ...]) -> Job:
-    (job_id, external_id, pickup, dropoff, payload_kg, priority, deadline_s, state, robot,
-     reason, attempts, confirmed, created_s, updated_s) = row  # fmt: skip
-    return Job(
-        id=int(job_id),
-        spec=JobSpec(
-            pickup=pickup,
-            dropoff=dropoff,
-            payload_kg=float(payload_kg),
-            priority=int(priority),
-            external_id=external_id,
-            deadline_s=None if deadline_s is None else float(deadline_s),
-        ),
-        state=state,
-        robot=robot,
-        reason=reason or "",
-        attempts=int(attempts),
-        confirmed=confirmed,
-        created_s=float(created_s),
-        updated_s=float(updated_s),
-        history=history,
-    )
+        return [job_from_row(r, tuple(history[int(r[0])])) for r in rows]

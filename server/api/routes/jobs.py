@@ -96,6 +96,11 @@ class JobPublic(BaseModel):
     robot: str | None = Field(description="the console (robot) that took the job")
     reason: str = Field(description="why the job failed or was cancelled")
     attempts: int = Field(description="failed tries of the current leg")
+    lease_expires_at: dt.datetime | None = Field(
+        default=None,
+        description="while the job is in progress: when its console's lease runs out unless "
+        "renewed; after that another console takes the job over",
+    )
     created_at: dt.datetime
     updated_at: dt.datetime
     history: list[JobHistoryPublic]

@@ -109,7 +109,7 @@ async def running_console(settings: Settings) -> AsyncIterator[tuple[Any, httpx.
     app = create_app(settings)
     async with app.router.lifespan_context(app):
         transport = httpx.ASGITransport(app=app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://console") as client:
+        async with httpx.AsyncClient(transport=transport, base_url="http://127.0.0.1") as client:
             await app.state.runtime.robot.next_observation(5.0)
             while app.state.runtime.observation is None:
                 await asyncio.sleep(0.01)

@@ -36,5 +36,5 @@ def test_importing_the_store_loads_no_back_end() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split("\n")[0] == str(
-        ["server.jobs.errors", "server.jobs.models", "server.jobs.store"]
+        ["server.jobs.errors", "server.jobs.models", "server.jobs.rows", "server.jobs.store"]
     )
