@@ -2,10 +2,20 @@
 # simulated P3-DX on the warehouse map; a job posted to either console is carried by whichever
 # robot is free first (claims use SELECT … FOR UPDATE SKIP LOCKED, so no job is taken twice).
 #
-#   docker compose up --build
-#   curl -H 'Authorization: Bearer mes-change-me' http://127.0.0.1:8001/api/v1/stations
+# Each console holds the jobs it runs by a lease it renews every few seconds: a console that
+# dies loses its job to the other one about 15 s later, which resumes it from its current leg.
+# Keep the CARGA_CONSOLE_IDs distinct: a second console with a taken id waits and says so.
 #
-# Change the tokens (CARGA_TOKENS) before exposing the ports beyond this machine.
+# The tokens and the database password are read from a file `.env` beside this one, which
+# you create (it is not in the repository; see the README, "Running a fleet"):
+#
+#   CARGA_TOKENS=mes:<random>,operator:<random>,viewer:<random>
+#   POSTGRES_PASSWORD=<random>
+#
+# with each <random> from `openssl rand -hex 24` (hex: the password sits inside a URL).
+#
+#   docker compose up --build
+#   curl -H 'Authorization: Bearer <the mes token>' http://127.0.0.1:8001/api/v1/stations
 x-console: &console
   build: .
   image: carga:local
@@ -16,8 +26,8 @@ x-console: &console
   command: ["carga", "serve", "--host", "0.0.0.0", "--port", "8000",
             "--map", "maps/warehouse.yaml", "--sim-speed", "1"]
   environment: &console-env
-    CARGA_DATABASE_URL: postgresql://carga:carga@db:5432/carga
-    CARGA_TOKENS: ${CARGA_TOKENS:-mes:mes-change-me,operator:operator-change-me,viewer:viewer-change-me}
+    CARGA_DATABASE_URL: postgresql://carga:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in .env (README, Running a fleet)}@db:5432/carga
+    CARGA_TOKENS: ${CARGA_TOKENS:?set CARGA_TOKENS in .env (README, Running a fleet)}
     CARGA_DATA_DIR: /data
     CARGA_SCENE_EMBED: relay  # the 3-D scene through the console's own port
 
@@ -26,7 +36,7 @@ services:
     image: postgres:16
     environment:
       POSTGRES_USER: carga
-      POSTGRES_PASSWORD: carga
+      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in .env (README, Running a fleet)}
       POSTGRES_DB: carga
     volumes:
       - pgdata:/var/lib/postgresql/data
