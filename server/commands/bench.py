@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from core.errors import InvalidOption
-from core.navigator import NavigatorConfig
+from core.nav.navigator import NavigatorConfig
 from core.planning import PLANNERS
 from core.scenarios.barn import PUBLIC_TEST_WORLDS, BarnRun, load_course, run_course
 from core.scenarios.judge import error_summary

@@ -9,7 +9,7 @@ from pathlib import Path
 from core.control.registry import CONTROLLERS
 from core.geometry import Pose
 from core.maps import OccupancyGrid, load_map, load_world
-from core.navigator import NavigatorConfig
+from core.nav.navigator import NavigatorConfig
 from core.planning import PLANNERS
 from core.scenarios.mission import run_mission
 from server.commands._io import (

@@ -5,7 +5,7 @@ import pytest
 
 from core.geometry import Pose
 from core.maps import load_map, load_world
-from core.navigator import NavigatorConfig
+from core.nav.navigator import NavigatorConfig
 from core.scenarios.judge import StationTolerance
 from core.scenarios.mission import run_mission
 

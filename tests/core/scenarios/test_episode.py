@@ -8,7 +8,7 @@ import pytest
 
 from core.geometry import Pose
 from core.maps import load_map, load_world
-from core.navigator import NavigatorConfig
+from core.nav.navigator import NavigatorConfig
 from core.scenarios.barn import load_course, run_course
 from core.scenarios.episode import EpisodeSetup, StepView, Stop, run_episode
 from core.scenarios.mission import run_mission
