@@ -16,8 +16,8 @@ from core.scenarios.missions import random_mission
 
 ROOT = Path(__file__).resolve().parents[3]
 
-#: What core/mission.py's and core/barn.py's own loops gave before the episode loop
-#: (commit 338e798; /tmp/h4_ref.py in the refactor's report): (time_s, path_m, replans, end x, y).
+#: What core/mission.py's and core/barn.py's own loops gave before the episode loop, measured
+#: at commit 338e798: (time_s, path_m, replans, end x, y) and BARN (time_s, end x, y).
 BEFORE_COURTYARD_ASTAR = (44.0, 9.30329, 4, 7.877437444557793, 2.97601868363045)
 BEFORE_MISSION_3 = (30.0, 9.83485, 0, 9.177350558695338, 2.074204339870567)
 BEFORE_BARN = {12: (28.5, -2.0199086555328254, 12.054671753632322),
