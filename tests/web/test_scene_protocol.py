@@ -10,6 +10,12 @@ from typing import Any
 import numpy as np
 from fastapi.testclient import TestClient
 
+from core.catalogue import (
+    DEFAULT_CONTROLLER,
+    DEFAULT_PLANNER,
+    controller_names,
+    planner_names,
+)
 from core.maps import load_map
 from server.settings import Settings
 from tests.web.conftest import TOKENS
@@ -117,6 +123,20 @@ def test_estop_reset_and_events_reach_every_client(
     )
     actor.press("Mission", "Reset")
     actor.wait_for(lambda: not runtime.estopped, why="the reset")
+
+
+def test_the_algorithm_dropdowns_are_the_catalogue_with_its_defaults_and_bounds(
+    make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
+) -> None:
+    probe = probes(scene_port(make_console()))
+    planner = probe.gui[probe.find("planner")]
+    assert tuple(planner["options"]) == planner_names()
+    assert planner["value"] == DEFAULT_PLANNER
+    controller = probe.gui[probe.find("controller")]
+    assert tuple(controller["options"]) == controller_names()
+    assert controller["value"] == DEFAULT_CONTROLLER
+    heading_bins = probe.gui[probe.find("heading_bins")]  # a Hybrid A* input, with its bounds
+    assert (heading_bins["min"], heading_bins["max"]) == (8, 720)
 
 
 def test_choosing_an_algorithm_shows_its_parameters(
