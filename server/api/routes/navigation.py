@@ -9,6 +9,7 @@ from fastapi import APIRouter
 
 from core.control.registry import make_controller
 from core.errors import InvalidOption, OutOfMap
+from core.planning import planner_spec
 from core.trajectory import make_shape
 from server.api.deps import Driver, Reader, RuntimeDep
 from server.api.schemas import GoalRequest, NavigationPublic, TrajectoryRequest
@@ -27,6 +28,7 @@ def _overrides(body: GoalRequest) -> dict[str, Any]:
     controller_params = options.pop("controller", {})
     if not isinstance(controller_params, dict):
         raise InvalidOption("options.controller must be an object of controller parameters")
+    planner_spec(body.planner).options(options)  # unknown or out-of-bound: refused right away
     inflate = options.pop("inflate_m", None)
     out: dict[str, Any] = {
         "planner": body.planner,
@@ -36,10 +38,6 @@ def _overrides(body: GoalRequest) -> dict[str, Any]:
         "controller_params": controller_params,
     }
     if inflate is not None:
-        if not isinstance(inflate, (int, float)) or not math.isfinite(inflate) or inflate < 0:
-            raise InvalidOption(
-                f"options.inflate_m must be a number of metres ≥ 0; got {inflate!r}"
-            )
         out["inflate_m"] = float(inflate)
     return out
 

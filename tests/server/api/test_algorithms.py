@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import typing
 
+import pytest
+
 from core.catalogue import CONTROLLERS, PLANNERS, ControllerName, PlannerName
 from core.planning.params import MAX_RRT_ITERATIONS
 from server.api.schemas import GoalRequest
@@ -66,11 +68,21 @@ async def test_plan_over_a_bound_is_a_422_that_names_the_limit(console) -> None:
     assert "iterations must be ≥ 1 and ≤ 200000 (its limit); got 300000000" in r.json()["detail"]
 
 
-async def test_a_goal_over_a_bound_is_refused_and_nothing_moves(console) -> None:
+@pytest.mark.parametrize(
+    ("options", "says"),
+    [
+        ({"time_limit_s": 3600}, "time_limit_s must be > 0 and ≤ 30 s (its limit); got 3600"),
+        ({"inflate_m": -0.1}, "inflate_m must be ≥ 0 m; got -0.1"),
+        ({"heading_bins": 4}, "heading_bins must be ≥ 8 and ≤ 720"),
+    ],
+)
+async def test_a_goal_over_a_bound_is_refused_and_nothing_moves(
+    console, options: dict[str, float], says: str
+) -> None:
     _, client = console
-    body = {"goal": {"x": 4.6, "y": 4.5}, "options": {"time_limit_s": 3600}}
+    body = {"goal": {"x": 4.6, "y": 4.5}, "options": options}
     r = await client.post("/api/v1/navigation/goal", json=body, headers=auth("operator"))
     assert r.status_code == 422, r.text
-    assert "time_limit_s must be > 0 and ≤ 30 s (its limit)" in r.json()["detail"]
+    assert says in r.json()["detail"]
     state = (await client.get("/api/v1/navigation", headers=auth("viewer"))).json()
     assert state["status"] in ("idle", "failed")
