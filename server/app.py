@@ -13,7 +13,14 @@ from fastapi.middleware.cors import CORSMiddleware
 from core.geometry import Pose
 from core.maps import OccupancyGrid, load_map
 from core.sim.plant import PlantOptions
-from server.api.auth import TokenStore
+from server.api.auth import (
+    EdgeGuard,
+    EdgePolicy,
+    TokenMaskFilter,
+    TokenStore,
+    is_loopback,
+    origin_netloc,
+)
 from server.api.errors import install_error_handlers
 from server.api.routes import api_router, dashboard
 from server.arcos.firmware import SimFirmware
@@ -23,7 +30,7 @@ from server.maps_store import MapStore
 from server.robots import ArcosRobot, Robot, SimRobot
 from server.runtime import Runtime, RuntimeOptions
 from server.scene_link import SceneLink
-from server.settings import Settings
+from server.settings import Settings, SettingsError
 from web import STATIC_DIR, viser_client_html
 
 log = logging.getLogger("carga.app")
@@ -67,10 +74,70 @@ def start_scene(app: FastAPI, settings: Settings) -> Callable[[], Awaitable[None
     return stop
 
 
-def create_app(settings: Settings | None = None, robot: Robot | None = None) -> FastAPI:
-    """The console app; ``robot`` overrides the backend the settings name (for tests)."""
+#: Loggers whose lines may carry a request's URL or headers (uvicorn's access log shows
+#: ``?token=`` of a WebSocket); their records are masked, as is all that reaches a root handler.
+MASKED_LOGGERS = ("uvicorn.access", "uvicorn.error", "carga")
+
+
+def mask_tokens_in_logs() -> None:
+    """Install ``TokenMaskFilter`` on ``MASKED_LOGGERS`` and the root handlers (once)."""
+    targets: list[logging.Filterer] = [logging.getLogger(n) for n in MASKED_LOGGERS]
+    targets += logging.getLogger().handlers
+    for target in targets:
+        if not any(isinstance(f, TokenMaskFilter) for f in target.filters):
+            target.addFilter(TokenMaskFilter())
+
+
+def check_open_auth(settings: Settings, api_host: str | None) -> None:
+    """``CARGA_AUTH=open`` makes every caller an admin: refuse it unless every listener is
+    on the loopback address (the API's ``--host`` and, with the scene, ``CARGA_VISER_HOST``).
+
+    Raises:
+        SettingsError: open auth with a non-loopback address, naming it and the fix.
+    """
+    if settings.auth != "open":
+        return
+    binds = {"--host (the API)": api_host}
+    if settings.scene:
+        binds["CARGA_VISER_HOST (the scene)"] = settings.viser_host
+    for what, host in binds.items():
+        if host is not None and not is_loopback(host):
+            raise SettingsError(
+                f"CARGA_AUTH=open lets anyone who reaches the console drive the robot, but "
+                f"{what} is {host!r}, not a loopback address; bind to 127.0.0.1 or set "
+                "CARGA_TOKENS and CARGA_AUTH=tokens"
+            )
+
+
+def edge_policy(settings: Settings, tokens: TokenStore) -> EdgePolicy:
+    """The edge guard's rules from the settings."""
+    hosts = getattr(settings, "trusted_hosts", ["localhost", "127.0.0.1", "::1"])
+    return EdgePolicy(
+        trusted_hosts=frozenset(h.strip().lower() for h in hosts),
+        allowed_origins=frozenset(origin_netloc(o) for o in settings.cors_origins),
+        max_body_bytes=int(getattr(settings, "max_body_bytes", 16 * 1024 * 1024)),
+        open_auth=settings.auth == "open",
+        tokens=tokens,
+    )
+
+
+def create_app(
+    settings: Settings | None = None, robot: Robot | None = None, *, api_host: str | None = None
+) -> FastAPI:
+    """The console app.
+
+    Args:
+        settings: the configuration (default: from the environment).
+        robot: overrides the backend the settings name (for tests).
+        api_host: the address the API will listen on, checked against open auth.
+
+    Raises:
+        SettingsError: ``CARGA_AUTH=open`` with a listener off the loopback address.
+    """
     settings = settings or Settings.from_env()
+    check_open_auth(settings, api_host)
     tokens = TokenStore.from_spec(settings.tokens)
+    mask_tokens_in_logs()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -112,6 +179,8 @@ def create_app(settings: Settings | None = None, robot: Robot | None = None) -> 
             allow_methods=["GET", "POST", "PUT"],
             allow_headers=["Authorization", "Content-Type"],
         )
+    # outermost, so nothing reads a body or runs a route before it has looked
+    app.add_middleware(EdgeGuard, policy=edge_policy(settings, tokens))
     install_error_handlers(app)
     app.include_router(api_router())
     app.include_router(dashboard.router(STATIC_DIR, viser_client_html()))

@@ -42,6 +42,18 @@ STATUS_BY_ERROR: tuple[tuple[type[CargaError], int], ...] = (
 )
 
 
+ERROR_MEDIA_TYPE = "application/json"
+"""The media type of every error body."""
+
+
+def error_body(kind: str, detail: Any) -> dict[str, Any]:
+    """The one shape of an error response: ``{"kind": <error class>, "detail": <what to fix>}``.
+
+    Route errors and the edge's refusals (``server.api.auth.EdgeGuard``) both use it.
+    """
+    return {"kind": kind, "detail": detail}
+
+
 def status_for(err: CargaError) -> int:
     """The HTTP status that reports ``err``."""
     for cls, status in STATUS_BY_ERROR:
@@ -52,7 +64,7 @@ def status_for(err: CargaError) -> int:
 
 async def _carga_error_handler(_request: Request, err: Exception) -> JSONResponse:
     assert isinstance(err, CargaError)
-    return JSONResponse(status_code=status_for(err), content={"kind": err.kind, "detail": str(err)})
+    return JSONResponse(status_code=status_for(err), content=error_body(err.kind, str(err)))
 
 
 def _json_safe(value: Any) -> Any:
@@ -69,7 +81,7 @@ def _json_safe(value: Any) -> Any:
 async def _validation_handler(_request: Request, err: Exception) -> JSONResponse:
     assert isinstance(err, RequestValidationError)
     errors = _json_safe(jsonable_encoder(err.errors(), custom_encoder={float: lambda f: f}))
-    return JSONResponse(status_code=422, content={"kind": "ValidationError", "detail": errors})
+    return JSONResponse(status_code=422, content=error_body("ValidationError", errors))
 
 
 def install_error_handlers(app: FastAPI) -> None:
