@@ -12,7 +12,7 @@ machine; they are ours, chosen against measured costs:
   limit; the bound caps the memory of its queue and node lists.
 * Every planner stops at ``MAX_TIME_LIMIT_S`` of wall time at most (the sampling planners and
   Hybrid A* default to it; A* needs no limit on a map of at most
-  :data:`core.planning.registry.MAX_GRID_CELLS` cells).
+  :data:`core.maps.limits.MAX_GRID_CELLS` cells).
 
 ``None`` in a field means "the planner chooses" (scaled with the map, or its default).
 """

@@ -16,6 +16,7 @@ from typing import Any
 from core.errors import InvalidOption
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
+from core.maps.limits import MAX_GRID_CELLS
 from core.planning import astar, hybrid_astar, rrt
 from core.planning.base import (
     PlannerSpec,
@@ -25,10 +26,6 @@ from core.planning.base import (
     path_length_m,
     to_pose,
 )
-
-#: The largest map one plan may run on (cells): its search arrays (a few bytes to a few
-#: float64 per cell, plus the inflation's distance transform) stay under ~1 GB (ours).
-MAX_GRID_CELLS = 25_000_000
 
 #: Planner name (the CLI, REST, settings and GUI value) → its catalogue entry.
 PLANNERS: dict[str, PlannerSpec] = {
@@ -45,7 +42,9 @@ def planner_spec(name: str) -> PlannerSpec:
 
 
 def check_grid_size(grid: OccupancyGrid) -> None:
-    """Refuse a map larger than :data:`MAX_GRID_CELLS`, saying how to shrink it."""
+    """Refuse a grid larger than the map loaders' :data:`~core.maps.limits.MAX_GRID_CELLS`
+    (one built in memory skips the loaders), saying how to shrink it: the planners' search
+    arrays take a few bytes to a few float64 per cell."""
     cells = grid.shape[0] * grid.shape[1]
     if cells > MAX_GRID_CELLS:
         raise InvalidOption(
