@@ -8,7 +8,15 @@ still would reuse one measurement until the cloud locks on), the sonars weigh th
 a low-variance resample follows when the effective sample size falls below a fraction of N,
 and random particles over the free cells are injected when the short-term average weight
 drops below the long-term one (w_fast / w_slow, Thrun et al. *Probabilistic Robotics* §8.3.5)
-so that a robot carried away can relocalize, or at least notice.
+so that a robot carried away can relocalize, or at least notice. While the verdict is
+suspect (see :mod:`core.localization.status`) a small share of the cloud is always random, so
+a cloud on a look-alike pose keeps meeting the right one.
+
+Each update weighs the cloud with the readings of the last few SIPs, each placed where the
+odometry says the robot stood then (16 sonars a SIP, several SIPs per 0.2 m of travel: more
+independent range noise averaged for the same motion). A report that says the motors stalled
+(the robot pushes against something: the encoders count, the robot does not move) moves each
+particle by a random fraction of that step, from nothing to all of it.
 
 The pose handed to the navigator is ``map_from_odom ⊕ odometry`` (REP 105): the filter's
 mean defines the frame it should be, and the reported frame moves toward it by at most a few
@@ -25,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from core.errors import InvalidParameter
-from core.geometry import Pose, angle_diff
+from core.geometry import Pose, angle_diff, wrap_angles
 from core.localization.base import PoseEstimate, PoseSpread, diagonal_covariance
 from core.localization.cloud import (
     FreeCellSampler,
@@ -36,7 +44,12 @@ from core.localization.cloud import (
     weighted_covariance,
     weighted_mean,
 )
-from core.localization.motion import MotionNoise, apply_odometry_motion, sample_odometry_motion
+from core.localization.motion import (
+    MotionNoise,
+    OdometryStep,
+    apply_odometry_motion,
+    sample_odometry_motion,
+)
 from core.localization.sonar_model import SonarLikelihoodField, SonarModelOptions, beams_from_ranges
 from core.localization.status import StatusOptions, StatusTracker
 from core.maps.grid import OccupancyGrid
@@ -62,6 +75,11 @@ class MCLOptions:
         alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
         max_inject_frac: at most this fraction of the cloud is replaced by random particles
             per update.
+        suspect_inject_frac: at least this fraction is, while the verdict is suspect.
+        readings_per_update: an update uses the sonar readings of up to this many of the
+            latest SIPs since the previous one.
+        readings_exponent: the tempering is divided by (readings used) ** this (the SIPs of
+            one step see the same walls; 0 would count them as independent).
         inside_log_penalty: log-weight added to a particle whose centre is in a blocked cell
             or off the map (a robot cannot stand in a wall).
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
@@ -82,6 +100,9 @@ class MCLOptions:
     alpha_slow: float = 0.001
     alpha_fast: float = 0.1
     max_inject_frac: float = 0.05
+    suspect_inject_frac: float = 0.02
+    readings_per_update: int = 2
+    readings_exponent: float = 0.5
     inside_log_penalty: float = -8.0
     frame_step_m: float = 0.03
     frame_step_rad: float = math.radians(1.0)
@@ -103,8 +124,14 @@ class MCLOptions:
                 "recovery rates must satisfy 0 ≤ alpha_slow ≤ alpha_fast ≤ 1; got "
                 f"{self.alpha_slow}, {self.alpha_fast}"
             )
-        if not 0.0 <= self.max_inject_frac <= 1.0:
-            raise InvalidParameter(f"max_inject_frac must be in [0, 1]; got {self.max_inject_frac}")
+        for name in ("max_inject_frac", "suspect_inject_frac", "readings_exponent"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise InvalidParameter(f"MCL option {name} must be in [0, 1]; got {value}")
+        if self.readings_per_update < 1:
+            raise InvalidParameter(
+                f"readings_per_update must be ≥ 1; got {self.readings_per_update}"
+            )
         for name in ("update_min_d_m", "update_min_a_rad", "frame_step_m", "frame_step_rad"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -149,6 +176,8 @@ class MonteCarloLocalizer:
         self._tracker = StatusTracker(o.status)
         self._odom_ref: Pose | None = None  # odometric pose of the cloud; None: no report yet
         self._odom = Pose()
+        #: (odometric pose, ranges) of the SIPs since the last update, newest last
+        self._readings: list[tuple[Pose, tuple[float, ...]]] = []
         self._t_s = 0.0
         self._score = math.nan
         #: sensor updates made so far (each weighed the cloud against one set of ranges)
@@ -168,7 +197,12 @@ class MonteCarloLocalizer:
         first = self._odom_ref is None
         if first:  # the first report anchors the cloud's odometric frame
             self._odom_ref = obs.pose
-        elif self._moved_enough(obs.pose):
+        elif obs.stalled:
+            self._predict_stalled(obs.pose)
+        if obs.sonar_ranges_m:
+            self._readings.append((obs.pose, obs.sonar_ranges_m))
+            del self._readings[: -self.options.readings_per_update]
+        if not first and self._moved_enough(obs.pose):
             self._update(obs)
         self._odom = obs.pose
         target = self.mean_pose.compose(obs.pose.inverse())
@@ -185,6 +219,7 @@ class MonteCarloLocalizer:
         self._weights = np.full(n, 1.0 / n)
         if self._odom_ref is not None:
             self._odom_ref = self._odom
+        self._readings = []
         self._mean_ref = pose.wrapped()
         self._cov = diagonal_covariance(s.xy_m, s.theta_rad)
         self._w_slow = self._w_fast = 0.0
@@ -226,9 +261,7 @@ class MonteCarloLocalizer:
         moved = math.hypot(odom.x - ref.x, odom.y - ref.y) >= o.update_min_d_m
         return moved or abs(angle_diff(odom.theta, ref.theta)) >= o.update_min_a_rad
 
-    def _beams(self, ranges_m: tuple[float, ...]) -> NDArray[np.float64] | None:
-        if not ranges_m:
-            return None
+    def _beams(self, ranges_m: tuple[float, ...]) -> NDArray[np.float64]:
         ring = self._rings.get(len(ranges_m))
         if ring is None:
             raise InvalidParameter(
@@ -238,24 +271,61 @@ class MonteCarloLocalizer:
             )
         return beams_from_ranges(ring, ranges_m)
 
+    def _stacked_beams(self, now: Pose) -> NDArray[np.float64] | None:
+        """The buffered SIPs' beams, each transducer placed in the robot frame at ``now``."""
+        if not self._readings:
+            return None
+        blocks = []
+        for odom, ranges in self._readings:
+            beams = self._beams(ranges)
+            rel = odom.relative_to(now)  # where the robot stood then, seen from now
+            c, s = math.cos(rel.theta), math.sin(rel.theta)
+            x, y = beams[:, 0].copy(), beams[:, 1].copy()
+            beams[:, 0] = rel.x + c * x - s * y
+            beams[:, 1] = rel.y + s * x + c * y
+            beams[:, 2] += rel.theta
+            blocks.append(beams)
+        return np.concatenate(blocks)
+
+    def _predict_stalled(self, odom: Pose) -> None:
+        """A stalled report: the pending step with noise, then a random share of this one."""
+        ref = self._odom_ref
+        assert ref is not None
+        cloud = sample_odometry_motion(self._cloud, ref, self._odom, self.options.motion, self._rng)
+        step = OdometryStep.between(self._odom, odom)
+        share = self._rng.random(cloud.shape[0])
+        heading = cloud[:, 2] + share * step.rot1_rad
+        cloud[:, 0] += share * step.trans_m * np.cos(heading)
+        cloud[:, 1] += share * step.trans_m * np.sin(heading)
+        cloud[:, 2] = wrap_angles(heading + share * step.rot2_rad)
+        self._cloud, self._odom_ref = cloud, odom
+        self._readings = []  # their poses were placed with the odometry that did not happen
+        self._mean_ref = weighted_mean(cloud, self._weights)
+        self._cov = weighted_covariance(cloud, self._weights, self._mean_ref)
+
     def _update(self, obs: Observation) -> None:
         """Move the cloud by the noisy step, weigh it by the sonars, resample or inject."""
         o = self.options
         ref = self._odom_ref
         assert ref is not None
         cloud = sample_odometry_motion(self._cloud, ref, obs.pose, o.motion, self._rng)
+        travel_m = math.hypot(obs.pose.x - ref.x, obs.pose.y - ref.y)
         self._odom_ref = obs.pose
         weights = self._weights
-        beams = self._beams(obs.sonar_ranges_m)
+        beams = self._stacked_beams(obs.pose)
+        sets = len(self._readings)
+        self._readings = []
         inject = 0.0
         if beams is not None:
             self.updates += 1
             scores = self._field.score(cloud, beams)
-            log_w = o.beam_exponent * scores.log_likelihood
+            log_w = (o.beam_exponent / sets**o.readings_exponent) * scores.log_likelihood
             log_w = log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
             # the average beam's likelihood (geometric mean): comparable however many echoed
             w_avg = float(np.dot(weights, np.exp(scores.log_likelihood / scores.beam_count)))
             inject = self._recovery(w_avg)
+            if self._tracker.suspect:
+                inject = max(inject, o.suspect_inject_frac)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)
             if scores.echo_count:
                 self._score = float(np.dot(weights, scores.explained)) / scores.echo_count
@@ -264,7 +334,7 @@ class MonteCarloLocalizer:
         if beams is not None and not math.isnan(self._score):
             c = np.array(self._cov)
             std_xy = math.sqrt(max(0.0, float(np.linalg.eigvalsh(c[:2, :2])[-1])))
-            self._tracker.update(std_xy, math.sqrt(max(0.0, c[2, 2])), self._score)
+            self._tracker.update(std_xy, math.sqrt(max(0.0, c[2, 2])), self._score, travel_m)
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
             cloud = cloud[low_variance_indices(weights, self._rng)]

@@ -29,9 +29,12 @@ MIN_TRAVEL_FOR_HEADING_M = 0.01
 class MotionNoise:
     """The four noise parameters of the odometry motion model (variances per squared motion).
 
-    Defaults are the localization notes' suggestion for an uncalibrated P3-DX (§6, derived
-    from SONARNL's 5 % and 2.5°/m, widened 1.5–2×): about 10 % 1σ of each rotation and of the
-    distance, and 3.6° of heading per metre driven.
+    Defaults cover the ``uncalibrated`` plant with a margin, measured on the warehouse loop
+    (``bench/localization_speed.py``): about 7 % 1σ of each rotation (the 1.5 % track error
+    and the encoder noise), 3 % of the distance and 2.2° of heading per metre driven (the
+    0.3 % wheel-diameter error curves 0.5°/m). The localization notes' wider start (§6: 10 %
+    and 3.6°/m, SONARNL's 5 % and 2.5°/m widened) let the cloud random-walk along the aisles,
+    where the sonars see only side walls: error p95 0.11–0.13 m against 0.09–0.10 m.
 
     Args:
         rot_from_rot: α1, heading variance per squared rotation (rad²/rad²).
@@ -40,10 +43,10 @@ class MotionNoise:
         trans_from_rot: α4, distance variance per squared rotation (m²/rad²).
     """
 
-    rot_from_rot: float = 0.01
-    rot_from_trans: float = 0.004
-    trans_from_trans: float = 0.01
-    trans_from_rot: float = 0.005
+    rot_from_rot: float = 0.005
+    rot_from_trans: float = 0.0015
+    trans_from_trans: float = 0.001
+    trans_from_rot: float = 0.002
 
     def __post_init__(self) -> None:
         for name in ("rot_from_rot", "rot_from_trans", "trans_from_trans", "trans_from_rot"):

@@ -5,6 +5,13 @@ sonars agree with the map (the score: the fraction of beams the map explains, af
 SONARNL's ``PassThreshold`` idea). Entering ``localized`` asks for more than staying in it,
 so a robot on the edge does not flicker; ``lost`` needs a wide cloud or poor agreement for
 several updates in a row (one bad sweep past a crowd is not a lost robot).
+
+After the robot was ``lost``, or left ``localized`` because the sonars stopped agreeing with
+the map (a kidnap, a bad start), the cloud that forms again may sit on a wrong pose that looks
+like the right one: in a warehouse of parallel aisles a cloud metres off scores 0.6–0.99 on
+single updates. Such a *suspect* filter becomes ``localized`` again only after a streak: a
+compact cloud and a high score at every update over several metres of travel (the symmetric
+look-alikes stop agreeing as the robot drives past the end of an aisle or a turn).
 """
 
 from __future__ import annotations
@@ -32,6 +39,10 @@ class StatusOptions:
         lost_after_updates: this many poor updates in a row make the robot ``lost``.
         recover_std_xy_m: a ``lost`` robot is only ``uncertain`` again once its σ is below this.
         score_smoothing: weight of the newest score in the smoothed score (0–1].
+        relocalize_updates: a suspect filter needs this many good updates in a row.
+        relocalize_min_score: a good update of the streak scores at least this.
+        relocalize_mean_score: the streak's scores average at least this.
+        relocalize_travel_m: the robot drove at least this far during the streak (odometry).
     """
 
     enter_std_xy_m: float = 0.15
@@ -45,6 +56,10 @@ class StatusOptions:
     lost_after_updates: int = 6
     recover_std_xy_m: float = 0.5
     score_smoothing: float = 0.3
+    relocalize_updates: int = 25
+    relocalize_min_score: float = 0.75
+    relocalize_mean_score: float = 0.9
+    relocalize_travel_m: float = 6.0
 
     def __post_init__(self) -> None:
         if not self.enter_std_xy_m <= self.exit_std_xy_m <= self.lost_std_xy_m:
@@ -63,6 +78,18 @@ class StatusOptions:
             raise InvalidParameter(f"lost_after_updates must be ≥ 1; got {self.lost_after_updates}")
         if not 0.0 < self.score_smoothing <= 1.0:
             raise InvalidParameter(f"score_smoothing must be in (0, 1]; got {self.score_smoothing}")
+        if self.relocalize_updates < 1:
+            raise InvalidParameter(f"relocalize_updates must be ≥ 1; got {self.relocalize_updates}")
+        if not 0.0 <= self.relocalize_min_score <= self.relocalize_mean_score <= 1.0:
+            raise InvalidParameter(
+                "relocalization scores must satisfy 0 ≤ relocalize_min_score ≤ "
+                f"relocalize_mean_score ≤ 1; got {self.relocalize_min_score}, "
+                f"{self.relocalize_mean_score}"
+            )
+        if not (math.isfinite(self.relocalize_travel_m) and self.relocalize_travel_m >= 0):
+            raise InvalidParameter(
+                f"relocalize_travel_m must be a distance ≥ 0 m; got {self.relocalize_travel_m}"
+            )
 
 
 class StatusTracker:
@@ -77,18 +104,30 @@ class StatusTracker:
         self, options: StatusOptions | None = None, status: LocalizationStatus = "uncertain"
     ) -> None:
         self.options = options or StatusOptions()
-        self.status: LocalizationStatus = status
-        self.smoothed_score = math.nan
-        self.poor_updates = 0
+        self.reset(status)
 
     def reset(self, status: LocalizationStatus) -> None:
         """Start again from ``status`` (after an operator set the pose), forgetting the scores."""
-        self.status = status
+        self.status: LocalizationStatus = status
         self.smoothed_score = math.nan
         self.poor_updates = 0
+        #: the filter may sit on a wrong pose: ``localized`` needs the streak
+        self.suspect = False
+        self._streak_updates = 0
+        self._streak_score_sum = 0.0
+        self._streak_travel_m = 0.0
 
-    def update(self, std_xy_m: float, std_theta_rad: float, score: float) -> LocalizationStatus:
-        """The verdict after one sensor update."""
+    def update(
+        self, std_xy_m: float, std_theta_rad: float, score: float, travel_m: float = 0.0
+    ) -> LocalizationStatus:
+        """The verdict after one sensor update.
+
+        Args:
+            std_xy_m: the cloud's larger position σ.
+            std_theta_rad: its heading σ.
+            score: the fraction of echoes the map explains at the estimate (0–1).
+            travel_m: odometric distance driven since the previous update.
+        """
         o = self.options
         if math.isnan(self.smoothed_score):
             self.smoothed_score = score
@@ -98,14 +137,37 @@ class StatusTracker:
         s = self.smoothed_score
         tight = std_xy_m <= o.enter_std_xy_m and std_theta_rad <= o.enter_std_theta_rad
         loose = std_xy_m > o.exit_std_xy_m or std_theta_rad > o.exit_std_theta_rad
+        self._extend_streak(tight and score >= o.relocalize_min_score, score, travel_m)
+        may_enter = tight and s >= o.enter_score and (not self.suspect or self._streak_held())
         if std_xy_m > o.lost_std_xy_m or self.poor_updates >= o.lost_after_updates:
-            self.status = "lost"
+            self.status, self.suspect = "lost", True
         elif self.status == "lost":
             if std_xy_m <= o.recover_std_xy_m and s >= o.exit_score:
-                self.status = "localized" if tight and s >= o.enter_score else "uncertain"
+                self.status = "localized" if may_enter else "uncertain"
         elif self.status == "localized":
-            if loose or s < o.exit_score:
+            if s < o.exit_score:
+                self.status, self.suspect = "uncertain", True
+            elif loose:
                 self.status = "uncertain"
-        elif tight and s >= o.enter_score:
+        elif may_enter:
             self.status = "localized"
+        if self.status == "localized":
+            self.suspect = False
         return self.status
+
+    def _extend_streak(self, good: bool, score: float, travel_m: float) -> None:
+        if not good:
+            self._streak_updates, self._streak_score_sum, self._streak_travel_m = 0, 0.0, 0.0
+            return
+        self._streak_updates += 1
+        self._streak_score_sum += score
+        self._streak_travel_m += travel_m
+
+    def _streak_held(self) -> bool:
+        o = self.options
+        n = self._streak_updates
+        return (
+            n >= o.relocalize_updates
+            and self._streak_score_sum / n >= o.relocalize_mean_score
+            and self._streak_travel_m >= o.relocalize_travel_m
+        )
