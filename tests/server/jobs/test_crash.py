@@ -17,6 +17,8 @@ from typing import Any
 
 import httpx
 
+from server.jobs.factory import open_store
+from server.jobs.models import RESUME_STATE
 from tests.server.jobs.conftest import TOKENS, auth, states_of
 
 JOBS = 8
@@ -106,8 +108,11 @@ def test_kill_9_while_jobs_run_then_restart_loses_nothing(
         accepted.append(r.json()["id"])
         proc.send_signal(signal.SIGKILL)  # kill -9: no shutdown code runs
         proc.wait(timeout=30)
-    before = states
-    in_flight = running[0]
+    # the job in progress at the kill, as stored (it may have moved on since the last look)
+    store = open_store(database_url, data)
+    (killed,) = store.in_progress("robot-1")
+    store.close()
+    in_flight, was = killed.id, killed.state
 
     with carga_serve(test_map, data, database_url, log) as (url, _):
         deadline = time.monotonic() + 90
@@ -126,8 +131,8 @@ def test_kill_9_while_jobs_run_then_restart_loses_nothing(
         assert states_of(job).count("done") == 1 and states_of(job).count("assigned") == 1
     resumed = next(j for j in jobs if j["id"] == in_flight)
     notes = [h["detail"] for h in resumed["history"]]
-    was = before[in_flight]
     assert f"resumed on robot-1 after a restart (was {was})" in notes, notes
-    # after the restart the load is driven to the drop-off again, then unloaded
+    # after the restart the leg is driven again (with the load, if it was on board), and on
     tail = states_of(resumed)[notes.index(f"resumed on robot-1 after a restart (was {was})") :]
-    assert tail == ["to_dropoff", "unloading", "done"], tail
+    legs = ["to_pickup", "loading", "to_dropoff", "unloading", "done"]
+    assert tail == legs[legs.index(RESUME_STATE[was]) :], tail

@@ -108,6 +108,10 @@ async def test_a_job_goes_from_post_to_done_with_events_and_the_load_on_board(
     again = await client.post("/api/v1/jobs", json=body, headers=auth("mes"))
     assert again.status_code == 200 and again.json()["id"] == job["id"]
     done = await wait_job(client, job["id"], {"done", "failed", "cancelled"})
+    for _ in range(200):  # the event follows the commit that GET already sees
+        if events and events[-1]["kind"] == done["state"]:
+            break
+        await asyncio.sleep(0.01)
     listener.cancel()
     assert states_of(done) == HAPPY and done["robot"] == "robot-1"
     stamps = [h["at"] for h in done["history"]]
