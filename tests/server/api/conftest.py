@@ -52,7 +52,7 @@ async def console(
     app = create_app(settings)
     async with app.router.lifespan_context(app):
         transport = httpx.ASGITransport(app=app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://console") as client:
+        async with httpx.AsyncClient(transport=transport, base_url="http://localhost") as client:
             await app.state.runtime.robot.next_observation(5.0)
             yield app, client
 
