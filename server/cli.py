@@ -25,6 +25,7 @@ COMMANDS: tuple[str, ...] = (
     "serve",
     "mission",
     "bench",
+    "calibrate",
 )
 
 

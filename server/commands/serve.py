@@ -77,17 +77,19 @@ def run(args: argparse.Namespace) -> int:
         overrides["world_path"] = None  # a chosen map comes without the courtyard's obstacles
     if args.no_scene:
         overrides["scene"] = False
-    if "CARGA_VISER_HOST" not in os.environ:
-        overrides["viser_host"] = args.host  # the scene is reachable wherever the API is
     try:
         settings = Settings.from_env(None, **overrides)
+        if "CARGA_VISER_HOST" not in os.environ and settings.scene_embed == "direct":
+            # the browser opens the scene's own port: it listens wherever the API does (in
+            # relay mode it stays on loopback, reached only through the signed-in relay)
+            settings = Settings.from_env(None, **overrides, viser_host=args.host)
+        check_port_free(args.host, args.port, "HTTP")
+        if settings.scene:
+            check_port_free(settings.viser_host, settings.viser_port, "scene (CARGA_VISER_PORT)")
+        app = create_app(settings, api_host=args.host)
     except ValueError as err:
         print(f"carga serve: bad settings: {err}", file=sys.stderr)
         return 2
-    check_port_free(args.host, args.port, "HTTP")
-    if settings.scene:
-        check_port_free(settings.viser_host, settings.viser_port, "scene (CARGA_VISER_PORT)")
-    app = create_app(settings)
     url = f"http://{args.host}:{args.port}/"
     if settings.auth == "tokens" and not settings.tokens:
         token = app.state.tokens.add_generated("operator")

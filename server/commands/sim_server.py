@@ -41,6 +41,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="robot subtype reported in SYNC2 (p3dx: x/y in 0.485 mm units; p3dx-sh: mm)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated noise")
+    p.add_argument(
+        "--allow-sim-exit",
+        action="store_true",
+        help="obey a client's SIM_EXIT (MobileSim does; off by default: any client could stop it)",
+    )
+    p.add_argument(
+        "--client-timeout",
+        type=float,
+        default=SimServerOptions().client_timeout_s,
+        help="drop a client that sends nothing for this many seconds (default %(default)s, ARIA's)",
+    )
     p.set_defaults(run=run)
 
 
@@ -49,7 +60,11 @@ async def serve(args: argparse.Namespace) -> int:
     body, start = build_simulated_robot(args.map, args.world, seed=args.seed)
     params = P3DX_SH_PARAMS if args.subtype == "p3dx-sh" else P3DX_PARAMS
     options = SimServerOptions(
-        identity=Identity("MobileSim", "Pioneer", args.subtype), params=params, speed=args.speed
+        identity=Identity("MobileSim", "Pioneer", args.subtype),
+        params=params,
+        speed=args.speed,
+        allow_exit=args.allow_sim_exit,
+        client_timeout_s=args.client_timeout,
     )
     server = SimServer(SimFirmware(body, start), options)
     tcp = await server.serve_tcp(args.host, args.port)
@@ -75,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
     """Entry point of ``carga sim-server``."""
     if not args.speed > 0:
         raise SystemExit("carga sim-server: --speed must be > 0")
+    if not args.client_timeout > 0:
+        raise SystemExit("carga sim-server: --client-timeout must be > 0 seconds")
     try:
         return asyncio.run(serve(args))
     except KeyboardInterrupt:

@@ -142,3 +142,26 @@ async def test_an_arcos_robot_reports_a_killed_sim_server_and_reconnects_by_itse
     finally:
         proc2.kill()
         await proc2.wait()
+
+
+@pytest.mark.parametrize("flag", [(), ("--allow-sim-exit",)])
+async def test_sim_server_process_obeys_sim_exit_only_with_its_flag(flag: tuple[str, ...]) -> None:
+    from server.arcos.commands import Cmd
+
+    proc, port = await start_sim_server("--speed", "8", *flag)
+    try:
+        client = ArcosClient(f"tcp://127.0.0.1:{port}")
+        await client.connect()
+        await client.send(Cmd.SIM_EXIT, 5)
+        if flag:
+            async with asyncio.timeout(10):
+                assert await proc.wait() == 5  # MobileSim's behaviour, asked for
+        else:
+            for _ in range(5):
+                await client.next_state()  # SIPs keep coming after the command was read
+            assert proc.returncode is None  # any client could otherwise stop the simulator
+        await client.close()
+    finally:
+        if proc.returncode is None:
+            proc.kill()
+        await proc.wait()
