@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidParameter
 from core.geometry import Pose, angle_diff, wrap_angles
-from core.localization.base import PoseEstimate, PoseSpread, diagonal_covariance
+from core.localization.base import Covariance, PoseEstimate, PoseSpread, diagonal_covariance
 from core.localization.cloud import (
     FreeCellSampler,
     effective_sample_size,
@@ -51,7 +51,7 @@ from core.localization.motion import (
     sample_odometry_motion,
 )
 from core.localization.sonar_model import SonarLikelihoodField, SonarModelOptions, beams_from_ranges
-from core.localization.status import StatusOptions, StatusTracker
+from core.localization.status import ModeSpread, StatusOptions, StatusTracker
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.robot import RobotModel
@@ -76,12 +76,17 @@ class MCLOptions:
         max_inject_frac: at most this fraction of the cloud is replaced by random particles
             per update.
         suspect_inject_frac: at least this fraction is, while the verdict is suspect.
+        inject_candidates: each injected particle is the best of this many random poses,
+            scored against the update's readings (1: plain uniform injection).
+        lost_update_period_s: a ``lost`` robot (stopped by the navigator) is updated this
+            often standing still, so that it can find itself again.
         readings_per_update: an update uses the sonar readings of up to this many of the
             latest SIPs since the previous one.
         readings_exponent: the tempering is divided by (readings used) ** this (the SIPs of
             one step see the same walls; 0 would count them as independent).
         inside_log_penalty: log-weight added to a particle whose centre is in a blocked cell
             or off the map (a robot cannot stand in a wall).
+        mode_radius_m: the cloud's main mode is the particles this close to the mean.
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
         frame_step_rad: the same for the heading.
         frame_jump_m: a correction larger than this is taken at once (a relocalization).
@@ -101,6 +106,9 @@ class MCLOptions:
     alpha_fast: float = 0.1
     max_inject_frac: float = 0.05
     suspect_inject_frac: float = 0.02
+    inject_candidates: int = 20
+    lost_update_period_s: float = 1.0
+    mode_radius_m: float = 0.5
     readings_per_update: int = 2
     readings_exponent: float = 0.5
     inside_log_penalty: float = -8.0
@@ -128,6 +136,12 @@ class MCLOptions:
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise InvalidParameter(f"MCL option {name} must be in [0, 1]; got {value}")
+        if self.inject_candidates < 1:
+            raise InvalidParameter(f"inject_candidates must be ≥ 1; got {self.inject_candidates}")
+        if not self.lost_update_period_s > 0:
+            raise InvalidParameter(
+                f"lost_update_period_s must be > 0 s; got {self.lost_update_period_s}"
+            )
         if self.readings_per_update < 1:
             raise InvalidParameter(
                 f"readings_per_update must be ≥ 1; got {self.readings_per_update}"
@@ -179,6 +193,7 @@ class MonteCarloLocalizer:
         #: (odometric pose, ranges) of the SIPs since the last update, newest last
         self._readings: list[tuple[Pose, tuple[float, ...]]] = []
         self._t_s = 0.0
+        self._last_update_t_s = -math.inf
         self._score = math.nan
         #: sensor updates made so far (each weighed the cloud against one set of ranges)
         self.updates = 0
@@ -202,7 +217,8 @@ class MonteCarloLocalizer:
         if obs.sonar_ranges_m:
             self._readings.append((obs.pose, obs.sonar_ranges_m))
             del self._readings[: -self.options.readings_per_update]
-        if not first and self._moved_enough(obs.pose):
+        if not first and (self._moved_enough(obs.pose) or self._lost_and_due(obs.t_s)):
+            self._last_update_t_s = obs.t_s
             self._update(obs)
         self._odom = obs.pose
         target = self.mean_pose.compose(obs.pose.inverse())
@@ -253,6 +269,11 @@ class MonteCarloLocalizer:
         if self._odom_ref is None:
             return self._cloud.copy()
         return apply_odometry_motion(self._cloud, self._odom_ref, self._odom)
+
+    def _lost_and_due(self, t_s: float) -> bool:
+        """A lost robot stands still: update it now and then all the same."""
+        due = t_s - self._last_update_t_s >= self.options.lost_update_period_s
+        return self._tracker.status == "lost" and due
 
     def _moved_enough(self, odom: Pose) -> bool:
         ref = self._odom_ref
@@ -327,14 +348,15 @@ class MonteCarloLocalizer:
             if self._tracker.suspect:
                 inject = max(inject, o.suspect_inject_frac)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)
-            if scores.echo_count:
-                self._score = float(np.dot(weights, scores.explained)) / scores.echo_count
+            agreement = scores.agreement(weights)
+            if not math.isnan(agreement):
+                self._score = agreement
         self._mean_ref = weighted_mean(cloud, weights)
         self._cov = weighted_covariance(cloud, weights, self._mean_ref)
         if beams is not None and not math.isnan(self._score):
-            c = np.array(self._cov)
-            std_xy = math.sqrt(max(0.0, float(np.linalg.eigvalsh(c[:2, :2])[-1])))
-            self._tracker.update(std_xy, math.sqrt(max(0.0, c[2, 2])), self._score, travel_m)
+            std_xy, std_th = _spread(self._cov)
+            mode = self._main_mode(cloud, weights)
+            self._tracker.update(std_xy, std_th, self._score, travel_m, mode)
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
             cloud = cloud[low_variance_indices(weights, self._rng)]
@@ -342,8 +364,30 @@ class MonteCarloLocalizer:
             k = int(self._rng.binomial(n, inject)) if inject > 0.0 else 0
             if k:
                 slots = self._rng.choice(n, k, replace=False)
-                cloud[slots] = self._free.sample(k, self._rng)
+                cloud[slots] = self._guided_poses(k, beams)
         self._cloud, self._weights = cloud, weights
+
+    def _main_mode(self, cloud: NDArray[np.float64], weights: NDArray[np.float64]) -> ModeSpread:
+        """The weight and spread of the particles within ``mode_radius_m`` of the mean."""
+        m = self._mean_ref
+        near = np.hypot(cloud[:, 0] - m.x, cloud[:, 1] - m.y) <= self.options.mode_radius_m
+        mass = float(weights[near].sum())
+        if mass <= 0.0:
+            return ModeSpread(0.0, math.inf, math.inf)
+        w = weights[near] / mass
+        std_xy, std_th = _spread(weighted_covariance(cloud[near], w, weighted_mean(cloud[near], w)))
+        return ModeSpread(mass, std_xy, std_th)
+
+    def _guided_poses(self, count: int, beams: NDArray[np.float64] | None) -> NDArray[np.float64]:
+        """``count`` random free poses, each the best of ``inject_candidates`` by the beams."""
+        m = self.options.inject_candidates
+        if beams is None or m == 1:
+            return self._free.sample(count, self._rng)
+        candidates = self._free.sample(count * m, self._rng)
+        scores = self._field.score(candidates, beams)
+        log_w = np.where(scores.inside_obstacle, -np.inf, scores.log_likelihood)
+        best = np.argmax(log_w.reshape(count, m), axis=1)
+        return candidates.reshape(count, m, 3)[np.arange(count), best]
 
     def _recovery(self, w_avg: float) -> float:
         """Update w_slow and w_fast; the fraction of the cloud to replace by random poses."""
@@ -377,3 +421,10 @@ class MonteCarloLocalizer:
         return PoseEstimate(
             self._t_s, pose, self._cov, self._tracker.status, self._score, self._frame
         )
+
+
+def _spread(cov: Covariance) -> tuple[float, float]:
+    """The larger position σ (m) and the heading σ (rad) of a covariance."""
+    c = np.array(cov)
+    std_xy = math.sqrt(max(0.0, float(np.linalg.eigvalsh(c[:2, :2])[-1])))
+    return std_xy, math.sqrt(max(0.0, float(c[2, 2])))

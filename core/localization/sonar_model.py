@@ -114,18 +114,32 @@ class SonarModelOptions:
 
 @dataclass(frozen=True, slots=True)
 class BeamScores:
-    """Per particle: Σ log p over the beams, echoes explained by the map, centre in a wall.
+    """Per particle: Σ log p over the beams, echoes explained by the map, short echoes, centre
+    in a wall.
 
     An echo is explained when it ends within ``explained_m`` of a mapped surface; the score
     counts echoes only (after SONARNL's score, the fraction of sonar points on map lines):
-    a missing echo agrees with too many wrong poses to tell anything.
+    a missing echo agrees with too many wrong poses to tell anything. A short echo (something
+    the map lacks, in a cone the map says is free up to it) neither agrees nor disagrees, so
+    :meth:`agreement` leaves it out: a robot among unmapped pallets is not lost.
     """
 
     log_likelihood: NDArray[np.float64]
     explained: NDArray[np.int64]
+    short: NDArray[np.int64]
     inside_obstacle: NDArray[np.bool_]
     beam_count: int
     echo_count: int
+
+    def agreement(self, weights: NDArray[np.float64]) -> float:
+        """The weighted share of the echoes that are not short which the map explains (0–1);
+        ``nan`` when every echo is short or none came back."""
+        judged = self.echo_count - self.short
+        if not np.any(judged > 0):
+            return math.nan
+        share = np.where(judged > 0, self.explained / np.maximum(judged, 1), 0.0)
+        w = np.where(judged > 0, weights, 0.0)
+        return float(np.dot(w, share) / w.sum()) if w.sum() > 0 else math.nan
 
 
 @njit(cache=True, inline="always")
@@ -185,6 +199,7 @@ def _score_beams(
     p: NDArray[np.float64],
     log_lik: NDArray[np.float64],
     explained: NDArray[np.int64],
+    short: NDArray[np.int64],
     inside: NDArray[np.bool_],
 ) -> None:
     """Fill the three per-particle outputs; ``ray_dirs[b, k]`` is ray k of beam b's unit
@@ -200,6 +215,7 @@ def _score_beams(
         inside[i] = _clearance(dist, ox, oy, res, px, py) < 0.5 * res  # in a wall or off the map
         total = 0.0
         count = 0
+        shorts = 0
         for b in range(beams.shape[0]):
             sx = px + c * beams[b, 0] - s * beams[b, 1]
             sy = py + s * beams[b, 0] + c * beams[b, 1]
@@ -221,6 +237,7 @@ def _score_beams(
                     reach = r + short_margin
                     if _cone_run(dist, ox, oy, res, sx, sy, axc, axs, tan_half, reach) >= reach:
                         lik += z_short
+                        shorts += 1
             else:
                 nearest = _cone_run(dist, ox, oy, res, sx, sy, axc, axs, tan_half, max_range)
                 fade = 1.0 if ramp <= 0.0 else (nearest - (max_range - ramp)) / ramp
@@ -229,6 +246,7 @@ def _score_beams(
             total += math.log(lik)
         log_lik[i] = total
         explained[i] = count
+        short[i] = shorts
 
 
 class SonarLikelihoodField:
@@ -266,6 +284,7 @@ class SonarLikelihoodField:
         n = parts.shape[0]
         log_lik = np.zeros(n)
         explained = np.zeros(n, dtype=np.int64)
+        short = np.zeros(n, dtype=np.int64)
         inside = np.zeros(n, dtype=np.bool_)
         ox, oy = self.grid.origin_xy
         _score_beams(
@@ -279,10 +298,11 @@ class SonarLikelihoodField:
             self._params,
             log_lik,
             explained,
+            short,
             inside,
         )
         echoes = int(np.count_nonzero(bm[:, 3] < self.options.max_range_m))
-        return BeamScores(log_lik, explained, inside, int(bm.shape[0]), echoes)
+        return BeamScores(log_lik, explained, short, inside, int(bm.shape[0]), echoes)
 
     def _ray_dirs(self, beams: NDArray[np.float64]) -> NDArray[np.float64]:
         """(B, K, 2) unit directions of each beam's rays in the robot frame."""

@@ -11,7 +11,9 @@ the map (a kidnap, a bad start), the cloud that forms again may sit on a wrong p
 like the right one: in a warehouse of parallel aisles a cloud metres off scores 0.6–0.99 on
 single updates. Such a *suspect* filter becomes ``localized`` again only after a streak: a
 compact cloud and a high score at every update over several metres of travel (the symmetric
-look-alikes stop agreeing as the robot drives past the end of an aisle or a turn).
+look-alikes stop agreeing as the robot drives past the end of an aisle or a turn). The streak
+judges the cloud's main mode (the particles near its mean), since a suspect filter keeps
+injecting look-alike poses that widen the whole cloud: the mode must hold nearly all the weight.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ class StatusOptions:
         relocalize_min_score: a good update of the streak scores at least this.
         relocalize_mean_score: the streak's scores average at least this.
         relocalize_travel_m: the robot drove at least this far during the streak (odometry).
+        relocalize_mode_mass: the cloud's main mode holds at least this share of the weight.
     """
 
     enter_std_xy_m: float = 0.15
@@ -60,6 +63,7 @@ class StatusOptions:
     relocalize_min_score: float = 0.75
     relocalize_mean_score: float = 0.9
     relocalize_travel_m: float = 6.0
+    relocalize_mode_mass: float = 0.9
 
     def __post_init__(self) -> None:
         if not self.enter_std_xy_m <= self.exit_std_xy_m <= self.lost_std_xy_m:
@@ -92,6 +96,15 @@ class StatusOptions:
             )
 
 
+@dataclass(frozen=True, slots=True)
+class ModeSpread:
+    """The cloud's main mode: its share of the weight and its spread (m, rad)."""
+
+    mass: float
+    std_xy_m: float
+    std_theta_rad: float
+
+
 class StatusTracker:
     """Turns each update's spread and score into a verdict, remembering the last one.
 
@@ -118,7 +131,12 @@ class StatusTracker:
         self._streak_travel_m = 0.0
 
     def update(
-        self, std_xy_m: float, std_theta_rad: float, score: float, travel_m: float = 0.0
+        self,
+        std_xy_m: float,
+        std_theta_rad: float,
+        score: float,
+        travel_m: float = 0.0,
+        mode: ModeSpread | None = None,
     ) -> LocalizationStatus:
         """The verdict after one sensor update.
 
@@ -127,6 +145,7 @@ class StatusTracker:
             std_theta_rad: its heading σ.
             score: the fraction of echoes the map explains at the estimate (0–1).
             travel_m: odometric distance driven since the previous update.
+            mode: the main mode's weight and spread (``None``: the whole cloud is the mode).
         """
         o = self.options
         if math.isnan(self.smoothed_score):
@@ -137,8 +156,17 @@ class StatusTracker:
         s = self.smoothed_score
         tight = std_xy_m <= o.enter_std_xy_m and std_theta_rad <= o.enter_std_theta_rad
         loose = std_xy_m > o.exit_std_xy_m or std_theta_rad > o.exit_std_theta_rad
-        self._extend_streak(tight and score >= o.relocalize_min_score, score, travel_m)
-        may_enter = tight and s >= o.enter_score and (not self.suspect or self._streak_held())
+        m = mode or ModeSpread(1.0, std_xy_m, std_theta_rad)
+        compact = (
+            m.mass >= o.relocalize_mode_mass
+            and m.std_xy_m <= o.enter_std_xy_m
+            and m.std_theta_rad <= o.enter_std_theta_rad
+        )
+        self._extend_streak(compact and score >= o.relocalize_min_score, score, travel_m)
+        if self.suspect:
+            may_enter = self._streak_held() and s >= o.enter_score
+        else:
+            may_enter = tight and s >= o.enter_score
         if std_xy_m > o.lost_std_xy_m or self.poor_updates >= o.lost_after_updates:
             self.status, self.suspect = "lost", True
         elif self.status == "lost":
