@@ -1,8 +1,9 @@
 """The live navigation loop: one asyncio task owns the navigator and the robot.
 
 Every outside input (REST, WebSocket, GUI) becomes a :class:`Request` on one queue; the loop
-drains it each tick, steps :class:`core.navigator.Navigator` with the robot's newest report,
-sends the command, logs the tick and publishes telemetry. Planning runs in a worker process
+drains it each tick, steps :class:`core.nav.navigator.Navigator` with the robot's newest
+(odometric) report, which the navigator's localizer moves onto the map, sends the command,
+logs the tick and publishes telemetry. Planning runs in a worker process
 (a thread would share the interpreter lock with the loop, and a pure-Python planner would
 starve it), so the loop keeps its rate while a slow plan is computed. A watchdog stops the
 robot when the loop or the robot link stalls.
@@ -20,18 +21,19 @@ import math
 import multiprocessing
 import time
 import uuid
-from collections.abc import AsyncIterator, Mapping
+from collections.abc import AsyncIterator, Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from core.errors import CargaError, InvalidParameter, PlanningError, RobotLinkError
 from core.geometry import Pose
+from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate, PoseSpread
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
-from core.navigator import Navigator, NavigatorConfig, NavState, compute_plan
+from core.nav.navigator import Navigator, NavigatorConfig, NavState, compute_plan
 from core.planning import PlanResult
 from core.robot import P3DX, RobotModel
 from core.trajectory import Reference
@@ -95,7 +97,19 @@ class SetMap:
     grid: OccupancyGrid
 
 
-Request = GoTo | Follow | Cancel | Stop | EStop | Reset | Teleop | SetMap
+@dataclass(frozen=True)
+class SetPose:
+    """The robot stands at ``pose`` on the map (an operator's "set pose"; ``spread`` is how
+    sure the operator is)."""
+
+    pose: Pose
+    spread: PoseSpread | None = None
+
+
+Request = GoTo | Follow | Cancel | Stop | EStop | Reset | Teleop | SetMap | SetPose
+
+#: Makes the localizer for a map, given the robot's map pose at its next report.
+LocalizerFactory = Callable[[OccupancyGrid, Pose], Localizer]
 
 
 @dataclass(frozen=True)
@@ -140,9 +154,13 @@ class Runtime:
         defaults: default mission settings.
         options: loop settings.
         model: the robot model.
-        initial_pose: where the robot stands on the map when its odometry reads zero. A
-            P3-DX's odometry starts at (0, 0, 0) wherever it is switched on, and carga has no
-            map localisation yet: the map pose is this pose composed with the odometry.
+        initial_pose: where the robot stands on the map when its odometry reads zero (a
+            P3-DX's odometry starts at (0, 0, 0) wherever it is switched on): the default
+            localizer, dead reckoning, composes this pose with the odometry.
+        localizer: the navigator's pose source (default: dead reckoning from
+            ``initial_pose``).
+        localizer_factory: makes the localizer for a new map (:class:`SetMap`) from the
+            robot's map pose; without it the localizer is kept across map changes.
     """
 
     def __init__(
@@ -154,13 +172,21 @@ class Runtime:
         options: RuntimeOptions | None = None,
         model: RobotModel = P3DX,
         initial_pose: Pose = Pose(),
+        localizer: Localizer | None = None,
+        localizer_factory: LocalizerFactory | None = None,
     ) -> None:
         self.robot = robot
-        self.map_from_odom = initial_pose
         self.model = model
         self.options = options or RuntimeOptions()
         self.defaults = defaults or NavigatorConfig(replan="deferred")
-        self.nav = Navigator(grid, model, self.defaults, cycle_s=1.0 / self.options.loop_hz)
+        self._localizer_factory = localizer_factory
+        self.nav = Navigator(
+            grid,
+            model,
+            self.defaults,
+            cycle_s=1.0 / self.options.loop_hz,
+            localizer=localizer if localizer is not None else OdometryLocalizer(initial_pose),
+        )
         self.runs = RunStore(data_dir / "runs")
         self.telemetry: Broadcast[dict[str, Any]] = Broadcast(backlog=64)
         self.estopped = False
@@ -228,8 +254,22 @@ class Runtime:
 
     @property
     def observation(self) -> Observation | None:
-        """The robot's newest report."""
+        """The robot's newest report, its pose on the map."""
         return self._obs
+
+    def localization(self) -> PoseEstimate:
+        """The localizer's newest estimate (pose, covariance, status, score)."""
+        return self.nav.localizer.estimate
+
+    def particles(self, max_count: int = 200) -> Any:
+        """Up to ``max_count`` of the localizer's hypotheses, an (N, 3) array of map poses."""
+        return self.nav.localizer.particles(max_count)
+
+    async def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> PoseEstimate:
+        """Tell the localizer where the robot is (through the loop, like every input); a goal
+        under way replans from there. Returns the estimate after it."""
+        result: PoseEstimate = await self.submit(SetPose(pose, spread))
+        return result
 
     def subscribe(self) -> AsyncIterator[dict[str, Any]]:
         """Telemetry messages from now on (ticks and events)."""
@@ -258,11 +298,14 @@ class Runtime:
         if not self.link_ok:
             self.link_ok = True
             self._publish_event("link", "robot link restored")
-        obs = replace(obs, pose=self.map_from_odom.compose(obs.pose))
-        self._obs = obs
+        # requests see the report moved onto the map by the latest correction; the step then
+        # localizes it anew
+        self._obs = self.nav.to_map(obs)
         while not self._queue.empty():
-            self._handle(self._queue.get_nowait(), obs)
+            self._handle(self._queue.get_nowait(), self._obs)
         cmd = self._command(obs)
+        obs = self.nav.observation or self._obs
+        self._obs = obs
         if not self.estopped:
             await self.robot.drive(cmd.v_mps, cmd.omega_radps)
         self._last_cmd = cmd
@@ -325,8 +368,8 @@ class Runtime:
     def _apply(self, request: Request | _PlanDone, obs: Observation, reply: Any) -> Any:
         if isinstance(request, _PlanDone):
             if request.mission == self._mission:
-                self.nav.accept_plan(request.result, request.start)
-                if isinstance(request.result, CargaError):
+                taken = self.nav.accept_plan(request.result, request.start)
+                if taken and isinstance(request.result, CargaError):
                     waiter = self._waiters.pop(request.mission, None)
                     if waiter is not None and not waiter.done():
                         waiter.set_exception(request.result)
@@ -335,9 +378,7 @@ class Runtime:
             raise RobotLinkError("the robot is emergency-stopped; POST /robot/reset first")
         if isinstance(request, GoTo):
             self._new_mission("goal", request.overrides, request.goal)
-            start = request.start or obs.pose
-            self.nav.prepare(request.goal, **request.overrides)
-            self.nav.pending = self.nav.plan_request(start, request.goal)
+            self.nav.start_goal(request.goal, request.start or obs.pose, **request.overrides)
             self._start_planning(obs)
             self._waiters[self._mission] = reply
             return _LATER
@@ -374,9 +415,17 @@ class Runtime:
                 obs.t_s + request.hold_s,
             )
             return None
+        if isinstance(request, SetPose):
+            self.nav.set_pose(request.pose, request.spread)
+            return self.nav.localizer.estimate
         if isinstance(request, SetMap):
             self.nav.cancel("map changed")
-            self.nav = Navigator(request.grid, self.model, self.defaults, self.nav.cycle_s)
+            localizer = self.nav.localizer
+            if self._localizer_factory is not None:
+                localizer = self._localizer_factory(request.grid, obs.pose)
+            self.nav = Navigator(
+                request.grid, self.model, self.defaults, self.nav.cycle_s, localizer=localizer
+            )
             self._mission += 1
             return None
         raise TypeError(f"unknown request {request!r}")

@@ -140,7 +140,7 @@ class Navigator(Replanning):
             rot_accel_radps2=LIMIT_FRACTION * model.rot_accel_radps2,
         )
         self.localizer: Localizer = localizer if localizer is not None else OdometryLocalizer()
-        self.pending: ReplanRequest | None = None
+        self._pending: ReplanRequest | None = None
         self._events: list[NavEvent] = []
         self._localization: PoseEstimate | None = None
         self._lost_since: float | None = None  # robot time the localizer became lost
@@ -231,11 +231,35 @@ class Navigator(Replanning):
         self.mode, self.goal = "goal", goal
         self.controller = self._new_controller(Pose())
 
-    def accept_plan(self, result: PlanResult | CargaError, start: Pose) -> None:
-        """Take a plan computed for the current mission (or the error that planning raised)."""
-        if self.pending is not None and self.pending.start != start:
-            return  # planned for a request that a newer one (from another start) replaced
-        self.pending = None
+    @property
+    def pending(self) -> ReplanRequest | None:
+        """The plan the navigator waits for (deferred replanning), to be computed off the loop
+        and handed back to :meth:`accept_plan`; ``None`` when it waits for none."""
+        return self._pending
+
+    def start_goal(self, goal: Pose, start: Pose, **overrides: Any) -> ReplanRequest:
+        """Begin a goal mission whose first plan is made elsewhere (the server's worker).
+
+        Returns the request to plan; hand the result (or the planning error) back to
+        :meth:`accept_plan` with ``request.start``. It is also :attr:`pending` until then.
+        """
+        self.prepare(goal, **overrides)
+        self._pending = self.plan_request(start, goal)
+        return self._pending
+
+    def accept_plan(self, result: PlanResult | CargaError, start: Pose) -> bool:
+        """Take a plan computed for the current mission (or the error that planning raised).
+
+        Returns whether it was taken: a plan for a request that a newer one (from another
+        start, e.g. after a set pose) replaced is dropped, and the newer one stays pending.
+        """
+        if self._pending is not None and self._pending.start != start:
+            return False
+        self._pending = None
+        self._take_plan(result, start)
+        return True
+
+    def _take_plan(self, result: PlanResult | CargaError, start: Pose) -> None:
         splice, self._splice = self._splice, None
         if self.status not in ACTIVE or self.mode != "goal":
             return  # cancelled while planning
@@ -319,12 +343,12 @@ class Navigator(Replanning):
     def cancel(self, reason: str = "cancelled by the operator") -> None:
         """Stop the mission; the robot is commanded to rest."""
         if self.status in ACTIVE:
-            self.status, self.reason, self.pending = "cancelled", reason, None
+            self.status, self.reason, self._pending = "cancelled", reason, None
             self._event("cancelled", reason)
 
     def fail(self, reason: str) -> None:
         """End the mission as failed, with the reason."""
-        self.status, self.reason, self.pending = "failed", reason, None
+        self.status, self.reason, self._pending = "failed", reason, None
         self._event("failed", reason)
 
     # -- the cycle --------------------------------------------------------------------
@@ -334,6 +358,16 @@ class Navigator(Replanning):
         if count == len(self.model.sonar_poses):
             return self.model.sonar_poses
         return self.model.front_sonar_poses[:count]
+
+    @property
+    def observation(self) -> Observation | None:
+        """The latest report the navigator stepped on, its pose on the map."""
+        return self._last
+
+    def to_map(self, obs: Observation) -> Observation:
+        """``obs`` (odometric) with its pose moved onto the map by the latest frame correction;
+        the localizer is not updated (that is :meth:`step`'s)."""
+        return replace(obs, pose=self.localizer.estimate.map_from_odom.compose(obs.pose))
 
     def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
         """Tell the localizer where the robot is on the map (an operator's "set pose").
@@ -361,7 +395,7 @@ class Navigator(Replanning):
         self.replans += 1
         request = self.plan_request(pose, self.goal, reason)
         if self.config.replan == "deferred":
-            self.pending, self.status = request, "planning"
+            self._pending, self.status = request, "planning"
             return
         try:
             result: PlanResult | CargaError = compute_plan(request)
@@ -420,7 +454,7 @@ class Navigator(Replanning):
         if self._backing:
             if self._backed_off(obs):
                 return self._replan(obs, self._backing)
-        elif self.mode == "goal" and c.avoid == "costmap" and self.pending is None:
+        elif self.mode == "goal" and c.avoid == "costmap" and self._pending is None:
             replanned = self._check_path(obs)
             if replanned is not None:
                 return replanned

@@ -66,7 +66,7 @@ class Replanning:
     reference: Reference | None
     path: NDArray[np.float64] | None
     controller: Controller | None
-    pending: ReplanRequest | None
+    _pending: ReplanRequest | None
     status: Status
     replans: int
     ref_t: float
@@ -87,7 +87,7 @@ class Replanning:
     def plan_request(self, start: Pose, goal: Pose, reason: str = "goal") -> ReplanRequest:
         raise NotImplementedError
 
-    def accept_plan(self, result: PlanResult | CargaError, start: Pose) -> None:
+    def accept_plan(self, result: PlanResult | CargaError, start: Pose) -> bool:
         raise NotImplementedError
 
     def fail(self, reason: str) -> None:
@@ -160,7 +160,7 @@ class Replanning:
         self._event("blocked", reason)
         request = self.plan_request(junction, self.goal, reason)
         if self.config.replan == "deferred":
-            self.pending = request
+            self._pending = request
             return None  # drive on toward the junction while it is planned
         try:
             result: PlanResult | CargaError = compute_plan(request)
@@ -218,7 +218,7 @@ class Replanning:
         self._event("blocked", reason)
         request = self.plan_request(obs.pose, self.goal, reason)
         if self.config.replan == "deferred":
-            self.pending = request
+            self._pending = request
             self.status = "planning"
             return DriveCommand()
         try:

@@ -101,8 +101,7 @@ def test_deferred_replanning_round_trip_keeps_driving_toward_the_junction() -> N
     grid, start, goal = room(), Pose(2.0, 5.0, 0.0), Pose(8.0, 5.0, 0.0)
     robot = SimulatedRobot(MapWorld(grid, World(obstacles=(BOX,))), start=start, seed=1)
     nav = Navigator(grid, config=NavigatorConfig(planner="astar", replan="deferred"))
-    nav.prepare(goal)
-    nav.pending = nav.plan_request(start, goal)
+    nav.start_goal(goal, start)
     obs = robot.step(DriveCommand())
     requests, moving_while_planning, waited = 0, [], 0
     while obs.t_s < 90.0 and nav.status in ("moving", "planning"):
