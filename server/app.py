@@ -111,11 +111,10 @@ def check_open_auth(settings: Settings, api_host: str | None) -> None:
 
 def edge_policy(settings: Settings, tokens: TokenStore) -> EdgePolicy:
     """The edge guard's rules from the settings."""
-    hosts = getattr(settings, "trusted_hosts", ["localhost", "127.0.0.1", "::1"])
     return EdgePolicy(
-        trusted_hosts=frozenset(h.strip().lower() for h in hosts),
+        trusted_hosts=frozenset(h.strip().lower() for h in settings.trusted_hosts),
         allowed_origins=frozenset(origin_netloc(o) for o in settings.cors_origins),
-        max_body_bytes=int(getattr(settings, "max_body_bytes", 16 * 1024 * 1024)),
+        max_body_bytes=settings.max_body_bytes,
         open_auth=settings.auth == "open",
         tokens=tokens,
     )
@@ -154,7 +153,13 @@ def create_app(
         app.state.maps = MapStore(settings.data_dir / "maps")
         app.state.active_map = settings.map_path.stem
         await runtime.start()
-        app.state.jobs = await Jobs.start(settings, runtime)
+        app.state.jobs = await Jobs.start(
+            settings,
+            runtime,
+            lease_s=settings.jobs_lease_s,
+            heartbeat_s=settings.jobs_heartbeat_s,
+            statement_timeout_s=settings.database_statement_timeout_s,
+        )
         stop_scene = start_scene(app, settings) if settings.scene else None
         try:
             yield

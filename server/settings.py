@@ -104,6 +104,13 @@ class Settings(BaseSettings):
             localization on the map) or ``odometry`` (``CARGA_LOCALIZATION``).
         plant_profile: the simulated robot's plant profile (``CARGA_PLANT_PROFILE``).
         runs_keep: how many run logs are kept; older ones are deleted (``CARGA_RUNS_KEEP``).
+        jobs_lease_s: wall seconds a console holds a job without renewing its lease; another
+            console takes the job over after that (``CARGA_JOBS_LEASE_S``).
+        jobs_heartbeat_s: wall seconds between lease renewals, at most a third of the lease
+            (``CARGA_JOBS_HEARTBEAT_S``).
+        database_statement_timeout_s: PostgreSQL statements running longer are cancelled, so
+            a stuck lock or a half-open connection cannot block the store
+            (``CARGA_DATABASE_STATEMENT_TIMEOUT_S``).
     """
 
     model_config = SettingsConfigDict(
@@ -146,6 +153,9 @@ class Settings(BaseSettings):
     localization: Literal["mcl", "odometry"] = "mcl"
     plant_profile: str = Field(default="uncalibrated", min_length=1)
     runs_keep: int = Field(default=200, ge=1)
+    jobs_lease_s: float = Field(default=15.0, gt=0, le=3600)
+    jobs_heartbeat_s: float = Field(default=3.0, gt=0, le=1200)
+    database_statement_timeout_s: float = Field(default=10.0, gt=0, le=600)
 
     @field_validator("tokens")
     @classmethod

@@ -34,7 +34,9 @@ def make_console(tmp_path: Path) -> Iterator[Callable[..., TestClient]]:
     started: list[TestClient] = []
 
     def make(**overrides: Any) -> TestClient:
-        client = TestClient(create_app(console_settings(tmp_path, **overrides)))
+        # a browser on this machine: open auth admits only loopback callers
+        app = create_app(console_settings(tmp_path, **overrides))
+        client = TestClient(app, client=("127.0.0.1", 50000))
         client.__enter__()
         started.append(client)
         return client
