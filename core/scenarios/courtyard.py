@@ -13,23 +13,28 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from core.catalogue import DEFAULT_CONTROLLER as NAVIGATOR_CONTROLLER
+from core.catalogue import planner_names
 from core.geometry import Pose
 from core.maps import load_map, load_world
 from core.nav.navigator import Avoidance, NavigatorConfig
+from core.planning.astar import SPEC as ASTAR
+from core.planning.hybrid_astar import SPEC as HYBRID_ASTAR
+from core.planning.rrt import RRT_SPEC, RRTSTAR_SPEC
 from core.scenarios.mission import MissionResult, run_mission
 from core.sim.plant import PlantOptions
 
-PLANNERS: tuple[str, ...] = ("astar", "rrt", "rrtstar", "hybrid_astar")
+PLANNERS: tuple[str, ...] = planner_names()
 AVOIDANCE: tuple[Avoidance, ...] = ("costmap", "impedance")
 #: The controller each method is run with by default: the thesis paired its impedance method
 #: with its PID; costmap navigation uses the navigator's default tracking law.
-DEFAULT_CONTROLLER: dict[str, str] = {"costmap": "kanayama-pred", "impedance": "pid"}
+DEFAULT_CONTROLLER: dict[str, str] = {"costmap": NAVIGATOR_CONTROLLER, "impedance": "pid"}
 #: The thesis' maximum tracking errors while avoiding (impedance, PID, MobileSim), digest §9.
 THESIS_MAX_ERROR: dict[str, str] = {
-    "astar": "0.1 m steady, 0.4-0.8 m bumps",
-    "rrt": "0.9 m",
-    "rrtstar": "0.2 m steady, 0.6 m bump",
-    "hybrid_astar": "0.2-0.5 m",
+    ASTAR.name: "0.1 m steady, 0.4-0.8 m bumps",
+    RRT_SPEC.name: "0.9 m",
+    RRTSTAR_SPEC.name: "0.2 m steady, 0.6 m bump",
+    HYBRID_ASTAR.name: "0.2-0.5 m",
 }
 
 

@@ -6,11 +6,10 @@ import argparse
 import math
 from pathlib import Path
 
-from core.control.registry import CONTROLLERS
+from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER, controller_names, planner_names
 from core.geometry import Pose
 from core.maps import OccupancyGrid, load_map, load_world
 from core.nav.navigator import NavigatorConfig
-from core.planning import PLANNERS
 from core.scenarios.mission import run_mission
 from server.commands._io import (
     add_json_flag,
@@ -44,8 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--world", type=Path, default=None, help="*.world.yaml: unmapped obstacles")
     p.add_argument("--start", required=True, type=pose_or_station_arg, metavar="X,Y[,TH]|STATION")
     p.add_argument("--goal", required=True, type=pose_or_station_arg, metavar="X,Y[,TH]|STATION")
-    p.add_argument("--planner", default="hybrid_astar", choices=sorted(PLANNERS))
-    p.add_argument("--controller", default="kanayama-pred", choices=sorted(CONTROLLERS))
+    p.add_argument("--planner", default=DEFAULT_PLANNER, choices=planner_names())
+    p.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names())
     p.add_argument("--avoid", default="costmap", choices=("costmap", "impedance", "none"))
     p.add_argument("--seed", type=int, default=1, help="seeds the sensors, plant and RRT")
     p.add_argument("--max-speed", type=float, default=None, metavar="MPS", help="speed cap")

@@ -32,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+from core.catalogue import DEFAULT_PLANNER
 from core.errors import CargaError
 from core.geometry import Pose
 from core.navigator import Avoidance
@@ -80,7 +81,7 @@ class DispatchOptions:
     battery_min_v: float = 11.5
     battery_resume_v: float = 12.0
     poll_s: float = 0.5
-    planner: str = "hybrid_astar"
+    planner: str = DEFAULT_PLANNER
     avoid: Avoidance = "costmap"
     lease_s: float = LEASE_S
     heartbeat_s: float = HEARTBEAT_S
