@@ -78,8 +78,8 @@ class MCLOptions:
         suspect_inject_frac: at least this fraction is, while the verdict is suspect.
         inject_candidates: each injected particle is the best of this many random poses,
             scored against the update's readings (1: plain uniform injection).
-        lost_update_period_s: a ``lost`` robot (stopped by the navigator) is updated this
-            often standing still, so that it can find itself again.
+        lost_update_period_s: a ``lost`` robot (stopped by the navigator) or a stalled one is
+            updated this often standing still, so that the sonars can place it.
         readings_per_update: an update uses the sonar readings of up to this many of the
             latest SIPs since the previous one.
         readings_exponent: the tempering is divided by (readings used) ** this (the SIPs of
@@ -217,7 +217,7 @@ class MonteCarloLocalizer:
         if obs.sonar_ranges_m:
             self._readings.append((obs.pose, obs.sonar_ranges_m))
             del self._readings[: -self.options.readings_per_update]
-        if not first and (self._moved_enough(obs.pose) or self._lost_and_due(obs.t_s)):
+        if not first and (self._moved_enough(obs.pose) or self._due(obs)):
             self._last_update_t_s = obs.t_s
             self._update(obs)
         self._odom = obs.pose
@@ -270,10 +270,11 @@ class MonteCarloLocalizer:
             return self._cloud.copy()
         return apply_odometry_motion(self._cloud, self._odom_ref, self._odom)
 
-    def _lost_and_due(self, t_s: float) -> bool:
-        """A lost robot stands still: update it now and then all the same."""
-        due = t_s - self._last_update_t_s >= self.options.lost_update_period_s
-        return self._tracker.status == "lost" and due
+    def _due(self, obs: Observation) -> bool:
+        """A lost robot (stopped) or a stalled one (pushing, its odometry creeping) is not
+        moving: update it now and then all the same, so the sonars can place it."""
+        due = obs.t_s - self._last_update_t_s >= self.options.lost_update_period_s
+        return due and (obs.stalled or self._tracker.status == "lost")
 
     def _moved_enough(self, odom: Pose) -> bool:
         ref = self._odom_ref
@@ -336,7 +337,7 @@ class MonteCarloLocalizer:
         beams = self._stacked_beams(obs.pose)
         sets = len(self._readings)
         self._readings = []
-        inject = 0.0
+        inject, strict = 0.0, math.nan
         if beams is not None:
             self.updates += 1
             scores = self._field.score(cloud, beams)
@@ -351,12 +352,14 @@ class MonteCarloLocalizer:
             agreement = scores.agreement(weights)
             if not math.isnan(agreement):
                 self._score = agreement
+            if scores.echo_count:
+                strict = float(np.dot(weights, scores.explained)) / scores.echo_count
         self._mean_ref = weighted_mean(cloud, weights)
         self._cov = weighted_covariance(cloud, weights, self._mean_ref)
         if beams is not None and not math.isnan(self._score):
             std_xy, std_th = _spread(self._cov)
             mode = self._main_mode(cloud, weights)
-            self._tracker.update(std_xy, std_th, self._score, travel_m, mode)
+            self._tracker.update(std_xy, std_th, self._score, travel_m, mode, strict)
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
             cloud = cloud[low_variance_indices(weights, self._rng)]

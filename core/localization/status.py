@@ -137,6 +137,7 @@ class StatusTracker:
         score: float,
         travel_m: float = 0.0,
         mode: ModeSpread | None = None,
+        strict_score: float | None = None,
     ) -> LocalizationStatus:
         """The verdict after one sensor update.
 
@@ -145,7 +146,12 @@ class StatusTracker:
             std_theta_rad: its heading σ.
             score: the fraction of echoes the map explains at the estimate (0–1).
             travel_m: odometric distance driven since the previous update.
-            mode: the main mode's weight and spread (``None``: the whole cloud is the mode).
+            mode: the main mode's weight and spread (``None``: the whole cloud is the mode);
+                a mode that holds ``relocalize_mode_mass`` of the weight stands for the cloud
+                (a few injected look-alikes do not make a placed robot lost).
+            strict_score: the share of all echoes explained, short ones counted against
+                (``None``: ``score``); the streak uses it, since leaving short echoes out
+                flatters a wrong pose.
         """
         o = self.options
         if math.isnan(self.smoothed_score):
@@ -154,15 +160,18 @@ class StatusTracker:
             self.smoothed_score += o.score_smoothing * (score - self.smoothed_score)
         self.poor_updates = self.poor_updates + 1 if score < o.lost_score else 0
         s = self.smoothed_score
+        m = mode or ModeSpread(1.0, std_xy_m, std_theta_rad)
+        if m.mass >= o.relocalize_mode_mass:
+            std_xy_m, std_theta_rad = m.std_xy_m, m.std_theta_rad
         tight = std_xy_m <= o.enter_std_xy_m and std_theta_rad <= o.enter_std_theta_rad
         loose = std_xy_m > o.exit_std_xy_m or std_theta_rad > o.exit_std_theta_rad
-        m = mode or ModeSpread(1.0, std_xy_m, std_theta_rad)
         compact = (
             m.mass >= o.relocalize_mode_mass
             and m.std_xy_m <= o.enter_std_xy_m
             and m.std_theta_rad <= o.enter_std_theta_rad
         )
-        self._extend_streak(compact and score >= o.relocalize_min_score, score, travel_m)
+        strict = score if strict_score is None else strict_score
+        self._extend_streak(compact and strict >= o.relocalize_min_score, strict, travel_m)
         if self.suspect:
             may_enter = self._streak_held() and s >= o.enter_score
         else:

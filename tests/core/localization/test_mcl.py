@@ -10,11 +10,14 @@ import pytest
 from core.errors import InvalidParameter
 from core.geometry import Pose, angle_diff
 from core.localization import MonteCarloLocalizer, OdometryLocalizer, PoseSpread, make_localizer
-from core.messages import Observation
+from core.messages import DriveCommand, Observation
 from core.robot import P3DX
+from core.sim.robot import SimulatedRobot
+from core.sim.sonar import SonarOptions
 from tests.core.localization.driving import (
     COURTYARD_LOOP,
     COURTYARD_START,
+    NOISY_PLANT,
     WAREHOUSE_LOOP,
     WAREHOUSE_START,
     drive,
@@ -69,7 +72,7 @@ def test_the_reported_pose_never_kicks() -> None:
         assert cur.pose.compose(Pose()) == cur.map_from_odom.compose(odom1)
 
 
-def test_kidnapped_robot_is_detected_then_relocalizes_or_reports_lost() -> None:
+def test_kidnapped_robot_is_detected_and_never_localized_at_a_wrong_pose() -> None:
     grid, world = load("warehouse", with_world=True)
     mcl = MonteCarloLocalizer(grid, P3DX, WAREHOUSE_START, seed=0)
     kidnap = 600  # on the east aisle, heading north: carried 3 m further up it
@@ -78,21 +81,47 @@ def test_kidnapped_robot_is_detected_then_relocalizes_or_reports_lost() -> None:
         WAREHOUSE_START,
         WAREHOUSE_LOOP,
         mcl,
-        kidnap + 300,
+        kidnap + 700,
         kidnap_at=kidnap,
         kidnap_shift_m=(0.0, 3.0),
     )
+    errors = trace.errors_m()
     assert trace.collisions == 0
     assert trace.estimates[kidnap - 1].status == "localized"
-    assert trace.errors_m()[kidnap - 1] <= 0.15
-    assert trace.errors_m()[kidnap] >= 2.8
+    assert errors[kidnap - 1] <= 0.15
+    assert errors[kidnap] >= 2.8
     after = trace.estimates[kidnap:]
     left = next(i for i, e in enumerate(after) if e.status != "localized")
-    assert left <= 100  # 10 s of driving at 0.1 s per report
-    # the next verdict that is not "uncertain" is either lost or a true relocalization
-    verdict = next(i for i in range(left, len(after)) if after[i].status != "uncertain")
-    error = trace.errors_m()[kidnap + verdict]
-    assert after[verdict].status == "lost" or error <= 0.2
+    assert left <= 100  # detected within 10 s of driving (0.1 s per report)
+    # from then on "localized" is never said of a pose more than 0.5 m off (the station
+    # tolerance is 0.15 m: 0.5 m is a wrong pose, not a noisy right one), however long the
+    # filter takes to find the robot again in the warehouse's look-alike aisles
+    wrong = [i for i in range(kidnap + left, len(errors))
+             if trace.estimates[i].status == "localized" and errors[i] > 0.5]  # fmt: skip
+    assert wrong == []
+    last = trace.estimates[-1]
+    assert last.status == "lost" or (last.status == "localized" and errors[-1] <= 0.2)
+
+
+def test_a_stalled_robot_does_not_drag_the_estimate() -> None:
+    grid, world = load("courtyard", with_world=False)
+    start = Pose(1.5, 2.0, math.pi)  # 1.5 m from the west wall, facing it
+    robot = SimulatedRobot(
+        world, start, P3DX, NOISY_PLANT, SonarOptions(poses=P3DX.sonar_poses), seed=1
+    )
+    mcl = MonteCarloLocalizer(grid, P3DX, start, seed=0)
+    at_contact: tuple[float, Pose] | None = None
+    for _ in range(300):  # 30 s at 0.3 m/s: about 24 s of it pushing against the wall
+        obs = robot.step(DriveCommand(0.3, 0.0))
+        mcl.locate(obs)
+        if obs.stalled and at_contact is None:
+            at_contact = (mcl.estimate.pose.distance_to(robot.true_pose), obs.pose)
+    assert at_contact is not None
+    error_at_contact_m, odom_at_contact = at_contact
+    crept_m = obs.pose.distance_to(odom_at_contact)
+    assert crept_m >= 0.06  # the encoders counted while the robot stood at the wall
+    # the estimate stays where the robot is (without the stall model it gains 0.05 m here)
+    assert mcl.estimate.pose.distance_to(robot.true_pose) <= error_at_contact_m + 0.02
 
 
 def test_set_pose_restarts_the_cloud_there() -> None:
