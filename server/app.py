@@ -6,13 +6,17 @@ import asyncio
 import logging
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
+from dataclasses import replace
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 from core.geometry import Pose
+from core.localization.base import Localizer
+from core.localization.registry import make_localizer
 from core.maps import OccupancyGrid, load_map
-from core.sim.plant import PlantOptions
+from core.robot import P3DX
+from core.sim.plant import PlantOptions, with_profile
 from server.api.auth import (
     EdgeGuard,
     EdgePolicy,
@@ -43,7 +47,10 @@ def build_robot(settings: Settings, grid: OccupancyGrid) -> tuple[Robot, Pose]:
     been switched on there too (the operator can move it there before starting).
     """
     if settings.robot in ("sim", "sim://"):
-        plant = PlantOptions(cycle_s=1.0 / settings.loop_hz)
+        # the simulated robot has a real one's faults: its odometry drifts (CARGA_PLANT_PROFILE)
+        plant = replace(
+            with_profile(PlantOptions(), settings.plant_profile), cycle_s=1.0 / settings.loop_hz
+        )
         body, start = build_simulated_robot(settings.map_path, settings.world_path, plant=plant)
         return SimRobot(SimFirmware(body, start), speed=settings.sim_speed), start
     return ArcosRobot(settings.robot), start_pose(grid)
@@ -142,13 +149,20 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         grid = load_map(settings.map_path)
         backend, initial = (robot, start_pose(grid)) if robot else build_robot(settings, grid)
+
+        def localizer_for(map_grid: OccupancyGrid, pose: Pose) -> Localizer:
+            return make_localizer(settings.localization, map_grid, P3DX, pose)
+
         runtime = Runtime(
             backend,
             grid,
             settings.data_dir,
             options=RuntimeOptions(loop_hz=settings.loop_hz, planning=settings.planning),
             initial_pose=initial,
+            localizer=localizer_for(grid, initial),
+            localizer_factory=localizer_for,
         )
+        app.state.localizer_name = settings.localization
         app.state.runtime = runtime
         app.state.maps = MapStore(settings.data_dir / "maps")
         app.state.active_map = settings.map_path.stem

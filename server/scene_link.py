@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
+from core.localization.base import PoseEstimate
 from core.navigator import NavState
 from core.requests import GoalRequest, TrajectoryRequest
 from server.api.auth import ROLE_PERMISSIONS
@@ -34,6 +35,9 @@ from server.runtime import Cancel, EStop, Follow, GoTo, Request, Reset, Runtime,
 
 log = logging.getLogger("carga.scene")
 
+#: How often (wall seconds) the particle cloud is redrawn, and how many particles are drawn.
+PARTICLES_EVERY_S = 0.5
+PARTICLES_DRAWN = 300
 #: How long a GUI callback waits for the runtime (planning included).
 ANSWER_TIMEOUT_S = 40.0
 
@@ -50,6 +54,8 @@ class SceneView(Protocol):
         reference_xy: NDArray[np.float64] | None = None,
         estopped: bool = False,
         link_ok: bool = True,
+        localization: PoseEstimate | None = None,
+        particles: NDArray[np.float64] | None = None,
     ) -> None: ...
 
     def notify(self, kind: str, detail: str) -> None: ...
@@ -170,7 +176,7 @@ class SceneLink:
     async def _feed(self, scene: SceneView) -> None:
         period = 1.0 / self.max_hz
         last_draw = -1.0
-        last_layer = -1.0
+        last_layer = last_cloud = -1.0
         grid = self.runtime.grid
         reference: object = None
         async for message in self.runtime.subscribe():
@@ -195,6 +201,10 @@ class SceneLink:
                 if now - last_layer >= 0.5:  # the layer changes slowly; sending it is not free
                     last_layer = now
                     obstacles = nav.layer.marked()
+                particles = None
+                if now - last_cloud >= PARTICLES_EVERY_S:
+                    last_cloud = now
+                    particles = runtime.particles(PARTICLES_DRAWN)
                 reference_xy = None
                 if nav.mode == "trajectory" and nav.reference is not reference:
                     reference = nav.reference
@@ -209,6 +219,8 @@ class SceneLink:
                     reference_xy=reference_xy,
                     estopped=runtime.estopped,
                     link_ok=runtime.link_ok,
+                    localization=runtime.localization(),
+                    particles=particles,
                 )
             except Exception:  # a drawing fault must not end the scene's feed
                 log.exception("scene update failed")

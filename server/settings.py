@@ -26,6 +26,7 @@ from pydantic_settings import (
 )
 
 from core.catalogue import DEFAULT_PLANNER, PlannerName
+from core.sim.plant import PLANT_PROFILES
 from server.api.auth import parse_tokens
 
 AuthMode = Literal["tokens", "open"]
@@ -156,6 +157,13 @@ class Settings(BaseSettings):
     jobs_lease_s: float = Field(default=15.0, gt=0, le=3600)
     jobs_heartbeat_s: float = Field(default=3.0, gt=0, le=1200)
     database_statement_timeout_s: float = Field(default=10.0, gt=0, le=600)
+
+    @field_validator("plant_profile")
+    @classmethod
+    def _known_profile(cls, value: str) -> str:
+        if value not in PLANT_PROFILES:
+            raise ValueError(f"unknown plant profile {value!r}; known: {', '.join(PLANT_PROFILES)}")
+        return value
 
     @field_validator("tokens")
     @classmethod

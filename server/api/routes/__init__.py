@@ -6,6 +6,7 @@ from server.api import health
 from server.api.routes import (
     algorithms,
     jobs,
+    localization,
     maps,
     navigation,
     robot,
@@ -19,6 +20,16 @@ def api_router() -> APIRouter:
     """Every route under ``/api/v1``."""
     router = APIRouter(prefix="/api/v1")
     router.include_router(health.router)
-    for module in (maps, algorithms, navigation, robot, runs, telemetry, stations, jobs):
+    for module in (
+        maps,
+        algorithms,
+        navigation,
+        robot,
+        localization,
+        runs,
+        telemetry,
+        stations,
+        jobs,
+    ):
         router.include_router(module.router)
     return router
