@@ -25,9 +25,9 @@ import numpy as np
 from fastapi import FastAPI
 from numpy.typing import NDArray
 
+from core.localization.base import PoseEstimate
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
-from core.localization.base import PoseEstimate
 from core.navigator import NavState
 from core.requests import GoalRequest, TrajectoryRequest
 from server.api.auth import ROLE_PERMISSIONS
