@@ -19,6 +19,15 @@ from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand
 from core.robot import integrate_arc
 
+#: Reaction time of the drive (one cycle of latency plus the wheel lag) for stopping distances.
+REACTION_S = 0.35
+
+
+def stopping_distance_m(v_mps: float, accel_mps2: float) -> float:
+    """How far a robot at ``v_mps`` runs before it stands still, braking at ``accel_mps2``."""
+    v = max(0.0, v_mps)
+    return v * REACTION_S + v * v / (2.0 * accel_mps2)
+
 
 def reverse_blocked(
     grid: OccupancyGrid, pose: Pose, cmd: DriveCommand, reach_m: float, radius_m: float

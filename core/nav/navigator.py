@@ -1,53 +1,51 @@
 """The navigation pipeline: map + goal → plan → reference → controller + avoidance → command.
 
 One synchronous :meth:`Navigator.step` per robot cycle, the same object offline (CLI
-missions, benchmarks, tests) and live (the server's runtime). Goal checking, progress
-checking and replanning live here, apart from the controllers.
+missions, benchmarks, tests) and live (the server's runtime), composed of parts behind small
+seams (Nav2's ``nav2_core`` roles, without a plugin framework):
 
-Two ways to follow a reference:
+* the pose source, a :class:`~core.localization.base.Localizer` (odometric reports in, map
+  poses out; a lost robot stops and waits, and resumes with a replan);
+* the tracking controller (:mod:`core.control`);
+* the avoidance strategy (:mod:`core.nav.avoidance`: costmap, impedance or none);
+* the governed reference clock (:mod:`core.nav.clock`): on a planned path it advances only
+  as fast as the collision monitor lets the robot go and waits while the robot lags behind;
+  a formula trajectory (the thesis' shapes) keeps its own clock;
+* the goal and progress checkers (:mod:`core.nav.checkers`);
+* the replanning policy (:mod:`core.nav.replanning`): a path blocked within
+  ``block_lookahead_m`` is replanned from a *junction* a stopping distance ahead and spliced
+  on, timed from the robot's speed; a block too near brakes the robot and replans from rest.
 
-* a goal on a map: the planned path is time-parameterized and tracked; the reference clock
-  is *governed*: it advances only as fast as the collision monitor lets the robot go and
-  waits while the robot lags far behind, so a slowed robot is not dragged toward a point
-  that ran ahead;
-* a formula trajectory (the thesis' shapes), anchored at the robot's pose: tracked on its
-  own clock, as in the thesis' experiments.
-
-Replanning (costmap avoidance) keeps the robot moving: when echoes block the path within
-``block_lookahead_m``, the new plan starts at a *junction* on the current path a stopping
-distance ahead, and the stretch up to it is spliced in front, timed from the robot's current
-speed. Only when the block is too near for that does the robot brake and replan from rest.
 In ``inline`` mode :meth:`step` plans at once (offline runs); in ``deferred`` mode it leaves a
 :class:`ReplanRequest` in :attr:`Navigator.pending` and drives on toward the junction (the
-reference clock stops there) while the caller plans in a worker thread and hands the result
-back to :meth:`Navigator.accept_plan`.
+clock stops there) while the caller plans in a worker (the server's planning process) and
+hands the result back to :meth:`Navigator.accept_plan`; :meth:`Navigator.start_goal` begins a
+goal that way.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from core.avoidance.costmap import ObstacleLayer
-from core.avoidance.impedance import ImpedanceFilter
-from core.avoidance.monitor import ApproachWatch, limit_speed
+from core.avoidance.monitor import ApproachWatch
 from core.avoidance.pathcheck import PathTracker
 from core.control.base import Controller
-from core.control.registry import make_controller
-from core.errors import (
-    CargaError,
-    PlanningError,
-    StartOccupied,
-)
-from core.geometry import Pose, wrap_angle
+from core.control.registry import controller_spec
+from core.errors import CargaError, PlanningError
+from core.geometry import Pose
 from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate, PoseSpread
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation, WheelCommand
+from core.nav.avoidance import AvoidanceStrategy, make_avoidance
+from core.nav.checkers import GoalChecker, ProgressChecker
+from core.nav.clock import ClockView, junction_rate
 from core.nav.config import (
     Avoidance,
     EventKind,
@@ -57,14 +55,23 @@ from core.nav.config import (
     ReplanRequest,
     Status,
 )
-from core.nav.guards import face_first, reverse_blocked, unexplained
+from core.nav.guards import stopping_distance_m
 from core.nav.paths import round_corners
 from core.nav.planning import carve, compute_plan, planner_options
 from core.nav.recovery import Trail
 from core.nav.recovery import splice as spliced
-from core.nav.replanning import Replanning, Splice
+from core.nav.replanning import (
+    BACK_OFF_M,
+    BACK_OFF_SPEED_MPS,
+    Action,
+    BackOff,
+    Brake,
+    Replan,
+    ReplanAhead,
+    ReplanningPolicy,
+)
 from core.planning import PlanResult
-from core.robot import P3DX, RobotModel, saturate_body, wheels_to_body
+from core.robot import P3DX, RobotModel, wheels_to_body
 from core.trajectory import Reference, ReferenceSample
 from core.trajectory.anchored import AnchoredReference, RetimedReference
 from core.trajectory.path import PathReference, time_parameterize
@@ -83,29 +90,22 @@ __all__ = [
 ]
 
 ACTIVE: frozenset[str] = frozenset({"planning", "moving"})
-#: The robot has arrived only once it is this slow (ARIA's "stopped" is 4 mm/s; we allow more).
-ARRIVED_SPEED_MPS = 0.02
 #: How long the robot stands still after a failed replan before it tries again.
 REPLAN_WAIT_S = 2.0
-#: A robot at rest this long after its reference ended, outside the goal tolerance, replans.
-SETTLED_S = 1.0
 #: The last-resort plan shrinks the echoes by this (see compute_plan).
 SHRINK_M = 0.1
-#: The reference clock waits while the robot is this far (rad) off the reference's heading.
-HEADING_HOLD_RAD = 0.8
 #: Commands on a planned path keep within this factor of the mission's speed cap.
 CATCH_UP = 1.25
-#: Kanayama controllers in a mission correct as if the reference moved at least this fast.
-KANAYAMA_GAIN_FLOOR_MPS = 0.15
+#: A controller whose correction dies out with the reference's speed (a ``gain_speed_floor_mps``
+#: parameter: Kanayama's laws) corrects in a mission as if the reference moved this fast.
+GAIN_FLOOR_MPS = 0.15
 #: Planned references use this part of the robot's acceleration limits.
 LIMIT_FRACTION = 0.8
 #: Planned references slow at steps of curvature so the turn rate's ramp lags by at most this.
 HEADING_LAG_RAD = 0.1
-#: Over this much reference time the clock slows to a stop at a deferred replan's junction.
-JUNCTION_TAPER_S = 1.0
 
 
-class Navigator(Replanning):
+class Navigator:
     """Drives one robot to goals on one map.
 
     Args:
@@ -149,6 +149,7 @@ class Navigator(Replanning):
     # -- mission control -------------------------------------------------------------
 
     def _reset_mission(self, status: Status, reason: str) -> None:
+        c = self.config
         self.status: Status = status
         self.reason = reason
         self.mode: Literal["none", "goal", "trajectory"] = "none"
@@ -157,28 +158,42 @@ class Navigator(Replanning):
         self.path: NDArray[np.float64] | None = None
         self.controller: Controller | None = None
         self.ref_t = 0.0
-        self.replans = 0
-        self._stalled_replans = 0  # replans since the robot last got closer to the goal
-        self.zone = "clear"
+        self.avoidance: AvoidanceStrategy = make_avoidance(c, self.grid, self.layer, self.model)
+        self.replanning = ReplanningPolicy(c, self.model, self.grid, self.layer)
+        self.goal_checker = GoalChecker(c.goal_tolerance_m)
+        self.progress = ProgressChecker(c.progress_window_s, c.progress_min_m, c.settle_s)
+        self._zone = "clear"
         self._tracker: PathTracker | None = None
-        self._splice: Splice | None = None
-        self._braking = ""  # why the robot is braking for a replan from rest
-        self._backing = ""  # why the robot is backing off along its trail before a replan
-        self._trail = Trail()
         self._stop_since: float | None = None
         self._shrink_m = 0.0  # the echoes the current plan was made on were shrunk by this
         self._last: Observation | None = None
-        self._best_goal_dist = math.inf
-        self._best_t = 0.0
-        self._best_along = 0.0
         self._error = 0.0
         self._ref_done_t: float | None = None
-        self._moved_t = 0.0
         self._sample: ReferenceSample | None = None
         self._hold_until = -math.inf
-        self._impedance = ImpedanceFilter(self.config.impedance)
-        self._approach = ApproachWatch(self.config.speed_limits)
-        self._ranges: tuple[float, ...] = ()
+        self._approach = ApproachWatch(c.speed_limits)
+
+    @property
+    def pending(self) -> ReplanRequest | None:
+        """The plan the navigator waits for (deferred replanning), to be computed off the loop
+        and handed back to :meth:`accept_plan`; ``None`` when it waits for none."""
+        return self._pending
+
+    @property
+    def replans(self) -> int:
+        """Replans of the current mission."""
+        return self.replanning.replans
+
+    @property
+    def zone(self) -> str:
+        """Where the latest command left the robot: ``clear``, ``slow``, ``stop``, ``deflect``
+        (impedance), ``wait`` (after a failed replan) or ``lost`` (localization)."""
+        return self._zone
+
+    @property
+    def observation(self) -> Observation | None:
+        """The latest report the navigator stepped on, its pose on the map."""
+        return self._last
 
     def _event(self, kind: EventKind, detail: str) -> None:
         t = self._last.t_s if self._last else 0.0
@@ -195,27 +210,28 @@ class Navigator(Replanning):
 
     def _new_controller(self, start: Pose) -> Controller:
         c = self.config
+        spec = controller_spec(c.controller)
         params = dict(c.controller_params)
-        if c.controller.startswith("kanayama") and "gain_speed_floor_mps" not in params:
-            # the governed clock slows the reference to a crawl near obstacles, where
-            # Kanayama's correction (∝ v_r) would die out: keep it at a walking pace
-            params["gain_speed_floor_mps"] = KANAYAMA_GAIN_FLOOR_MPS
-        ctrl = make_controller(c.controller, self.model, self.cycle_s, params)
-        if c.avoid == "impedance" and hasattr(ctrl, "velocity_filter"):
-            ctrl.velocity_filter = self._impedance.inertial  # eq. 52 on the PID's U
+        floor = "gain_speed_floor_mps"
+        if floor in {f.name for f in fields(spec.params)} and floor not in params:
+            # the governed clock slows the reference to a crawl near obstacles, where a
+            # correction ∝ v_r (Kanayama's) would die out: keep it at a walking pace
+            params[floor] = GAIN_FLOOR_MPS
+        ctrl = spec.create(self.model, self.cycle_s, params)
+        self.avoidance.attach(ctrl)
         ctrl.reset(start)
         return ctrl
 
     def plan_request(self, start: Pose, goal: Pose, reason: str = "goal") -> ReplanRequest:
         """What to plan to reach ``goal`` from ``start`` on the map plus the live echoes."""
-        c = self.config
-        costmap = c.avoid == "costmap"
-        grid = self.layer.combined(c.replan_margin_m) if costmap else self.grid
-        fallbacks = (self.layer.combined(), self.layer.combined(-SHRINK_M)) if costmap else ()
+        c, avoid = self.config, self.avoidance
+        grid = avoid.obstacles(c.replan_margin_m)
+        fallbacks = (avoid.obstacles(), avoid.obstacles(-SHRINK_M))
         options = planner_options(c)
         return ReplanRequest(
-            grid, start, goal, c.planner, options, reason, c.clearance_m, fallbacks
-        )
+            grid, start, goal, c.planner, options, reason, c.clearance_m,
+            fallbacks if avoid.replans_when_blocked else (),
+        )  # fmt: skip
 
     def go_to(self, start: Pose, goal: Pose, **overrides: Any) -> PlanResult:
         """Plan from ``start`` to ``goal`` now and start moving (raises a planning error)."""
@@ -230,12 +246,6 @@ class Navigator(Replanning):
         self._reset_mission("planning", "")
         self.mode, self.goal = "goal", goal
         self.controller = self._new_controller(Pose())
-
-    @property
-    def pending(self) -> ReplanRequest | None:
-        """The plan the navigator waits for (deferred replanning), to be computed off the loop
-        and handed back to :meth:`accept_plan`; ``None`` when it waits for none."""
-        return self._pending
 
     def start_goal(self, goal: Pose, start: Pose, **overrides: Any) -> ReplanRequest:
         """Begin a goal mission whose first plan is made elsewhere (the server's worker).
@@ -256,31 +266,12 @@ class Navigator(Replanning):
         if self._pending is not None and self._pending.start != start:
             return False
         self._pending = None
-        self._take_plan(result, start)
-        return True
-
-    def _take_plan(self, result: PlanResult | CargaError, start: Pose) -> None:
-        splice, self._splice = self._splice, None
+        splice, self.replanning.splice = self.replanning.splice, None
         if self.status not in ACTIVE or self.mode != "goal":
-            return  # cancelled while planning
+            return True  # cancelled while planning
         if isinstance(result, CargaError):
-            if self.reference is not None and isinstance(result, StartOccupied) and self._last:
-                if not self._backing and self._stalled_replans < self.config.max_replans:
-                    self.status = "moving"
-                    self._back_off(self._last, f"replanning failed: {result}")
-                    if self._backing:
-                        return
-            if self.reference is not None and isinstance(result, PlanningError):
-                # a replan failed: stand still a while (the way may clear), then try again
-                self._event("blocked", f"replanning failed: {result}")
-                if self._stalled_replans >= self.config.max_replans:
-                    self._give_up(f"replanning failed: {result}")
-                    return
-                self.status = "moving"
-                self._hold_until = (self._last.t_s if self._last else 0.0) + REPLAN_WAIT_S
-                return
-            self.fail(str(result))
-            return
+            self._plan_failed(result)
+            return True
         first = self.reference is None
         poses = np.asarray(result.poses, dtype=np.float64).copy()
         if not result.curved:  # polylines (Hybrid A* and Dubins paths are curves already)
@@ -292,43 +283,51 @@ class Navigator(Replanning):
             v0 = max(0.0, self._last.v_mps if self._last else 0.0)
         # from rest, begin with the robot's own heading, so the reference turns it on the spot
         here = self._last.pose.theta if self._last else start.theta
-        self.path = poses
-        self.reference = time_parameterize(
+        self._drive_along(
             poses,
-            self._planning_model,
-            max_speed_mps=self._max_speed(),
+            max_speed_mps=self.avoidance.max_speed_mps,
             start_speed_mps=v0,
             max_heading_lag_rad=HEADING_LAG_RAD,
             start_heading_rad=here if v0 == 0.0 and math.isfinite(here) else None,
         )
-        self._tracker = PathTracker(self.reference.points)
         # planned through shrunk echoes: check it against them too, or it is blocked at once
         self._shrink_m = SHRINK_M if result.stats.get("fallback") == 1 else 0.0
-        self.status, self.ref_t, self._ref_done_t = "moving", 0.0, None
-        self._braking, self._stop_since = "", None
+        self.status = "moving"
+        self.replanning.braking = ""
         if self.controller is not None and v0 == 0.0:
             self.controller.reset(self._last.pose if self._last else start)
-        self._best_t = self._last.t_s if self._last else 0.0
-        self._best_along = 0.0
+        self.progress.new_path(self._last.t_s if self._last else 0.0)
         kind: EventKind = "planned" if first else "replanned"
         self._event(
             kind, f"{result.planner}: {result.length_m:.2f} m in {result.time_s * 1000:.0f} ms"
         )
+        return True
 
-    def _cap_speed(self, cmd: DriveCommand) -> DriveCommand:
-        """The robot, not only its reference, keeps to the mission's speed (with a margin to
-        catch up): a PID far from its reference would otherwise ask for the robot's top speed."""
-        cap = CATCH_UP * self._max_speed()
-        if abs(cmd.v_mps) <= cap:
-            return cmd
-        k = cap / abs(cmd.v_mps)
-        return DriveCommand(cmd.v_mps * k, cmd.omega_radps * k)
+    def _drive_along(self, poses: NDArray[np.float64], **timing: Any) -> None:
+        """Follow ``poses`` from now on, timed under the planning limits with ``timing``."""
+        self.path = poses
+        self.reference = time_parameterize(poses, self._planning_model, **timing)
+        self._tracker = PathTracker(self.reference.points)
+        self.ref_t, self._ref_done_t, self._stop_since = 0.0, None, None
 
-    def _max_speed(self) -> float:
-        c = self.config
-        if c.avoid == "impedance":
-            return min(c.max_speed_mps, c.impedance_max_speed_mps)
-        return c.max_speed_mps
+    def _plan_failed(self, error: CargaError) -> None:
+        """A plan for the mission failed: back off, wait and retry, or fail the mission."""
+        policy, driving = self.replanning, self.reference is not None
+        if driving and self._last is not None and policy.backs_off_after(error):
+            self.status = "moving"
+            self._back_off(self._last, f"replanning failed: {error}")
+            if policy.backing:
+                return
+        if driving and isinstance(error, PlanningError):
+            # a replan failed: stand still a while (the way may clear), then try again
+            self._event("blocked", f"replanning failed: {error}")
+            if policy.exhausted:
+                self.fail(policy.give_up_reason(f"replanning failed: {error}"))
+                return
+            self.status = "moving"
+            self._hold_until = (self._last.t_s if self._last else 0.0) + REPLAN_WAIT_S
+            return
+        self.fail(str(error))
 
     def follow(self, reference: Reference, anchor: Pose, **overrides: Any) -> None:
         """Track a formula trajectory expressed in the frame of ``anchor`` (the robot's pose)."""
@@ -351,18 +350,11 @@ class Navigator(Replanning):
         self.status, self.reason, self._pending = "failed", reason, None
         self._event("failed", reason)
 
-    # -- the cycle --------------------------------------------------------------------
+    def stopping_distance_m(self, v_mps: float) -> float:
+        """How far the robot runs at ``v_mps`` before it can stand still."""
+        return stopping_distance_m(v_mps, self.model.accel_mps2)
 
-    def sonar_poses(self, count: int) -> Sequence[tuple[float, float, float]]:
-        """The poses of ``count`` reported ranges: the whole ring (16) or the front ring."""
-        if count == len(self.model.sonar_poses):
-            return self.model.sonar_poses
-        return self.model.front_sonar_poses[:count]
-
-    @property
-    def observation(self) -> Observation | None:
-        """The latest report the navigator stepped on, its pose on the map."""
-        return self._last
+    # -- the pose ---------------------------------------------------------------------
 
     def to_map(self, obs: Observation) -> Observation:
         """``obs`` (odometric) with its pose moved onto the map by the latest frame correction;
@@ -380,7 +372,7 @@ class Navigator(Replanning):
         self._localization = estimate
         if self._last is not None:
             self._last = replace(self._last, pose=estimate.pose)
-        self._trail = Trail()
+        self.replanning.trail = Trail()
         if self.controller is not None:
             self.controller.reset(estimate.pose)
         if self._lost_since is not None and estimate.status != "lost":
@@ -389,10 +381,11 @@ class Navigator(Replanning):
             self._restart_from(estimate.pose, "pose set by the operator")
 
     def _restart_from(self, pose: Pose, reason: str) -> None:
-        """Plan again from ``pose`` (the robot stands there after a jump of its estimate)."""
+        """Plan again from ``pose`` (the robot stands there after a jump of its estimate); it
+        is no replan for lack of progress, so it does not count toward ``max_replans``."""
         assert self.goal is not None
-        self._braking, self._splice, self._backing = "", None, ""
-        self.replans += 1
+        self.replanning.clear()
+        self.replanning.replans += 1
         request = self.plan_request(pose, self.goal, reason)
         if self.config.replan == "deferred":
             self._pending, self.status = request, "planning"
@@ -416,12 +409,19 @@ class Navigator(Replanning):
         self._event("relocalized", f"{how} after {waited:.1f} s lost")
         if self._ref_done_t is not None:
             self._ref_done_t += waited  # time spent lost does not count against settle_s
-        self._best_t += waited
-        self._moved_t += waited
+        self.progress.pause(waited)
         if self.controller is not None:
             self.controller.reset(estimate.pose)
         if self.status in ACTIVE and self.mode == "goal":
             self._restart_from(estimate.pose, how)
+
+    # -- the cycle --------------------------------------------------------------------
+
+    def sonar_poses(self, count: int) -> Sequence[tuple[float, float, float]]:
+        """The poses of ``count`` reported ranges: the whole ring (16) or the front ring."""
+        if count == len(self.model.sonar_poses):
+            return self.model.sonar_poses
+        return self.model.front_sonar_poses[:count]
 
     def step(self, obs: Observation) -> DriveCommand:
         """The command for this cycle, given the robot's latest (odometric) report."""
@@ -432,171 +432,80 @@ class Navigator(Replanning):
         self._last = obs
         if estimate.status == "lost":
             self._lost(estimate)
-            self.zone = "lost"
+            self._zone = "lost"
             return DriveCommand()
         if self._lost_since is not None:
             self._found(estimate, "localized again")
-        c = self.config
         sonar = self.sonar_poses(len(obs.sonar_ranges_m))
-        if c.avoid == "costmap" and obs.sonar_ranges_m:
-            self.layer.update(obs.t_s, obs.pose, obs.sonar_ranges_m, sonar)
-        if c.avoid == "impedance":
-            self._impedance.update(self._unexplained(obs, sonar))
+        self.avoidance.observe(obs, sonar)
         if self.status != "moving" or self.reference is None or self.controller is None:
-            self.zone = "clear"
+            self._zone = "clear"
             return DriveCommand()
         if obs.t_s < self._hold_until:
-            self.zone = "wait"
+            self._zone = "wait"
             return DriveCommand()
         if self._tracker is not None:
             self._tracker.update(obs.pose.x, obs.pose.y)
-        self._trail.record(obs.pose)
-        if self._backing:
-            if self._backed_off(obs):
-                return self._replan(obs, self._backing)
-        elif self.mode == "goal" and c.avoid == "costmap" and self._pending is None:
-            replanned = self._check_path(obs)
-            if replanned is not None:
-                return replanned
+        self.replanning.trail.record(obs.pose)
+        replanned = self._check_replan(obs)
+        if replanned is not None:
+            return replanned
+        cmd, zone, rate = self._track(obs, sonar)
+        self._zone = zone
+        self._advance_clock(dt * rate)
+        self._watch_progress(obs)
+        return cmd if self.status == "moving" else DriveCommand()
+
+    def _track(
+        self, obs: Observation, sonar: Sequence[tuple[float, float, float]]
+    ) -> tuple[DriveCommand, str, float]:
+        """This cycle's command, the zone it leaves the robot in, and the clock's rate."""
+        assert self.reference is not None and self.controller is not None
         sample = self.reference.sample(self.ref_t)
         self._sample = sample
-        self._error = math.hypot(sample.x_m - obs.pose.x, sample.y_m - obs.pose.y)
-        rate = self._clock_rate()
-        blocked_ahead = False
-        self._ranges = self._approach.update(
+        view = ClockView.of(self.reference, self._tracker, self.ref_t, sample, obs.pose)
+        self._error = view.error_m
+        rate, blocked_ahead = self._clock_rate(view), False
+        ranges = self._approach.update(
             obs.t_s, obs.sonar_ranges_m, sonar, obs.v_mps, obs.omega_radps
         )
-        if self.mode == "goal" and c.avoid == "costmap" and obs.sonar_ranges_m:
-            # the clock runs as fast as the monitor lets the *reference's* motion go, so the
-            # rate does not feed back on the command it produces
-            ahead = limit_speed(
-                DriveCommand(sample.v_mps, sample.omega_radps),
-                self._ranges, sonar, c.speed_limits, None, self._mapped(obs, sonar),
-            )  # fmt: skip
-            rate *= ahead.scale
-            blocked_ahead = ahead.zone == "stop"
+        if self.mode == "goal":
+            factor, blocked_ahead = self.avoidance.reference_rate(sample, obs, ranges, sonar)
+            rate *= factor
         ref = self.reference if rate == 1.0 else RetimedReference(self.reference, self.ref_t, rate)
         cmd = self._as_drive(self.controller.command(self.ref_t, obs, ref))
         if self.mode == "goal":
             cmd = self._cap_speed(cmd)
-        cmd = self._avoid(cmd, obs, sonar)
-        if blocked_ahead or self.zone == "stop":
+        cmd, zone = self.avoidance.filter(cmd, obs, ranges, sonar)
+        if blocked_ahead or zone == "stop":
             self._stop_since = obs.t_s if self._stop_since is None else self._stop_since
         else:
             self._stop_since = None
-        self._advance_clock(dt * rate)
-        self._watch_progress(obs)
-        return cmd if self.status == "moving" else DriveCommand()
+        return cmd, zone, rate
+
+    def _clock_rate(self, view: ClockView) -> float:
+        """How fast the reference clock runs this cycle (see :mod:`core.nav.clock`)."""
+        if self.mode != "goal":
+            return 1.0
+        rate = self.avoidance.clock_rate(view)
+        splice = self.replanning.splice
+        if splice is not None:  # a deferred replan: wait at its junction
+            rate = min(rate, junction_rate(self.ref_t, splice.t_s))
+        return rate
 
     def _as_drive(self, cmd: DriveCommand | WheelCommand) -> DriveCommand:
         if isinstance(cmd, WheelCommand):
             return DriveCommand(*wheels_to_body(cmd.left_mps, cmd.right_mps, self.model.track_m))
         return cmd
 
-    def _avoid(
-        self, cmd: DriveCommand, obs: Observation, sonar: Sequence[tuple[float, float, float]]
-    ) -> DriveCommand:
-        c = self.config
-        ranges = self._ranges  # shortened for obstacles coming closer (see ApproachWatch)
-        if c.avoid == "none" or not ranges:
-            self.zone = "clear"
+    def _cap_speed(self, cmd: DriveCommand) -> DriveCommand:
+        """The robot, not only its reference, keeps to the mission's speed (with a margin to
+        catch up): a PID far from its reference would otherwise ask for the robot's top speed."""
+        cap = CATCH_UP * self.avoidance.max_speed_mps
+        if abs(cmd.v_mps) <= cap:
             return cmd
-        if c.avoid == "impedance":
-            dev = self._impedance.current
-            self.zone = "deflect" if dev.active else "clear"
-            if dev.active and not hasattr(self.controller, "velocity_filter"):
-                v, w = self._impedance.body(cmd.v_mps, cmd.omega_radps)
-                cmd = DriveCommand(*saturate_body(v, w, self.model))
-            u = self._impedance.last
-            if cmd.v_mps < 0 and u is not None and not any(p[0] < 0 for p in sonar):
-                # the XY PID backs toward a target behind it; without rear sonars (and no
-                # obstacle memory in this mode) it turns to face where it is told to go first
-                cmd = face_first(u, obs.pose.theta)
-            if c.impedance_guard:
-                moving = (obs.v_mps, obs.omega_radps)
-                mapped = self._mapped(obs, sonar)
-                guarded = limit_speed(cmd, ranges, sonar, c.speed_limits, moving, mapped)
-                if guarded.zone != "clear":
-                    self.zone = guarded.zone
-                return self._guard_reverse(guarded.command, obs, sonar)
-            return cmd
-        moving = (obs.v_mps, obs.omega_radps)
-        limited = limit_speed(cmd, ranges, sonar, c.speed_limits, moving, self._mapped(obs, sonar))
-        self.zone = limited.zone
-        return self._guard_reverse(limited.command, obs, sonar)
-
-    def _mapped(
-        self, obs: Observation, sonar: Sequence[tuple[float, float, float]]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The map's predicted sonar ranges at the robot's pose (cached by the layer update)."""
-        if self.config.avoid == "costmap" and self.layer.last_expected is not None:
-            return self.layer.last_expected
-        return self.layer.expected_ranges(obs.pose, sonar, 5.0)
-
-    def _unexplained(
-        self, obs: Observation, sonar: Sequence[tuple[float, float, float]]
-    ) -> tuple[float, ...]:
-        """The ranges with the echoes the map explains set to ``inf`` (``impedance_unmapped``)."""
-        ranges = obs.sonar_ranges_m
-        if not self.config.impedance_unmapped or not ranges:
-            return ranges
-        return unexplained(ranges, self._mapped(obs, sonar)[0], self.config.costmap.explain_tol_m)
-
-    def _guard_reverse(
-        self, cmd: DriveCommand, obs: Observation, sonar: Sequence[tuple[float, float, float]]
-    ) -> DriveCommand:
-        """Stop a reverse command whose arc meets the map or the echoes within its stopping
-        distance, when no sonar looks backwards (the front ring alone cannot see there)."""
-        if cmd.v_mps >= 0 or any(p[0] < 0 for p in sonar):
-            return cmd
-        reach = self.stopping_distance_m(-cmd.v_mps) + self.config.speed_limits.margin_m + 0.05
-        grid = self.layer.combined() if self.config.avoid == "costmap" else self.grid
-        if reverse_blocked(grid, obs.pose, cmd, reach, self.model.radius_m + 0.02):
-            self.zone = "stop"
-            return DriveCommand(0.0, cmd.omega_radps)
-        return cmd
-
-    def _clock_rate(self) -> float:
-        """How fast the reference clock runs this cycle (1 = real time, 0 = held).
-
-        On a planned path it slows to a stop as the robot falls behind by ``lag_hold_m`` (and
-        :meth:`step` multiplies in the collision monitor's speed factor); the controller is
-        handed the reference replayed at that rate, so it is never asked to chase a point that
-        moves with full feed-forward while standing still. Formula trajectories keep real
-        time. The impedance method relies on the reference running on past the obstacle, as
-        in the thesis, so there the clock waits only once the reference leads the robot by
-        ``impedance_lead_m`` of path.
-        """
-        if self.mode != "goal":
-            return 1.0
-        c = self.config
-        tracker, ref = self._tracker, self.reference
-        if c.avoid == "impedance":
-            if (
-                tracker is None
-                or not isinstance(ref, PathReference)
-                or math.isinf(c.impedance_lead_m)
-            ):
-                return 1.0
-            k = min(int(np.searchsorted(ref.arrive, self.ref_t, side="right")), len(tracker.s) - 1)
-            lead = float(tracker.s[k]) - tracker.progress_m
-            return min(1.0, max(0.0, (c.impedance_lead_m + 0.5 - lead) / 0.5))
-        hold = c.lag_hold_m
-        lag = self._error
-        if tracker is not None and isinstance(ref, PathReference):
-            # how far behind along the path: a sideways error is the controller's to correct,
-            # and it can only do that while the reference moves
-            k = min(int(np.searchsorted(ref.arrive, self.ref_t, side="right")), len(tracker.s) - 1)
-            lag = float(tracker.s[max(k - 1, 0)]) - tracker.progress_m
-        rate = min(1.0, max(0.0, (hold - lag) / (0.5 * hold))) if hold > 0 else 1.0
-        if self._sample is not None and self._last is not None:
-            # a robot still turning to the reference's heading (a turn on the spot it lags)
-            # must not be led off sideways by a reference that has driven on
-            turn = abs(wrap_angle(self._sample.theta_rad - self._last.pose.theta))
-            rate = min(rate, max(0.0, (HEADING_HOLD_RAD - turn) / (0.5 * HEADING_HOLD_RAD)))
-        if self._splice is not None:  # a deferred replan: wait at its junction
-            rate = min(rate, max(0.0, (self._splice.t_s - self.ref_t) / JUNCTION_TAPER_S))
-        return rate
+        k = cap / abs(cmd.v_mps)
+        return DriveCommand(cmd.v_mps * k, cmd.omega_radps * k)
 
     def _advance_clock(self, dt: float) -> None:
         assert self.reference is not None
@@ -604,35 +513,116 @@ class Navigator(Replanning):
         if self.ref_t >= self.reference.duration_s and self._ref_done_t is None and self._last:
             self._ref_done_t = self._last.t_s
 
+    # -- replanning -------------------------------------------------------------------
+
+    def _check_replan(self, obs: Observation) -> DriveCommand | None:
+        """The replanning policy's say this cycle (``None``: track the reference)."""
+        policy = self.replanning
+        if policy.backing:
+            ended = self._ref_done_t is not None
+            if policy.backed_off(obs, ended, self._stop_since):
+                return self._replan(obs, policy.backing)
+            return None
+        if self.mode != "goal" or not self.avoidance.replans_when_blocked:
+            return None
+        if self._pending is not None or self._tracker is None:
+            return None
+        action = policy.check_path(obs, self._tracker, self._shrink_m, self._stop_since)
+        return None if action is None else self._act(action, obs)
+
+    def _act(self, action: Action, obs: Observation) -> DriveCommand | None:
+        """Carry out a replanning decision."""
+        if isinstance(action, Brake):
+            return DriveCommand()
+        if isinstance(action, Replan):
+            return self._replan(obs, action.reason)
+        if isinstance(action, BackOff):
+            return self._back_off(obs, action.reason)
+        return self._replan_ahead(action)
+
+    def _replan_ahead(self, action: ReplanAhead) -> DriveCommand | None:
+        """Plan from a point on the current path ``s_m`` along it; drive on meanwhile."""
+        policy, tracker, ref = self.replanning, self._tracker, self.reference
+        assert tracker is not None and self.goal is not None and isinstance(ref, PathReference)
+        splice = policy.junction(tracker, ref, action.s_m)
+        if splice is None:
+            policy.braking = action.reason
+            return DriveCommand()
+        if policy.exhausted:
+            self.fail(policy.give_up_reason(action.reason))
+            return DriveCommand()
+        policy.splice = splice
+        policy.count()
+        self._event("blocked", action.reason)
+        request = self.plan_request(splice.junction, self.goal, action.reason)
+        if self.config.replan == "deferred":
+            self._pending = request
+            return None  # drive on toward the junction while it is planned
+        try:
+            result: PlanResult | CargaError = compute_plan(request)
+        except PlanningError as err:
+            result = err
+        if isinstance(result, CargaError):
+            # the junction itself may be boxed in: brake and plan from where the robot stops
+            policy.splice, policy.braking = None, action.reason
+            policy.count(-1)
+            return DriveCommand()
+        self.accept_plan(result, splice.junction)
+        return None
+
+    def _back_off(self, obs: Observation, reason: str) -> DriveCommand:
+        """Reverse slowly along the trail by ``BACK_OFF_M``, then replan (pinned robots)."""
+        policy = self.replanning
+        back = policy.trail.back_off(obs.pose, BACK_OFF_M)
+        if back is None:
+            return self._replan(obs, reason)
+        poses, dist = back
+        self._event("blocked", f"{reason}; backing off {dist:.2f} m")
+        self._drive_along(poses, max_speed_mps=BACK_OFF_SPEED_MPS)
+        policy.clear()
+        policy.backing = reason
+        if self.controller is not None:
+            self.controller.reset(obs.pose)
+        return DriveCommand()
+
+    def _replan(self, obs: Observation, reason: str) -> DriveCommand:
+        """Plan from where the robot is (it is at rest, or the mission ran out of progress)."""
+        assert self.goal is not None
+        policy = self.replanning
+        policy.clear()
+        if policy.exhausted:
+            self.fail(policy.give_up_reason(reason))
+            return DriveCommand()
+        policy.count()
+        self._event("blocked", reason)
+        request = self.plan_request(obs.pose, self.goal, reason)
+        if self.config.replan == "deferred":
+            self._pending, self.status = request, "planning"
+            return DriveCommand()
+        try:
+            result: PlanResult | CargaError = compute_plan(request)
+        except CargaError as err:
+            result = err
+        self.accept_plan(result, obs.pose)
+        return DriveCommand()
+
     def _watch_progress(self, obs: Observation) -> None:
         assert self.goal is not None and self.reference is not None
-        c = self.config
         dist = math.hypot(self.goal.x - obs.pose.x, self.goal.y - obs.pose.y)
-        done = self._ref_done_t is not None
-        if done and dist <= c.goal_tolerance_m and abs(obs.v_mps) < ARRIVED_SPEED_MPS:
+        if self.goal_checker.arrived(self.goal, obs, self._ref_done_t is not None):
             self.status, self.reason = "arrived", ""
             self._event("arrived", f"{dist:.3f} m from the goal")
             return
-        if abs(obs.v_mps) > ARRIVED_SPEED_MPS or abs(obs.omega_radps) > 0.05:
-            self._moved_t = obs.t_s
-        settled = done and obs.t_s - max(self._moved_t, self._ref_done_t or 0.0) > SETTLED_S
-        ended = self._ref_done_t
-        timed_out = ended is not None and obs.t_s - ended > c.settle_s
-        if (settled and self.mode == "goal") or timed_out:
-            if self.mode == "trajectory":
-                self.status, self.reason = "arrived", f"trajectory ended {dist:.2f} m from its end"
-                self._event("arrived", self.reason)
-                return
-            self._replan(obs, f"ended {dist:.2f} m from the goal")
-            return
         along = self._tracker.progress_m if self._tracker is not None else 0.0
-        if dist < self._best_goal_dist - c.progress_min_m:
-            self._best_goal_dist, self._best_t = dist, obs.t_s
-            self._stalled_replans = 0
-        elif along > self._best_along + c.progress_min_m:
-            self._best_along, self._best_t = along, obs.t_s  # on a detour: moving is progress
-        elif self.mode == "goal" and obs.t_s - self._best_t > c.progress_window_s:
-            self._replan(obs, f"no progress for {c.progress_window_s:.0f} s")
+        goal = self.mode == "goal"
+        verdict = self.progress.check(obs, dist, along, self._ref_done_t, goal)
+        if verdict.kind == "ended" and not goal:
+            self.status, self.reason = "arrived", f"trajectory ended {dist:.2f} m from its end"
+            self._event("arrived", self.reason)
+        elif verdict.kind in ("ended", "stalled"):
+            self._replan(obs, verdict.reason)
+        elif verdict.kind == "closer":
+            self.replanning.closer()
 
     # -- telemetry --------------------------------------------------------------------
 
@@ -648,7 +638,7 @@ class Navigator(Replanning):
             goal=self.goal,
             reference=self._sample,
             error_m=self._error,
-            zone=self.zone,
+            zone=self._zone,
             replans=self.replans,
             planner=self.config.planner,
             controller=self.config.controller,

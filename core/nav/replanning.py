@@ -1,9 +1,11 @@
-"""The navigator's replanning: blocked paths, junctions, braking, backing off, giving up.
+"""The replanning policy: when a blocked path is replanned, from where, and when to give up.
 
-A mixin of :class:`core.navigator.Navigator` (its state lives there): when echoes block the
-path within ``block_lookahead_m`` the new plan starts at a junction a stopping distance ahead
-and is spliced onto the path being driven; a block too near for that brakes the robot and
-replans from rest; a robot held by the collision monitor backs off along its trail first.
+When echoes block the path within ``block_lookahead_m`` the new plan starts at a junction a
+stopping distance ahead and is spliced onto the path being driven; a block too near for that
+brakes the robot and replans from rest; a robot held by the collision monitor backs off along
+its trail first; ``max_replans`` replans in a row without getting closer to the goal end the
+mission. The policy decides and remembers (why it brakes or backs off, the junction of a replan
+in flight, the replans it counted); the navigator carries its decisions out.
 """
 
 from __future__ import annotations
@@ -11,29 +13,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
 from scipy import ndimage
 
 from core.avoidance.costmap import ObstacleLayer
 from core.avoidance.pathcheck import PathTracker
-from core.control.base import Controller
-from core.errors import CargaError, GoalOccupied, NoPath, PlanningError, StartOccupied
+from core.errors import CargaError, StartOccupied
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
-from core.messages import DriveCommand, Observation
-from core.nav.config import EventKind, NavigatorConfig, ReplanRequest, Status
-from core.nav.planning import compute_plan
+from core.messages import Observation
+from core.nav.config import NavigatorConfig
+from core.nav.guards import stopping_distance_m
 from core.nav.recovery import Trail
-from core.planning import PlanResult
 from core.robot import RobotModel
-from core.trajectory import Reference
-from core.trajectory.path import PathReference, time_parameterize
+from core.trajectory.path import PathReference
 
 #: Below this speed the robot counts as stopped for a replan from rest.
 STOPPED_MPS = 0.03
-#: Reaction time of the drive (one cycle of latency plus the wheel lag) for stopping distances.
-REACTION_S = 0.35
 #: Echoes that block the path nearer than this are at the robot: left to the monitor.
 MIN_BLOCK_M = 0.05
 #: Echoes within this of where they blocked the path are held for ``PIN_S`` (see
@@ -44,6 +39,8 @@ PIN_S = 120.0
 BACK_OFF_M = 0.3
 #: ... at this speed (m/s).
 BACK_OFF_SPEED_MPS = 0.15
+#: A back-off stopped short by an obstacle this long is over.
+BACK_OFF_STUCK_S = 1.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,72 +52,99 @@ class Splice:
     t_s: float  # reference time at the junction
 
 
-class Replanning:
-    """Replanning behaviour of the navigator (see the module docstring)."""
+@dataclass(frozen=True, slots=True)
+class Brake:
+    """Stop the robot; replan from rest once it stands (``reason`` says why)."""
 
-    config: NavigatorConfig
-    model: RobotModel
-    grid: OccupancyGrid
-    layer: ObstacleLayer
-    goal: Pose | None
-    reference: Reference | None
-    path: NDArray[np.float64] | None
-    controller: Controller | None
-    _pending: ReplanRequest | None
-    status: Status
-    replans: int
-    ref_t: float
-    _stalled_replans: int
-    _tracker: PathTracker | None
-    _splice: Splice | None
-    _braking: str
-    _backing: str
-    _stop_since: float | None
-    _ref_done_t: float | None
-    _trail: Trail
-    _planning_model: RobotModel
-    _shrink_m: float
+    reason: str
 
-    def _event(self, kind: EventKind, detail: str) -> None:
-        raise NotImplementedError
 
-    def plan_request(self, start: Pose, goal: Pose, reason: str = "goal") -> ReplanRequest:
-        raise NotImplementedError
+@dataclass(frozen=True, slots=True)
+class Replan:
+    """Replan from where the robot is now."""
 
-    def accept_plan(self, result: PlanResult | CargaError, start: Pose) -> bool:
-        raise NotImplementedError
+    reason: str
 
-    def fail(self, reason: str) -> None:
-        raise NotImplementedError
 
-    def stopping_distance_m(self, v_mps: float) -> float:
-        """How far the robot runs at ``v_mps`` before it can stand still."""
-        v = max(0.0, v_mps)
-        return v * REACTION_S + v * v / (2.0 * self.model.accel_mps2)
+@dataclass(frozen=True, slots=True)
+class ReplanAhead:
+    """Replan from the junction ``s_m`` along the current path; drive on meanwhile."""
 
-    def _check_path(self, obs: Observation) -> DriveCommand | None:
-        """Replan (or brake for a replan) when live echoes block the path just ahead."""
-        c, tracker = self.config, self._tracker
-        if tracker is None:
-            return None
-        if self._braking:
-            if abs(obs.v_mps) > STOPPED_MPS:
-                return DriveCommand()
-            return self._replan(obs, self._braking)
-        if self._stop_since is not None and obs.t_s - self._stop_since >= c.stop_replan_s:
-            return self._back_off(obs, f"stopped by an obstacle for {c.stop_replan_s:.0f} s")
+    reason: str
+    s_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class BackOff:
+    """Back off along the trail, then replan."""
+
+    reason: str
+
+
+Action = Brake | Replan | ReplanAhead | BackOff
+
+
+class ReplanningPolicy:
+    """Replanning decisions for one mission (see the module docstring).
+
+    Args:
+        config: the mission's settings.
+        model: the robot (its radius and braking).
+        grid: the navigation map.
+        layer: the obstacle layer the path is checked against.
+    """
+
+    def __init__(
+        self, config: NavigatorConfig, model: RobotModel, grid: OccupancyGrid, layer: ObstacleLayer
+    ) -> None:
+        self.config, self.model, self.grid, self.layer = config, model, grid, layer
+        self.replans = 0
+        self.stalled = 0  # replans since the robot last got closer to the goal
+        self.braking = ""  # why the robot is braking for a replan from rest
+        self.backing = ""  # why the robot is backing off along its trail before a replan
+        self.splice: Splice | None = None
+        self.trail = Trail()
+
+    @property
+    def exhausted(self) -> bool:
+        """Whether ``max_replans`` replans in a row got no closer to the goal."""
+        return self.stalled >= self.config.max_replans
+
+    def give_up_reason(self, last: str) -> str:
+        """Why the mission fails when the replans are exhausted."""
+        return f"no way to the goal: {self.stalled} replans without getting closer (last: {last})"
+
+    def count(self, by: int = 1) -> None:
+        """Count a replan (``-1``: take one back that could not start)."""
+        self.replans += by
+        self.stalled += by
+
+    def closer(self) -> None:
+        """The robot got closer to the goal: the replans in a row start again from zero."""
+        self.stalled = 0
+
+    def clear(self) -> None:
+        """Forget braking, backing off and the junction (a replan from rest starts)."""
+        self.braking, self.splice, self.backing = "", None, ""
+
+    def check_path(
+        self, obs: Observation, tracker: PathTracker, shrink_m: float, stop_since: float | None
+    ) -> Action | None:
+        """What to do when the robot brakes, stands blocked, strays, or live echoes block the
+        path just ahead (``None``: drive on)."""
+        c = self.config
+        if self.braking:
+            return Brake(self.braking) if abs(obs.v_mps) > STOPPED_MPS else Replan(self.braking)
+        if stop_since is not None and obs.t_s - stop_since >= c.stop_replan_s:
+            return BackOff(f"stopped by an obstacle for {c.stop_replan_s:.0f} s")
         off = math.dist(tracker.points[tracker.index], (obs.pose.x, obs.pose.y))
         if off > c.off_path_m:
-            reason = f"{off:.2f} m off the path"
-            if abs(obs.v_mps) > STOPPED_MPS:
-                self._braking = reason
-                return DriveCommand()
-            return self._replan(obs, reason)
+            return self._brake_or_replan(abs(obs.v_mps), f"{off:.2f} m off the path")
         clearance = self.model.radius_m + 0.5 * self.grid.resolution_m
         marked = self.layer.marked()
-        if self._shrink_m > 0 and marked.any():
+        if shrink_m > 0 and marked.any():
             inside = ndimage.distance_transform_edt(marked) * self.grid.resolution_m
-            marked = inside > self._shrink_m
+            marked = inside > shrink_m
         blocked = tracker.blocked_at(marked, self.grid, clearance, c.block_lookahead_m)
         if math.isinf(blocked) or blocked < MIN_BLOCK_M:
             # nothing ahead; or echoes at the robot itself (something beside it, or moving in):
@@ -130,100 +154,35 @@ class Replanning:
         bx, by = tracker.points[tracker.index_at(tracker.progress_m + blocked)]
         self.layer.pin(float(bx), float(by), PIN_RADIUS_M, PIN_S)  # remember what sent it away
         v = max(0.0, obs.v_mps)
-        ahead = self.stopping_distance_m(v) + 0.1
+        ahead = stopping_distance_m(v, self.model.accel_mps2) + 0.1
         if v > STOPPED_MPS and blocked - ahead >= self.model.radius_m:
-            return self._replan_from_junction(obs, reason, tracker.progress_m + ahead)
-        if v > STOPPED_MPS:
-            self._braking = reason
-            return DriveCommand()
-        return self._replan(obs, reason)
+            return ReplanAhead(reason, tracker.progress_m + ahead)
+        return self._brake_or_replan(v, reason)
 
-    def _replan_from_junction(
-        self, obs: Observation, reason: str, s_m: float
-    ) -> DriveCommand | None:
-        """Plan from a point on the current path ``s_m`` along it; drive on meanwhile."""
-        tracker, ref = self._tracker, self.reference
-        assert tracker is not None and self.goal is not None and isinstance(ref, PathReference)
+    def _brake_or_replan(self, speed_mps: float, reason: str) -> Action:
+        """Brake a robot still moving at ``speed_mps``, replan for one at rest."""
+        if speed_mps > STOPPED_MPS:
+            self.braking = reason
+            return Brake(reason)
+        return Replan(reason)
+
+    def junction(self, tracker: PathTracker, reference: PathReference, s_m: float) -> Splice | None:
+        """The junction ``s_m`` along the path for a replan while driving (``None``: too near
+        the robot or the path's end)."""
         j = tracker.index_at(s_m)
         if j <= tracker.index or j >= len(tracker.points) - 1:
-            self._braking = reason
-            return DriveCommand()
+            return None
         p, q = tracker.points[j], tracker.points[j + 1]
         junction = Pose(float(p[0]), float(p[1]), math.atan2(q[1] - p[1], q[0] - p[0]))
-        self._splice = Splice(junction, j, float(ref.arrive[j]))
-        if self._stalled_replans >= self.config.max_replans:
-            self._splice = None
-            self._give_up(reason)
-            return DriveCommand()
-        self.replans += 1
-        self._stalled_replans += 1
-        self._event("blocked", reason)
-        request = self.plan_request(junction, self.goal, reason)
-        if self.config.replan == "deferred":
-            self._pending = request
-            return None  # drive on toward the junction while it is planned
-        try:
-            result: PlanResult | CargaError = compute_plan(request)
-        except (StartOccupied, GoalOccupied, NoPath, PlanningError) as err:
-            result = err
-        if isinstance(result, CargaError):
-            # the junction itself may be boxed in: brake and plan from where the robot stops
-            self._splice = None
-            self._braking = reason
-            self.replans -= 1
-            self._stalled_replans -= 1
-            return DriveCommand()
-        self.accept_plan(result, junction)
-        return None
+        return Splice(junction, j, float(reference.arrive[j]))
 
-    def _give_up(self, last: str) -> None:
-        self.fail(
-            f"no way to the goal: {self._stalled_replans} replans without getting closer "
-            f"(last: {last})"
-        )
-
-    def _back_off(self, obs: Observation, reason: str) -> DriveCommand:
-        """Reverse slowly along the trail by ``BACK_OFF_M``, then replan (pinned robots)."""
-        back = self._trail.back_off(obs.pose, BACK_OFF_M)
-        if back is None:
-            return self._replan(obs, reason)
-        poses, dist = back
-        self._event("blocked", f"{reason}; backing off {dist:.2f} m")
-        self.path = poses
-        self.reference = time_parameterize(
-            poses, self._planning_model, max_speed_mps=BACK_OFF_SPEED_MPS
-        )
-        self._tracker = PathTracker(self.reference.points)
-        self.ref_t, self._ref_done_t, self._stop_since = 0.0, None, None
-        self._backing, self._braking, self._splice = reason, "", None
-        if self.controller is not None:
-            self.controller.reset(obs.pose)
-        return DriveCommand()
-
-    def _backed_off(self, obs: Observation) -> bool:
+    def backed_off(self, obs: Observation, ended: bool, stop_since: float | None) -> bool:
         """Whether the back-off is over (done, or stopped short by an obstacle)."""
-        done = self._ref_done_t is not None and abs(obs.v_mps) <= STOPPED_MPS
-        stuck = self._stop_since is not None and obs.t_s - self._stop_since >= 1.0
+        done = ended and abs(obs.v_mps) <= STOPPED_MPS
+        stuck = stop_since is not None and obs.t_s - stop_since >= BACK_OFF_STUCK_S
         return done or stuck
 
-    def _replan(self, obs: Observation, reason: str) -> DriveCommand:
-        """Plan from where the robot is (it is at rest, or the mission ran out of progress)."""
-        assert self.goal is not None
-        self._braking, self._splice, self._backing = "", None, ""
-        if self._stalled_replans >= self.config.max_replans:
-            self._give_up(reason)
-            return DriveCommand()
-        self.replans += 1
-        self._stalled_replans += 1
-        self._event("blocked", reason)
-        request = self.plan_request(obs.pose, self.goal, reason)
-        if self.config.replan == "deferred":
-            self._pending = request
-            self.status = "planning"
-            return DriveCommand()
-        try:
-            result: PlanResult | CargaError = compute_plan(request)
-        except CargaError as err:
-            result = err
-        self.accept_plan(result, obs.pose)
-        return DriveCommand()
+    def backs_off_after(self, error: CargaError) -> bool:
+        """Whether a replan that failed with ``error`` backs the robot off first: its start
+        is boxed in and it is not backing off already."""
+        return isinstance(error, StartOccupied) and not self.backing and not self.exhausted
