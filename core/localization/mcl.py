@@ -76,10 +76,16 @@ class MCLOptions:
         max_inject_frac: at most this fraction of the cloud is replaced by random particles
             per update.
         suspect_inject_frac: at least this fraction is, while the verdict is suspect.
-        inject_candidates: each injected particle is the best of this many random poses,
-            scored against the update's readings (1: plain uniform injection).
-        lost_update_period_s: a ``lost`` robot (stopped by the navigator) or a stalled one is
-            updated this often standing still, so that the sonars can place it.
+        inject_candidates: while the verdict is suspect, each injected particle is the best
+            of this many random poses scored against the update's readings (1: uniform). A
+            filter that is not suspect injects uniform poses: guided look-alikes took the
+            weight from a placed robot beside unmapped pallets and made it lost.
+        stalled_update_period_s: a stalled robot (pushing, its odometry creeping) is updated
+            this often standing still, so that the sonars can place it.
+        lost_update_period_s: the same for a ``lost`` robot (stopped by the navigator). Off
+            (``inf``) by default: in the warehouse's look-alike aisles a stopped robot's cloud
+            settled on wrong poses, the navigator drove on them while ``uncertain``, and a
+            streak once held 21 m off; a lost robot that stays stopped is the safe outcome.
         readings_per_update: an update uses the sonar readings of up to this many of the
             latest SIPs since the previous one.
         readings_exponent: the tempering is divided by (readings used) ** this (the SIPs of
@@ -107,7 +113,8 @@ class MCLOptions:
     max_inject_frac: float = 0.05
     suspect_inject_frac: float = 0.02
     inject_candidates: int = 20
-    lost_update_period_s: float = 1.0
+    stalled_update_period_s: float = 1.0
+    lost_update_period_s: float = math.inf
     mode_radius_m: float = 0.5
     readings_per_update: int = 2
     readings_exponent: float = 0.5
@@ -138,10 +145,9 @@ class MCLOptions:
                 raise InvalidParameter(f"MCL option {name} must be in [0, 1]; got {value}")
         if self.inject_candidates < 1:
             raise InvalidParameter(f"inject_candidates must be ≥ 1; got {self.inject_candidates}")
-        if not self.lost_update_period_s > 0:
-            raise InvalidParameter(
-                f"lost_update_period_s must be > 0 s; got {self.lost_update_period_s}"
-            )
+        for name in ("stalled_update_period_s", "lost_update_period_s"):
+            if not getattr(self, name) > 0:
+                raise InvalidParameter(f"{name} must be > 0 s; got {getattr(self, name)}")
         if self.readings_per_update < 1:
             raise InvalidParameter(
                 f"readings_per_update must be ≥ 1; got {self.readings_per_update}"
@@ -273,8 +279,9 @@ class MonteCarloLocalizer:
     def _due(self, obs: Observation) -> bool:
         """A lost robot (stopped) or a stalled one (pushing, its odometry creeping) is not
         moving: update it now and then all the same, so the sonars can place it."""
-        due = obs.t_s - self._last_update_t_s >= self.options.lost_update_period_s
-        return due and (obs.stalled or self._tracker.status == "lost")
+        o, since_s = self.options, obs.t_s - self._last_update_t_s
+        lost = self._tracker.status == "lost" and since_s >= o.lost_update_period_s
+        return lost or (obs.stalled and since_s >= o.stalled_update_period_s)
 
     def _moved_enough(self, odom: Pose) -> bool:
         ref = self._odom_ref
@@ -367,7 +374,8 @@ class MonteCarloLocalizer:
             k = int(self._rng.binomial(n, inject)) if inject > 0.0 else 0
             if k:
                 slots = self._rng.choice(n, k, replace=False)
-                cloud[slots] = self._guided_poses(k, beams)
+                guided = beams if self._tracker.suspect else None
+                cloud[slots] = self._guided_poses(k, guided)
         self._cloud, self._weights = cloud, weights
 
     def _main_mode(self, cloud: NDArray[np.float64], weights: NDArray[np.float64]) -> ModeSpread:
