@@ -18,7 +18,7 @@ from server.vda5050.settings import Vda5050Settings
 _LEG_RETRIES = 3
 #: Turn-on-the-spot gain (rad/s per rad of heading error) and cap, and how long each turn
 #: command holds (the runtime's teleoperation is a dead-man; the next step renews it).
-_TURN_GAIN, _TURN_MAX_RADPS, _TURN_HOLD_S = 1.5, 0.8, 0.3
+_TURN_GAIN, _TURN_MAX_RADPS, _TURN_HOLD_S = 1.0, 0.6, 0.2
 _SAME_GOAL_M = 1e-6
 
 

@@ -133,11 +133,12 @@ class MqttLink:
             self.state = "CONNECTING"
             try:
                 async with self._client_for() as client:
+                    # subscribed before ONLINE: a master may send an order as soon as it sees it
+                    for topic, qos in SUBSCRIPTIONS:
+                        await client.subscribe(topic_name(self.settings, topic), qos, timeout=5.0)
                     await self._send(
                         client, "connection", connection_message(self.headers, "ONLINE")
                     )
-                    for topic, qos in SUBSCRIPTIONS:
-                        await client.subscribe(topic_name(self.settings, topic), qos)
                     self._client, self.state = client, "ONLINE"
                     self.connects += 1
                     wait_s = self.settings.reconnect_min_s

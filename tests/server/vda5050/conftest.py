@@ -15,9 +15,11 @@ from pathlib import Path
 import pytest
 
 from core.maps import load_map
-from server.app import build_robot
+from core.sim.plant import PlantOptions
+from server.arcos.firmware import SimFirmware
+from server.arcos.sim_world import build_simulated_robot
+from server.robots import SimRobot
 from server.runtime import Runtime, RuntimeOptions
-from server.settings import Settings
 from server.vda5050 import Vda5050Bridge, Vda5050Settings
 from server.vda5050.master import MasterControl
 
@@ -94,25 +96,22 @@ def link_settings(broker_url: str, **overrides: object) -> Vda5050Settings:
 
 
 async def start_runtime(tmp_path: Path, map_name: str = "courtyard") -> Runtime:
-    """A started runtime over the simulated robot on a map in maps/."""
+    """A started runtime over the simulated robot on a map in maps/ (as the console's)."""
     maps = Path(__file__).resolve().parents[3] / "maps"
     world = maps / f"{map_name}.world.yaml"
-    settings = Settings(
-        data_dir=tmp_path,
-        sim_speed=SIM_SPEED,
-        scene=False,
-        planning="thread",
-        map_path=maps / f"{map_name}.yaml",
-        world_path=world if world.exists() else None,
+    loop_hz = 10.0
+    body, start = build_simulated_robot(
+        maps / f"{map_name}.yaml",
+        world if world.exists() else None,
+        plant=PlantOptions(cycle_s=1.0 / loop_hz),
     )
-    grid = load_map(settings.map_path)
-    robot, initial = build_robot(settings, grid)
+    robot = SimRobot(SimFirmware(body, start), speed=SIM_SPEED)
     runtime = Runtime(
         robot,
-        grid,
+        load_map(maps / f"{map_name}.yaml"),
         tmp_path,
-        options=RuntimeOptions(loop_hz=settings.loop_hz, planning="thread"),
-        initial_pose=initial,
+        options=RuntimeOptions(loop_hz=loop_hz, planning="thread"),
+        initial_pose=start,
     )
     await runtime.start()
     await robot.next_observation(5.0)
@@ -139,6 +138,7 @@ async def rig(broker: Broker, tmp_path: Path) -> AsyncIterator[Rig]:
         try:
             yield Rig(runtime, bridge, master, broker)
         finally:
-            await bridge.stop()
-            await runtime.stop()
-            await asyncio.sleep(0)
+            async with asyncio.timeout(10.0):  # a hang here is a bug: fail, do not wait
+                await bridge.stop()
+            async with asyncio.timeout(10.0):
+                await runtime.stop()
