@@ -26,26 +26,15 @@ goal that way.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import fields, replace
-from typing import Any, Literal
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from core.avoidance.costmap import ObstacleLayer
-from core.avoidance.monitor import ApproachWatch
-from core.avoidance.pathcheck import PathTracker
-from core.control.base import Controller
-from core.control.registry import controller_spec
 from core.errors import CargaError, PlanningError
 from core.geometry import Pose
-from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate, PoseSpread
-from core.maps.grid import OccupancyGrid
-from core.messages import DriveCommand, Observation, WheelCommand
-from core.nav.avoidance import AvoidanceStrategy, make_avoidance
-from core.nav.checkers import GoalChecker, ProgressChecker
-from core.nav.clock import ClockView, junction_rate
+from core.localization.base import PoseEstimate, PoseSpread
+from core.messages import DriveCommand, Observation
 from core.nav.config import (
     Avoidance,
     EventKind,
@@ -55,9 +44,9 @@ from core.nav.config import (
     ReplanRequest,
     Status,
 )
-from core.nav.guards import stopping_distance_m
+from core.nav.parts import ACTIVE, SHRINK_M, NavigatorParts
 from core.nav.paths import round_corners
-from core.nav.planning import carve, compute_plan, planner_options
+from core.nav.planning import carve, compute_plan
 from core.nav.recovery import Trail
 from core.nav.recovery import splice as spliced
 from core.nav.replanning import (
@@ -68,13 +57,11 @@ from core.nav.replanning import (
     Brake,
     Replan,
     ReplanAhead,
-    ReplanningPolicy,
 )
 from core.planning import PlanResult
-from core.robot import P3DX, RobotModel, wheels_to_body
-from core.trajectory import Reference, ReferenceSample
-from core.trajectory.anchored import AnchoredReference, RetimedReference
-from core.trajectory.path import PathReference, time_parameterize
+from core.trajectory import Reference
+from core.trajectory.anchored import AnchoredReference
+from core.trajectory.path import PathReference
 
 __all__ = [
     "Avoidance",
@@ -89,23 +76,13 @@ __all__ = [
     "compute_plan",
 ]
 
-ACTIVE: frozenset[str] = frozenset({"planning", "moving"})
 #: How long the robot stands still after a failed replan before it tries again.
 REPLAN_WAIT_S = 2.0
-#: The last-resort plan shrinks the echoes by this (see compute_plan).
-SHRINK_M = 0.1
-#: Commands on a planned path keep within this factor of the mission's speed cap.
-CATCH_UP = 1.25
-#: A controller whose correction dies out with the reference's speed (a ``gain_speed_floor_mps``
-#: parameter: Kanayama's laws) corrects in a mission as if the reference moved this fast.
-GAIN_FLOOR_MPS = 0.15
-#: Planned references use this part of the robot's acceleration limits.
-LIMIT_FRACTION = 0.8
 #: Planned references slow at steps of curvature so the turn rate's ramp lags by at most this.
 HEADING_LAG_RAD = 0.1
 
 
-class Navigator:
+class Navigator(NavigatorParts):
     """Drives one robot to goals on one map.
 
     Args:
@@ -116,122 +93,6 @@ class Navigator:
         localizer: the pose source: it turns each odometric report into a map-frame one
             (``None``: dead reckoning from the map origin, the identity frame).
     """
-
-    def __init__(
-        self,
-        grid: OccupancyGrid,
-        model: RobotModel = P3DX,
-        config: NavigatorConfig | None = None,
-        cycle_s: float = 0.1,
-        localizer: Localizer | None = None,
-    ) -> None:
-        self.grid = grid
-        self.model = model
-        self.defaults = config or NavigatorConfig()
-        self.config = self.defaults
-        self.cycle_s = cycle_s
-        self.layer = ObstacleLayer(grid, self.defaults.costmap)
-        # references use a part of the robot's acceleration limits, leaving the controller
-        # authority to catch up a lag (a robot that lags a reference decelerating at the
-        # full limit cannot stop where the reference stops)
-        self._planning_model = replace(
-            model,
-            accel_mps2=LIMIT_FRACTION * model.accel_mps2,
-            rot_accel_radps2=LIMIT_FRACTION * model.rot_accel_radps2,
-        )
-        self.localizer: Localizer = localizer if localizer is not None else OdometryLocalizer()
-        self._pending: ReplanRequest | None = None
-        self._events: list[NavEvent] = []
-        self._localization: PoseEstimate | None = None
-        self._lost_since: float | None = None  # robot time the localizer became lost
-        self._reset_mission("idle", "")
-
-    # -- mission control -------------------------------------------------------------
-
-    def _reset_mission(self, status: Status, reason: str) -> None:
-        c = self.config
-        self.status: Status = status
-        self.reason = reason
-        self.mode: Literal["none", "goal", "trajectory"] = "none"
-        self.goal: Pose | None = None
-        self.reference: Reference | None = None
-        self.path: NDArray[np.float64] | None = None
-        self.controller: Controller | None = None
-        self.ref_t = 0.0
-        self.avoidance: AvoidanceStrategy = make_avoidance(c, self.grid, self.layer, self.model)
-        self.replanning = ReplanningPolicy(c, self.model, self.grid, self.layer)
-        self.goal_checker = GoalChecker(c.goal_tolerance_m)
-        self.progress = ProgressChecker(c.progress_window_s, c.progress_min_m, c.settle_s)
-        self._zone = "clear"
-        self._tracker: PathTracker | None = None
-        self._stop_since: float | None = None
-        self._shrink_m = 0.0  # the echoes the current plan was made on were shrunk by this
-        self._last: Observation | None = None
-        self._error = 0.0
-        self._ref_done_t: float | None = None
-        self._sample: ReferenceSample | None = None
-        self._hold_until = -math.inf
-        self._approach = ApproachWatch(c.speed_limits)
-
-    @property
-    def pending(self) -> ReplanRequest | None:
-        """The plan the navigator waits for (deferred replanning), to be computed off the loop
-        and handed back to :meth:`accept_plan`; ``None`` when it waits for none."""
-        return self._pending
-
-    @property
-    def replans(self) -> int:
-        """Replans of the current mission."""
-        return self.replanning.replans
-
-    @property
-    def zone(self) -> str:
-        """Where the latest command left the robot: ``clear``, ``slow``, ``stop``, ``deflect``
-        (impedance), ``wait`` (after a failed replan) or ``lost`` (localization)."""
-        return self._zone
-
-    @property
-    def observation(self) -> Observation | None:
-        """The latest report the navigator stepped on, its pose on the map."""
-        return self._last
-
-    def _event(self, kind: EventKind, detail: str) -> None:
-        t = self._last.t_s if self._last else 0.0
-        self._events.append(NavEvent(t, kind, detail))
-
-    def drain_events(self) -> list[NavEvent]:
-        """Events since the last call, oldest first."""
-        out, self._events = self._events, []
-        return out
-
-    def _configure(self, overrides: Mapping[str, Any]) -> None:
-        self.config = replace(self.defaults, **dict(overrides))
-        self.layer = ObstacleLayer(self.grid, self.config.costmap)
-
-    def _new_controller(self, start: Pose) -> Controller:
-        c = self.config
-        spec = controller_spec(c.controller)
-        params = dict(c.controller_params)
-        floor = "gain_speed_floor_mps"
-        if floor in {f.name for f in fields(spec.params)} and floor not in params:
-            # the governed clock slows the reference to a crawl near obstacles, where a
-            # correction ∝ v_r (Kanayama's) would die out: keep it at a walking pace
-            params[floor] = GAIN_FLOOR_MPS
-        ctrl = spec.create(self.model, self.cycle_s, params)
-        self.avoidance.attach(ctrl)
-        ctrl.reset(start)
-        return ctrl
-
-    def plan_request(self, start: Pose, goal: Pose, reason: str = "goal") -> ReplanRequest:
-        """What to plan to reach ``goal`` from ``start`` on the map plus the live echoes."""
-        c, avoid = self.config, self.avoidance
-        grid = avoid.obstacles(c.replan_margin_m)
-        fallbacks = (avoid.obstacles(), avoid.obstacles(-SHRINK_M))
-        options = planner_options(c)
-        return ReplanRequest(
-            grid, start, goal, c.planner, options, reason, c.clearance_m,
-            fallbacks if avoid.replans_when_blocked else (),
-        )  # fmt: skip
 
     def go_to(self, start: Pose, goal: Pose, **overrides: Any) -> PlanResult:
         """Plan from ``start`` to ``goal`` now and start moving (raises a planning error)."""
@@ -277,13 +138,14 @@ class Navigator:
         if not result.curved:  # polylines (Hybrid A* and Dubins paths are curves already)
             poses = round_corners(poses)
         v0 = 0.0
-        if splice is not None and splice.junction == start and self._tracker is not None:
-            first_index = min(self._tracker.index, splice.index - 1)
-            poses = spliced(self._tracker.points, first_index, splice.index, poses)
+        tracker = self.follower.tracker
+        if splice is not None and splice.junction == start and tracker is not None:
+            first_index = min(tracker.index, splice.index - 1)
+            poses = spliced(tracker.points, first_index, splice.index, poses)
             v0 = max(0.0, self._last.v_mps if self._last else 0.0)
         # from rest, begin with the robot's own heading, so the reference turns it on the spot
         here = self._last.pose.theta if self._last else start.theta
-        self._drive_along(
+        self.follower.drive_along(
             poses,
             max_speed_mps=self.avoidance.max_speed_mps,
             start_speed_mps=v0,
@@ -302,13 +164,6 @@ class Navigator:
             kind, f"{result.planner}: {result.length_m:.2f} m in {result.time_s * 1000:.0f} ms"
         )
         return True
-
-    def _drive_along(self, poses: NDArray[np.float64], **timing: Any) -> None:
-        """Follow ``poses`` from now on, timed under the planning limits with ``timing``."""
-        self.path = poses
-        self.reference = time_parameterize(poses, self._planning_model, **timing)
-        self._tracker = PathTracker(self.reference.points)
-        self.ref_t, self._ref_done_t, self._stop_since = 0.0, None, None
 
     def _plan_failed(self, error: CargaError) -> None:
         """A plan for the mission failed: back off, wait and retry, or fail the mission."""
@@ -334,32 +189,12 @@ class Navigator:
         self._configure(overrides)
         self._reset_mission("moving", "")
         self.mode = "trajectory"
-        self.reference = AnchoredReference(reference, anchor)
-        self.goal = self.reference.end_pose
+        anchored = AnchoredReference(reference, anchor)
+        self.follower.reference, self.goal = anchored, anchored.end_pose
         self.controller = self._new_controller(anchor)
         self._event("planned", f"trajectory of {reference.duration_s:.0f} s")
 
-    def cancel(self, reason: str = "cancelled by the operator") -> None:
-        """Stop the mission; the robot is commanded to rest."""
-        if self.status in ACTIVE:
-            self.status, self.reason, self._pending = "cancelled", reason, None
-            self._event("cancelled", reason)
-
-    def fail(self, reason: str) -> None:
-        """End the mission as failed, with the reason."""
-        self.status, self.reason, self._pending = "failed", reason, None
-        self._event("failed", reason)
-
-    def stopping_distance_m(self, v_mps: float) -> float:
-        """How far the robot runs at ``v_mps`` before it can stand still."""
-        return stopping_distance_m(v_mps, self.model.accel_mps2)
-
     # -- the pose ---------------------------------------------------------------------
-
-    def to_map(self, obs: Observation) -> Observation:
-        """``obs`` (odometric) with its pose moved onto the map by the latest frame correction;
-        the localizer is not updated (that is :meth:`step`'s)."""
-        return replace(obs, pose=self.localizer.estimate.map_from_odom.compose(obs.pose))
 
     def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
         """Tell the localizer where the robot is on the map (an operator's "set pose").
@@ -407,8 +242,8 @@ class Navigator:
         since, self._lost_since = self._lost_since, None
         waited = estimate.t_s - since if since is not None else 0.0
         self._event("relocalized", f"{how} after {waited:.1f} s lost")
-        if self._ref_done_t is not None:
-            self._ref_done_t += waited  # time spent lost does not count against settle_s
+        if self.follower.ended_t is not None:
+            self.follower.ended_t += waited  # time spent lost does not count against settle_s
         self.progress.pause(waited)
         if self.controller is not None:
             self.controller.reset(estimate.pose)
@@ -416,12 +251,6 @@ class Navigator:
             self._restart_from(estimate.pose, how)
 
     # -- the cycle --------------------------------------------------------------------
-
-    def sonar_poses(self, count: int) -> Sequence[tuple[float, float, float]]:
-        """The poses of ``count`` reported ranges: the whole ring (16) or the front ring."""
-        if count == len(self.model.sonar_poses):
-            return self.model.sonar_poses
-        return self.model.front_sonar_poses[:count]
 
     def step(self, obs: Observation) -> DriveCommand:
         """The command for this cycle, given the robot's latest (odometric) report."""
@@ -444,74 +273,21 @@ class Navigator:
         if obs.t_s < self._hold_until:
             self._zone = "wait"
             return DriveCommand()
-        if self._tracker is not None:
-            self._tracker.update(obs.pose.x, obs.pose.y)
+        if self.follower.tracker is not None:
+            self.follower.tracker.update(obs.pose.x, obs.pose.y)
         self.replanning.trail.record(obs.pose)
         replanned = self._check_replan(obs)
         if replanned is not None:
             return replanned
-        cmd, zone, rate = self._track(obs, sonar)
+        splice = self.replanning.splice
+        cmd, zone, rate = self.follower.command(
+            obs, sonar, self.controller, self.avoidance, self.mode == "goal",
+            splice.t_s if splice is not None else None,
+        )  # fmt: skip
         self._zone = zone
-        self._advance_clock(dt * rate)
+        self.follower.advance(dt * rate, obs.t_s)
         self._watch_progress(obs)
         return cmd if self.status == "moving" else DriveCommand()
-
-    def _track(
-        self, obs: Observation, sonar: Sequence[tuple[float, float, float]]
-    ) -> tuple[DriveCommand, str, float]:
-        """This cycle's command, the zone it leaves the robot in, and the clock's rate."""
-        assert self.reference is not None and self.controller is not None
-        sample = self.reference.sample(self.ref_t)
-        self._sample = sample
-        view = ClockView.of(self.reference, self._tracker, self.ref_t, sample, obs.pose)
-        self._error = view.error_m
-        rate, blocked_ahead = self._clock_rate(view), False
-        ranges = self._approach.update(
-            obs.t_s, obs.sonar_ranges_m, sonar, obs.v_mps, obs.omega_radps
-        )
-        if self.mode == "goal":
-            factor, blocked_ahead = self.avoidance.reference_rate(sample, obs, ranges, sonar)
-            rate *= factor
-        ref = self.reference if rate == 1.0 else RetimedReference(self.reference, self.ref_t, rate)
-        cmd = self._as_drive(self.controller.command(self.ref_t, obs, ref))
-        if self.mode == "goal":
-            cmd = self._cap_speed(cmd)
-        cmd, zone = self.avoidance.filter(cmd, obs, ranges, sonar)
-        if blocked_ahead or zone == "stop":
-            self._stop_since = obs.t_s if self._stop_since is None else self._stop_since
-        else:
-            self._stop_since = None
-        return cmd, zone, rate
-
-    def _clock_rate(self, view: ClockView) -> float:
-        """How fast the reference clock runs this cycle (see :mod:`core.nav.clock`)."""
-        if self.mode != "goal":
-            return 1.0
-        rate = self.avoidance.clock_rate(view)
-        splice = self.replanning.splice
-        if splice is not None:  # a deferred replan: wait at its junction
-            rate = min(rate, junction_rate(self.ref_t, splice.t_s))
-        return rate
-
-    def _as_drive(self, cmd: DriveCommand | WheelCommand) -> DriveCommand:
-        if isinstance(cmd, WheelCommand):
-            return DriveCommand(*wheels_to_body(cmd.left_mps, cmd.right_mps, self.model.track_m))
-        return cmd
-
-    def _cap_speed(self, cmd: DriveCommand) -> DriveCommand:
-        """The robot, not only its reference, keeps to the mission's speed (with a margin to
-        catch up): a PID far from its reference would otherwise ask for the robot's top speed."""
-        cap = CATCH_UP * self.avoidance.max_speed_mps
-        if abs(cmd.v_mps) <= cap:
-            return cmd
-        k = cap / abs(cmd.v_mps)
-        return DriveCommand(cmd.v_mps * k, cmd.omega_radps * k)
-
-    def _advance_clock(self, dt: float) -> None:
-        assert self.reference is not None
-        self.ref_t += dt
-        if self.ref_t >= self.reference.duration_s and self._ref_done_t is None and self._last:
-            self._ref_done_t = self._last.t_s
 
     # -- replanning -------------------------------------------------------------------
 
@@ -519,15 +295,16 @@ class Navigator:
         """The replanning policy's say this cycle (``None``: track the reference)."""
         policy = self.replanning
         if policy.backing:
-            ended = self._ref_done_t is not None
-            if policy.backed_off(obs, ended, self._stop_since):
+            ended = self.follower.ended_t is not None
+            if policy.backed_off(obs, ended, self.follower.stop_since):
                 return self._replan(obs, policy.backing)
             return None
         if self.mode != "goal" or not self.avoidance.replans_when_blocked:
             return None
-        if self._pending is not None or self._tracker is None:
+        tracker = self.follower.tracker
+        if self._pending is not None or tracker is None:
             return None
-        action = policy.check_path(obs, self._tracker, self._shrink_m, self._stop_since)
+        action = policy.check_path(obs, tracker, self._shrink_m, self.follower.stop_since)
         return None if action is None else self._act(action, obs)
 
     def _act(self, action: Action, obs: Observation) -> DriveCommand | None:
@@ -542,7 +319,7 @@ class Navigator:
 
     def _replan_ahead(self, action: ReplanAhead) -> DriveCommand | None:
         """Plan from a point on the current path ``s_m`` along it; drive on meanwhile."""
-        policy, tracker, ref = self.replanning, self._tracker, self.reference
+        policy, tracker, ref = self.replanning, self.follower.tracker, self.reference
         assert tracker is not None and self.goal is not None and isinstance(ref, PathReference)
         splice = policy.junction(tracker, ref, action.s_m)
         if splice is None:
@@ -578,7 +355,7 @@ class Navigator:
             return self._replan(obs, reason)
         poses, dist = back
         self._event("blocked", f"{reason}; backing off {dist:.2f} m")
-        self._drive_along(poses, max_speed_mps=BACK_OFF_SPEED_MPS)
+        self.follower.drive_along(poses, max_speed_mps=BACK_OFF_SPEED_MPS)
         policy.clear()
         policy.backing = reason
         if self.controller is not None:
@@ -609,13 +386,15 @@ class Navigator:
     def _watch_progress(self, obs: Observation) -> None:
         assert self.goal is not None and self.reference is not None
         dist = math.hypot(self.goal.x - obs.pose.x, self.goal.y - obs.pose.y)
-        if self.goal_checker.arrived(self.goal, obs, self._ref_done_t is not None):
+        ended_t = self.follower.ended_t
+        if self.goal_checker.arrived(self.goal, obs, ended_t is not None):
             self.status, self.reason = "arrived", ""
             self._event("arrived", f"{dist:.3f} m from the goal")
             return
-        along = self._tracker.progress_m if self._tracker is not None else 0.0
+        tracker = self.follower.tracker
+        along = tracker.progress_m if tracker is not None else 0.0
         goal = self.mode == "goal"
-        verdict = self.progress.check(obs, dist, along, self._ref_done_t, goal)
+        verdict = self.progress.check(obs, dist, along, ended_t, goal)
         if verdict.kind == "ended" and not goal:
             self.status, self.reason = "arrived", f"trajectory ended {dist:.2f} m from its end"
             self._event("arrived", self.reason)
@@ -623,25 +402,3 @@ class Navigator:
             self._replan(obs, verdict.reason)
         elif verdict.kind == "closer":
             self.replanning.closer()
-
-    # -- telemetry --------------------------------------------------------------------
-
-    def state(self) -> NavState:
-        """A snapshot for telemetry."""
-        return NavState(
-            status=self.status,
-            reason=self.reason,
-            mode=self.mode,
-            t_s=self._last.t_s if self._last else 0.0,
-            ref_t_s=self.ref_t,
-            pose=self._last.pose if self._last else None,
-            goal=self.goal,
-            reference=self._sample,
-            error_m=self._error,
-            zone=self._zone,
-            replans=self.replans,
-            planner=self.config.planner,
-            controller=self.config.controller,
-            path=self.path,
-            localization=self._localization,
-        )

@@ -1,0 +1,125 @@
+"""The path follower: the reference being tracked, its governed clock, and each cycle's command.
+
+What Nav2's controller server is to its navigator: it holds the reference (a timed path or an
+anchored formula trajectory), runs its clock at the rate the avoidance strategy and the
+junction of a replan in flight allow (:mod:`core.nav.clock`), asks the controller for a
+command against the reference replayed at that rate, keeps it to the mission's speed and has
+the strategy make it safe.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.avoidance.monitor import ApproachWatch, SpeedLimits
+from core.avoidance.pathcheck import PathTracker
+from core.control.base import Controller
+from core.messages import DriveCommand, Observation, WheelCommand
+from core.nav.avoidance import AvoidanceStrategy
+from core.nav.clock import ClockView, junction_rate
+from core.robot import RobotModel, wheels_to_body
+from core.trajectory import Reference, ReferenceSample
+from core.trajectory.anchored import RetimedReference
+from core.trajectory.path import time_parameterize
+
+#: Commands on a planned path keep within this factor of the mission's speed cap.
+CATCH_UP = 1.25
+
+
+class PathFollower:
+    """Tracks one reference at a time (see the module docstring).
+
+    Args:
+        planning_model: the limits references are timed under.
+        speed_limits: the collision monitor's model (for the approach watch).
+    """
+
+    def __init__(self, planning_model: RobotModel, speed_limits: SpeedLimits) -> None:
+        self.planning_model = planning_model
+        self.reference: Reference | None = None
+        self.path: NDArray[np.float64] | None = None
+        self.tracker: PathTracker | None = None
+        self.ref_t = 0.0
+        self.ended_t: float | None = None  # robot time the reference ended
+        self.stop_since: float | None = None  # robot time the robot was first held at a stop
+        self.sample: ReferenceSample | None = None
+        self.error_m = 0.0
+        self._approach = ApproachWatch(speed_limits)
+
+    def drive_along(self, poses: NDArray[np.float64], **timing: Any) -> None:
+        """Follow ``poses`` from now on, timed under the planning limits with ``timing``
+        (:func:`core.trajectory.path.time_parameterize`'s keywords)."""
+        self.path = poses
+        self.reference = time_parameterize(poses, self.planning_model, **timing)
+        self.tracker = PathTracker(self.reference.points)
+        self.ref_t, self.ended_t, self.stop_since = 0.0, None, None
+
+    def command(
+        self,
+        obs: Observation,
+        sonar: Sequence[tuple[float, float, float]],
+        controller: Controller,
+        avoidance: AvoidanceStrategy,
+        planned: bool,
+        junction_t_s: float | None,
+    ) -> tuple[DriveCommand, str, float]:
+        """This cycle's command, the zone it leaves the robot in, and the clock's rate.
+
+        Args:
+            planned: the reference is a planned path (its clock is governed; a formula
+                trajectory keeps real time).
+            junction_t_s: reference time of a deferred replan's junction, where the clock
+                comes to a stop (``None``: no replan in flight).
+        """
+        assert self.reference is not None
+        sample = self.reference.sample(self.ref_t)
+        self.sample = sample
+        view = ClockView.of(self.reference, self.tracker, self.ref_t, sample, obs.pose)
+        self.error_m = view.error_m
+        rate, blocked_ahead = 1.0, False
+        if planned:
+            rate = avoidance.clock_rate(view)
+            if junction_t_s is not None:
+                rate = min(rate, junction_rate(self.ref_t, junction_t_s))
+        ranges = self._approach.update(
+            obs.t_s, obs.sonar_ranges_m, sonar, obs.v_mps, obs.omega_radps
+        )
+        if planned:
+            factor, blocked_ahead = avoidance.reference_rate(sample, obs, ranges, sonar)
+            rate *= factor
+        ref = self.reference if rate == 1.0 else RetimedReference(self.reference, self.ref_t, rate)
+        cmd = self._as_drive(controller.command(self.ref_t, obs, ref))
+        if planned:
+            cmd = self._cap_speed(cmd, CATCH_UP * avoidance.max_speed_mps)
+        cmd, zone = avoidance.filter(cmd, obs, ranges, sonar)
+        if blocked_ahead or zone == "stop":
+            self.stop_since = obs.t_s if self.stop_since is None else self.stop_since
+        else:
+            self.stop_since = None
+        return cmd, zone, rate
+
+    def advance(self, dt_s: float, now_s: float) -> None:
+        """Run the reference clock on by ``dt_s``; note when the reference ends."""
+        assert self.reference is not None
+        self.ref_t += dt_s
+        if self.ref_t >= self.reference.duration_s and self.ended_t is None:
+            self.ended_t = now_s
+
+    def _as_drive(self, cmd: DriveCommand | WheelCommand) -> DriveCommand:
+        if isinstance(cmd, WheelCommand):
+            track = self.planning_model.track_m
+            return DriveCommand(*wheels_to_body(cmd.left_mps, cmd.right_mps, track))
+        return cmd
+
+    @staticmethod
+    def _cap_speed(cmd: DriveCommand, cap_mps: float) -> DriveCommand:
+        """The robot, not only its reference, keeps to the mission's speed (with a margin to
+        catch up): a PID far from its reference would otherwise ask for the robot's top speed."""
+        if abs(cmd.v_mps) <= cap_mps:
+            return cmd
+        k = cap_mps / abs(cmd.v_mps)
+        return DriveCommand(cmd.v_mps * k, cmd.omega_radps * k)
