@@ -16,6 +16,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
@@ -25,13 +26,25 @@ import numpy as np
 from fastapi import FastAPI
 from numpy.typing import NDArray
 
-from core.localization.base import PoseEstimate
+from core.geometry import Pose
+from core.localization.base import PoseEstimate, PoseSpread
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.navigator import NavState
 from core.requests import GoalRequest, TrajectoryRequest
 from server.api.auth import ROLE_PERMISSIONS
-from server.runtime import Cancel, EStop, Follow, GoTo, Request, Reset, Runtime, SetMap, Stop
+from server.runtime import (
+    Cancel,
+    EStop,
+    Follow,
+    GoTo,
+    Request,
+    Reset,
+    Runtime,
+    SetMap,
+    SetPose,
+    Stop,
+)
 
 log = logging.getLogger("carga.scene")
 
@@ -40,6 +53,9 @@ PARTICLES_EVERY_S = 0.5
 PARTICLES_DRAWN = 300
 #: How long a GUI callback waits for the runtime (planning included).
 ANSWER_TIMEOUT_S = 40.0
+#: How sure an operator's "Set pose" click is: 0.25 m and 15° (one standard deviation), the
+#: defaults of ``POST /robot/pose`` (RViz's 2D pose estimate uses 0.5 m and 15°).
+SET_POSE_SPREAD = PoseSpread(xy_m=0.25, theta_rad=math.radians(15.0))
 
 
 class SceneView(Protocol):
@@ -126,6 +142,11 @@ class SceneLink:
         """Clear an emergency stop."""
         return self._call(Reset())
 
+    def set_pose(self, pose: Pose) -> PoseEstimate:
+        """Tell the localizer where the robot stands (spread :data:`SET_POSE_SPREAD`)."""
+        estimate: PoseEstimate = self._call(SetPose(pose, SET_POSE_SPREAD))
+        return estimate
+
     def upload_map(self, name: str, content: bytes) -> str:
         """Keep an uploaded map (validated by loading it) and navigate on it."""
         limit = self.app.state.settings.max_map_upload_bytes
@@ -154,6 +175,7 @@ class SceneLink:
             "estop": self.estop,
             "reset": self.reset,
             "upload_map": self.upload_map,
+            "set_pose": self.set_pose,
         }
 
     # -- runtime → scene ------------------------------------------------------------------

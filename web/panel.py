@@ -1,5 +1,12 @@
-"""The scene's control panel: status, mission buttons, goal picking, algorithm choice with
-parameters, the trajectory form, map upload, live plots and the jobs table.
+"""One client's control panel, in its own GUI (``client.gui``): what one user types, picks or
+presses never changes another's screen.
+
+What a client gets follows its rights: everyone signed in sees the live status, the plots,
+the jobs table and E-STOP; a driver (operator, admin) gets the mission buttons, goal picking,
+the "Set pose" tool, the algorithm choice with its parameters and the trajectory form; the
+``maps`` right adds the map upload. Every value is checked again here before use (viser
+applies what a client sends and enforces no bounds): numbers against their inputs' bounds,
+choices against the catalogue, poses against the map.
 
 Callbacks run on viser's worker threads; each hands a request to the console through the
 :class:`SceneActions` callables (which block until the console answered) and shows a
@@ -8,32 +15,27 @@ refusal to the client that acted.
 
 from __future__ import annotations
 
-import logging
 import math
-import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, get_args
 
-import numpy as np
 import viser
-import viser.uplot
 
 from core.catalogue import CONTROLLERS, DEFAULT_CONTROLLER, DEFAULT_PLANNER, PLANNERS
 from core.geometry import Pose
-from core.navigator import NavState
-from core.params import ParamSpec, ParamValue, changed_params
+from core.localization.base import PoseEstimate
+from core.maps.grid import OccupancyGrid
+from core.navigator import Avoidance
 from core.requests import GoalRequest, TrajectoryRequest
 from core.trajectory import SHAPES
 from web.access import Access
-from web.draw import heading_to, ray_to_ground
+from web.inputs import ParamBox, checked_choice, checked_number, checked_on_map, pose_of
+from web.live import LiveState, LiveView
 from web.params import controller_params, planner_params
-from web.series import RollingSeries
+from web.picking import ClientMarkers, pick_pose
 
-log = logging.getLogger("carga.web")
-
-#: Marker callback: (which, pose or None to hide).
-ShowMarker = Callable[[str, "Pose | None"], None]
+AVOIDANCE: tuple[str, ...] = get_args(Avoidance)
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,7 @@ class SceneActions:
         estop: emergency stop.
         reset: clear an emergency stop.
         upload_map: keep an uploaded map file and make it active; returns a message.
+        set_pose: tell the localizer where the robot stands; returns its estimate after.
     """
 
     go: Callable[[GoalRequest], object]
@@ -60,370 +63,327 @@ class SceneActions:
     estop: Callable[[], object]
     reset: Callable[[], object]
     upload_map: Callable[[str, bytes], str] | None = None
+    set_pose: Callable[[Pose], PoseEstimate] | None = None
 
 
-class _ParamBox:
-    """The inputs of one algorithm's parameters inside a folder, rebuilt on a new choice."""
+@dataclass(frozen=True)
+class PanelContext:
+    """What every client's panel shares.
 
-    def __init__(self, gui: viser.GuiApi, folder: viser.GuiFolderHandle) -> None:
-        self._gui = gui
-        self._folder = folder
-        self._params_type: type | None = None
-        self._inputs: dict[str, Any] = {}
+    Args:
+        actions: the console's callables.
+        access: who may do what.
+        live: the live state the panels show.
+        grid: the map shown now (goals and poses must lie on it).
+        clear_trail: forget the travelled trail.
+    """
 
-    def show(self, params_type: type, params: tuple[ParamSpec, ...]) -> None:
-        """Inputs for ``params`` (some fields of ``params_type``), at their defaults."""
-        for handle in self._inputs.values():
+    actions: SceneActions
+    access: Access
+    live: LiveState
+    grid: Callable[[], OccupancyGrid]
+    clear_trail: Callable[[], None]
+
+
+class ClientPanel:
+    """The GUI of one client, built for its rights; :meth:`remove` takes it down."""
+
+    def __init__(self, client: viser.ClientHandle, ctx: PanelContext) -> None:
+        self.client = client
+        self.ctx = ctx
+        rights = ctx.access.rights(client.client_id)
+        gui = client.gui
+        self.view = LiveView(gui, ctx.live)
+        self._handles: list[Any] = [self.view.add_status()]
+        self.markers: ClientMarkers | None = None
+        if "drive" in rights:
+            self._add_mission(gui)
+        if rights:
+            self.estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.HAND_STOP)
+            self.estop.on_click(self._on_estop)
+            self._handles.append(self.estop)
+        if "drive" in rights:
+            self.markers = ClientMarkers(client.scene)
+            self._add_goal(gui)
+            self._add_algorithms(gui)
+            self._add_trajectory(gui)
+        self._handles += [self.view.add_plots(), self.view.add_jobs()]
+        if "drive" in rights or "maps" in rights:
+            self._add_map(gui, rights)
+
+    def remove(self) -> None:
+        """Take this panel out of the client's GUI and scene (its rights changed)."""
+        self.client.scene.remove_click_callback("all")
+        for handle in self._handles:
             handle.remove()
-        self._inputs = {}
-        self._params_type = params_type
-        with self._folder:
-            for p in params:
-                self._inputs[p.name] = self._input(p)
+        self._handles = []
+        if self.markers is not None:
+            self.markers.remove()
 
-    def _input(self, p: ParamSpec) -> Any:
-        hint = (p.help + (f" ({p.unit})" if p.unit else "")) or None
-        if p.kind == "boolean":
-            return self._gui.add_checkbox(p.name, bool(p.default), hint=hint)
-        if p.kind == "string":
-            options = p.choices or (str(p.default),)
-            return self._gui.add_dropdown(p.name, options, initial_value=str(p.default), hint=hint)
-        step = 1 if p.kind == "integer" else 0.001
-        value = float(p.default) if p.default is not None else 0.0
-        return self._gui.add_number(
-            p.name, value, min=p.minimum, max=p.maximum, step=step, hint=hint
-        )
+    # -- building -------------------------------------------------------------------------
 
-    def values(self) -> dict[str, ParamValue]:
-        """The values that differ from the defaults, coerced and checked against their
-        bounds by core (viser does not enforce min/max): a bad one raises a CargaError
-        naming the parameter and its bound."""
-        if self._params_type is None:
-            return {}
-        return changed_params(self._params_type, {n: h.value for n, h in self._inputs.items()})
-
-
-class Panel:
-    """Builds the GUI on ``server`` and keeps its handles."""
-
-    def __init__(
-        self,
-        server: viser.ViserServer,
-        actions: SceneActions,
-        access: Access,
-        show_marker: ShowMarker,
-        on_clear_trail: Callable[[], None],
-        plot_window_s: float = 60.0,
-    ) -> None:
-        self.server = server
-        self.actions = actions
-        self.access = access
-        self._show_marker = show_marker
-        gui = server.gui
-        self.status = gui.add_markdown("**Status:** waiting for the robot")
+    def _add_mission(self, gui: viser.GuiApi) -> None:
         self.go = gui.add_button("Go", color="green", icon=viser.Icon.PLAYER_PLAY)
         self.controls = gui.add_button_group("Mission", ("Cancel", "Stop", "Reset"))
-        self.estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.HAND_STOP)
         self.go.on_click(self._on_go)
         self.controls.on_click(self._on_control)
-        self.estop.on_click(self._on_estop)
+        self._handles += [self.go, self.controls]
 
-        with gui.add_folder("Goal"):
+    def _add_goal(self, gui: viser.GuiApi) -> None:
+        self.set_pose = gui.add_button("Set pose", icon=viser.Icon.CURRENT_LOCATION)
+        self.set_pose.on_click(self._on_set_pose)
+        with gui.add_folder("Goal") as folder:
             self.pick_goal = gui.add_button("Pick goal on map", icon=viser.Icon.MAP_PIN)
             self.goal_x = gui.add_number("goal x (m)", 0.0, step=0.01)
             self.goal_y = gui.add_number("goal y (m)", 0.0, step=0.01)
-            self.goal_deg = gui.add_number("goal θ (°)", 0.0, step=1.0)
+            self.goal_deg = gui.add_number("goal θ (°)", 0.0, min=-360.0, max=360.0, step=1.0)
             self.from_robot = gui.add_checkbox("start at the robot", True)
             self.pick_start = gui.add_button("Pick start on map")
             self.start_x = gui.add_number("start x (m)", 0.0, step=0.01, visible=False)
             self.start_y = gui.add_number("start y (m)", 0.0, step=0.01, visible=False)
-            self.start_deg = gui.add_number("start θ (°)", 0.0, step=1.0, visible=False)
+            self.start_deg = gui.add_number(
+                "start θ (°)", 0.0, min=-360.0, max=360.0, step=1.0, visible=False
+            )
+        self._handles += [self.set_pose, folder]
         self.pick_goal.on_click(lambda e: self._pick(e, "goal"))
         self.pick_start.on_click(lambda e: self._pick(e, "start"))
-        for h in (self.goal_x, self.goal_y, self.goal_deg, self.start_x, self.start_y):
+        for h in (self.goal_x, self.goal_y, self.goal_deg, self.start_x, self.start_y,
+                  self.start_deg, self.from_robot):  # fmt: skip
             h.on_update(lambda _: self._refresh_markers())
-        self.start_deg.on_update(lambda _: self._refresh_markers())
-        self.from_robot.on_update(lambda _: self._refresh_markers())
         self._goal_picked = False
 
-        with gui.add_folder("Planner", expand_by_default=False) as folder:
+    def _add_algorithms(self, gui: viser.GuiApi) -> None:
+        with gui.add_folder("Planner", expand_by_default=False) as planner_folder:
             self.planner = gui.add_dropdown(
                 "planner", tuple(PLANNERS), initial_value=DEFAULT_PLANNER
             )
-            self.avoid = gui.add_dropdown(
-                "avoidance", ("costmap", "impedance", "none"), initial_value="costmap"
-            )
-            self._planner_box = _ParamBox(gui, folder)
-        with gui.add_folder("Controller", expand_by_default=False) as folder:
+            self.avoid = gui.add_dropdown("avoidance", AVOIDANCE, initial_value="costmap")
+            self._planner_box = ParamBox(gui, planner_folder)
+        with gui.add_folder("Controller", expand_by_default=False) as controller_folder:
             self.controller = gui.add_dropdown(
                 "controller", tuple(CONTROLLERS), initial_value=DEFAULT_CONTROLLER
             )
-            self._controller_box = _ParamBox(gui, folder)
+            self._controller_box = ParamBox(gui, controller_folder)
+        self._handles += [planner_folder, controller_folder]
         self._show_planner_params()
         self._show_controller_params()
         self.planner.on_update(lambda _: self._show_planner_params())
         self.controller.on_update(lambda _: self._show_controller_params())
 
-        with gui.add_folder("Trajectory", expand_by_default=False):
+    def _add_trajectory(self, gui: viser.GuiApi) -> None:
+        with gui.add_folder("Trajectory", expand_by_default=False) as folder:
             self.shape = gui.add_dropdown("shape", SHAPES, initial_value="circle")
             self.radius = gui.add_number("radius (m)", 1.0, min=0.1, max=20.0, step=0.05)
             self.duration = gui.add_number("duration (s)", 40.0, min=1.0, max=3600.0, step=1.0)
             self.run_shape = gui.add_button("Run trajectory", icon=viser.Icon.ROUTE)
         self.run_shape.on_click(self._on_trajectory)
+        self._handles.append(folder)
 
-        with gui.add_folder("Plots"):
-            self.error_series = RollingSeries(1, plot_window_s)
-            self.wheel_series = RollingSeries(2, plot_window_s)
-            x_scale = {"x": viser.uplot.Scale(time=False, auto=True)}
-            # viser 1.1.1's uPlot never draws a line in a client that first saw empty
-            # arrays (measured), so the plots start from two resting samples
-            self.error_plot = gui.add_uplot(
-                _resting(1),
-                (
-                    viser.uplot.Series(label="t (s)"),
-                    viser.uplot.Series(label="error (m)", stroke="#d9480f", width=2),
-                ),
-                title="position error",
-                scales=x_scale,
-                aspect=2.0,
-            )
-            self.wheel_plot = gui.add_uplot(
-                _resting(2),
-                (
-                    viser.uplot.Series(label="t (s)"),
-                    viser.uplot.Series(label="left (m/s)", stroke="#1c7ed6", width=2),
-                    viser.uplot.Series(label="right (m/s)", stroke="#37b24d", width=2),
-                ),
-                title="wheel speeds",
-                scales=x_scale,
-                aspect=2.0,
-            )
-        self._last_plot_wall = 0.0
-
-        with gui.add_folder("Jobs", expand_by_default=False):
-            self.jobs = gui.add_markdown("_no jobs service_")
-
-        with gui.add_folder("Map", expand_by_default=False):
-            self.upload = gui.add_upload_button(
-                "Upload map (.map or image)", icon=viser.Icon.UPLOAD, mime_type="*/*"
-            )
-            self.clear_trail = gui.add_button("Clear trail")
-        self.upload.on_upload(self._on_upload)
-        self.clear_trail.on_click(lambda _: on_clear_trail())
+    def _add_map(self, gui: viser.GuiApi, rights: frozenset[str]) -> None:
+        with gui.add_folder("Map", expand_by_default=False) as folder:
+            if "maps" in rights:
+                self.upload = gui.add_upload_button(
+                    "Upload map (.map or image)", icon=viser.Icon.UPLOAD, mime_type="*/*"
+                )
+                self.upload.on_upload(self._on_upload)
+            if "drive" in rights:
+                clear = gui.add_button("Clear trail")
+                clear.on_click(lambda e: self._if_may(e, "drive", self.ctx.clear_trail))
+        self._handles.append(folder)
 
     def _show_planner_params(self) -> None:
-        name = self.planner.value
+        name = self._known(self.planner, tuple(PLANNERS), DEFAULT_PLANNER)
         self._planner_box.show(PLANNERS[name].params, planner_params(name))
 
     def _show_controller_params(self) -> None:
-        name = self.controller.value
+        name = self._known(self.controller, tuple(CONTROLLERS), DEFAULT_CONTROLLER)
         self._controller_box.show(CONTROLLERS[name].params, controller_params(name))
+
+    def _known(
+        self, dropdown: viser.GuiDropdownHandle[str], names: tuple[str, ...], default: str
+    ) -> str:
+        """The dropdown's choice; a name not in the catalogue (a client can send anything)
+        is replaced by the default, and the client is told."""
+        name = dropdown.value
+        if name in names:
+            return name
+        self._refuse(dropdown.label, f"{name!r} is not one of {', '.join(names)}; using {default}")
+        dropdown.value = default  # type: ignore[misc]  # runs the update callback again
+        return default
 
     # -- requests -----------------------------------------------------------------------
 
-    def _ask(
-        self, client: viser.ClientHandle | None, what: str, call: Callable[[], object]
-    ) -> bool:
+    def _ask(self, what: str, call: Callable[[], object]) -> object | None:
+        """Run ``call``; a refusal (its message says what to change) is shown to the client."""
         try:
+            return call() or True
+        except Exception as err:
+            self.client.add_notification(
+                f"{what} refused", str(err), color="red", auto_close_seconds=8.0
+            )
+            return None
+
+    def _refuse(self, what: str, why: str) -> None:
+        self.client.add_notification(f"{what} refused", why, color="yellow", auto_close_seconds=6.0)
+
+    def _if_may(self, event: viser.GuiEvent, right: str, call: Callable[[], object]) -> None:
+        if self.ctx.access.may(event.client, right):
             call()
-        except Exception as err:  # shown to the operator: the console says what to change
-            log.info("%s refused: %s", what, err)
-            if client is not None:
-                client.add_notification(
-                    f"{what} refused", str(err), color="red", auto_close_seconds=8.0
-                )
-            return False
-        return True
 
     def goal_request(self) -> GoalRequest:
-        """The goal mission the panel's fields describe."""
+        """The goal mission the panel's fields describe, every value checked (raises a
+        CargaError that names the value and what it must be)."""
+        grid = self.ctx.grid()
+        goal = pose_of(self.goal_x, self.goal_y, self.goal_deg, "goal")
+        checked_on_map(grid, goal, "goal")
         start = None
         if not self.from_robot.value:
-            start = Pose(self.start_x.value, self.start_y.value, math.radians(self.start_deg.value))
+            start = pose_of(self.start_x, self.start_y, self.start_deg, "start")
+            checked_on_map(grid, start, "start")
+        planner = checked_choice(self.planner.value, tuple(PLANNERS), "planner")
+        controller = checked_choice(self.controller.value, tuple(CONTROLLERS), "controller")
         return GoalRequest(
-            goal=Pose(self.goal_x.value, self.goal_y.value, math.radians(self.goal_deg.value)),
+            goal=goal,
             start=start,
-            planner=self.planner.value,
-            controller=self.controller.value,
-            avoid=self.avoid.value,  # type: ignore[arg-type]
+            planner=planner,
+            controller=controller,
+            avoid=checked_choice(self.avoid.value, AVOIDANCE, "avoidance"),  # type: ignore[arg-type]
             planner_options=self._planner_box.values(),
             controller_params=self._controller_box.values(),
         )
 
+    def trajectory_request(self) -> TrajectoryRequest:
+        """The trajectory the form describes, every value checked."""
+        return TrajectoryRequest(
+            shape=checked_choice(self.shape.value, SHAPES, "shape"),
+            radius_m=checked_number(self.radius, "radius (m)"),
+            duration_s=checked_number(self.duration, "duration (s)"),
+            controller=checked_choice(self.controller.value, tuple(CONTROLLERS), "controller"),
+            controller_params=self._controller_box.values(),
+        )
+
     def _on_go(self, event: viser.GuiEvent) -> None:
-        if not self.access.may(event.client, "drive"):
+        if not self.ctx.access.may(event.client, "drive"):
             return
         if not self._goal_picked:
-            self._refuse(event.client, "Go", "pick a goal on the map (or type it) first")
+            self._refuse("Go", "pick a goal on the map (or type it) first")
             return
-        # building the request checks the parameters: a bad one is refused like the console's
-        self._ask(event.client, "Go", lambda: self.actions.go(self.goal_request()))
+        self._ask("Go", lambda: self.ctx.actions.go(self.goal_request()))
 
     def _on_trajectory(self, event: viser.GuiEvent) -> None:
-        if not self.access.may(event.client, "drive"):
-            return
-
-        def follow() -> object:
-            request = TrajectoryRequest(
-                shape=self.shape.value,
-                radius_m=float(self.radius.value),
-                duration_s=float(self.duration.value),
-                controller=self.controller.value,
-                controller_params=self._controller_box.values(),
-            )
-            return self.actions.follow(request)
-
-        self._ask(event.client, "Trajectory", follow)
+        if self.ctx.access.may(event.client, "drive"):
+            self._ask("Trajectory", lambda: self.ctx.actions.follow(self.trajectory_request()))
 
     def _on_control(self, event: viser.GuiEvent) -> None:
-        if not self.access.may(event.client, "drive"):
+        if not self.ctx.access.may(event.client, "drive"):
             return
         name = self.controls.value
-        call = {"Cancel": self.actions.cancel, "Stop": self.actions.stop}.get(
-            name, self.actions.reset
-        )
-        self._ask(event.client, name, call)
+        a = self.ctx.actions
+        calls = {"Cancel": a.cancel, "Stop": a.stop, "Reset": a.reset}
+        if name in calls:
+            self._ask(name, calls[name])
 
     def _on_estop(self, event: viser.GuiEvent) -> None:
-        # anyone who can see the robot may stop it; only a driver may reset
-        self._ask(event.client, "E-stop", self.actions.estop)
+        # anyone signed in who watches the robot may stop it; only a driver may reset
+        if self.ctx.access.may(event.client, "signed-in"):
+            self._ask("E-stop", self.ctx.actions.estop)
 
     def _on_upload(self, event: viser.GuiEvent) -> None:
-        if not self.access.may(event.client, "maps"):
+        if not self.ctx.access.may(event.client, "maps"):
             return
-        upload = self.actions.upload_map
+        upload = self.ctx.actions.upload_map
         if upload is None:
-            self._refuse(event.client, "Upload", "this console takes no map uploads")
+            self._refuse("Upload", "this console takes no map uploads")
             return
         file = self.upload.value
-        if self._ask(event.client, "Upload", lambda: upload(file.name, file.content)):
-            if event.client is not None:
-                event.client.add_notification(
-                    "Map uploaded", f"{file.name} is the active map", auto_close_seconds=5.0
-                )
-
-    def _refuse(self, client: viser.ClientHandle | None, what: str, why: str) -> None:
-        if client is not None:
-            client.add_notification(f"{what} refused", why, color="yellow", auto_close_seconds=6)
+        if self._ask("Upload", lambda: upload(file.name, file.content)):
+            self.client.add_notification(
+                "Map uploaded", f"{file.name} is the active map", auto_close_seconds=5.0
+            )
 
     # -- picking ------------------------------------------------------------------------
 
     def _pick(self, event: viser.GuiEvent, which: str) -> None:
         """The client's next click on the ground places ``which``; the one after sets its
         heading (toward the second point)."""
-        client = event.client
-        if client is None or not self.access.may(client, "drive"):
+        if self.markers is None or not self.ctx.access.may(event.client, "drive"):
             return
-        note = client.add_notification(
-            f"Pick the {which}",
-            "Click its position on the map, then click the point it should face.",
-            with_close_button=True,
+        hx, hy, hd = self._fields(which)
+        pick_pose(
+            self.client,
+            self.markers,
+            "goal" if which == "goal" else "start",
+            f"the {which}",
+            on_position=lambda x, y: self._set(which, x, y, None),
+            on_pose=lambda p: self._set(which, p.x, p.y, p.theta),
+            keep_rad=math.radians(hd.value) if math.isfinite(hd.value) else 0.0,
         )
-        first: list[tuple[float, float]] = []
 
-        @client.scene.on_click()
-        def on_click(ev: viser.SceneClickEvent) -> None:
-            xy = ray_to_ground(ev.ray_origin, ev.ray_direction)
-            if xy is None:
-                return
-            if not first:
-                first.append(xy)
-                self._set(which, xy, None)
-                return
-            x, y = first[0]
-            heading = heading_to(x, y, xy, 0.0)
-            self._set(which, (x, y), heading)
-            client.scene.remove_click_callback(on_click)
-            note.remove()
+    def _on_set_pose(self, event: viser.GuiEvent) -> None:
+        """The "Set pose" tool: pick where the robot stands and where it faces, then tell
+        the localizer."""
+        if self.markers is None or not self.ctx.access.may(event.client, "drive"):
+            return
+        set_pose = self.ctx.actions.set_pose
+        if set_pose is None:
+            self._refuse("Set pose", "this console cannot set the robot's pose")
+            return
+        markers = self.markers
 
-    def _set(self, which: str, xy: tuple[float, float], heading: float | None) -> None:
-        """Write a picked position (and heading) into the fields."""
+        def submit(pose: Pose) -> None:
+            def call() -> PoseEstimate:
+                checked_on_map(self.ctx.grid(), pose, "pose")
+                return set_pose(pose)
+
+            estimate = self._ask("Set pose", call)
+            markers.show("pose", None)
+            if isinstance(estimate, PoseEstimate):
+                p = estimate.pose
+                self.client.add_notification(
+                    "Pose set",
+                    f"the localizer puts the robot at ({p.x:.2f}, {p.y:.2f}) m, "
+                    f"{math.degrees(p.theta):.0f}° ({estimate.status})",
+                    color="green",
+                    auto_close_seconds=6.0,
+                )
+
+        pick_pose(self.client, markers, "pose", "the robot's pose", lambda x, y: None, submit)
+
+    def _fields(self, which: str) -> tuple[Any, Any, Any]:
         if which == "goal":
-            hx, hy, hd = self.goal_x, self.goal_y, self.goal_deg
+            return self.goal_x, self.goal_y, self.goal_deg
+        return self.start_x, self.start_y, self.start_deg
+
+    def _set(self, which: str, x_m: float, y_m: float, heading: float | None) -> None:
+        """Write a picked position (and heading) into the fields."""
+        hx, hy, hd = self._fields(which)
+        if which == "goal":
             self._goal_picked = True
         else:
-            hx, hy, hd = self.start_x, self.start_y, self.start_deg
             self.from_robot.value = False  # type: ignore[misc]
-            for h in (hx, hy, hd):
-                h.visible = True
-        hx.value = round(xy[0], 3)  # type: ignore[misc]
-        hy.value = round(xy[1], 3)  # type: ignore[misc]
+        hx.value = round(x_m, 3)
+        hy.value = round(y_m, 3)
         if heading is not None:
-            hd.value = round(math.degrees(heading), 1)  # type: ignore[misc]
+            hd.value = round(math.degrees(heading), 1)
         self._refresh_markers()
 
     def _refresh_markers(self) -> None:
+        if self.markers is None:
+            return
         if self.goal_x.value != 0.0 or self.goal_y.value != 0.0:
             self._goal_picked = True
-        goal = Pose(self.goal_x.value, self.goal_y.value, math.radians(self.goal_deg.value))
-        self._show_marker("goal", goal if self._goal_picked else None)
+        goal = _shown(self.goal_x.value, self.goal_y.value, self.goal_deg.value)
+        self.markers.show("goal", goal if self._goal_picked else None)
         start = None
         if not self.from_robot.value:
-            start = Pose(self.start_x.value, self.start_y.value, math.radians(self.start_deg.value))
+            start = _shown(self.start_x.value, self.start_y.value, self.start_deg.value)
         for h in (self.start_x, self.start_y, self.start_deg):
-            h.visible = start is not None
-        self._show_marker("start", start)
-
-    # -- live state ---------------------------------------------------------------------
-
-    def show_state(
-        self,
-        state: NavState,
-        t_s: float,
-        wheels: tuple[float, float] | None,
-        estopped: bool,
-        link_ok: bool,
-        v: tuple[float, float] | None,
-    ) -> None:
-        """Status text and plot samples; the plots are resent at most 5 times a second."""
-        lines = [f"**{state.status}**" + (f": {state.reason}" if state.reason else "")]
-        if estopped:
-            lines.insert(0, "**EMERGENCY STOP** (press Reset)")
-        if not link_ok:
-            lines.insert(0, "**robot link lost**")
-        pose = state.pose
-        if pose is not None:
-            lines.append(
-                f"pose ({pose.x:.2f}, {pose.y:.2f}) m, {math.degrees(pose.theta):.0f}°"
-                + (f" · v {v[0]:.2f} m/s · ω {v[1]:.2f} rad/s" if v else "")
-            )
-        if state.status in ("planning", "moving"):
-            lines.append(
-                f"{state.planner} + {state.controller} · error {state.error_m:.3f} m · "
-                f"zone {state.zone} · replans {state.replans}"
-            )
-        self.status.content = "  \n".join(lines)
-        if state.status == "moving":
-            self.error_series.add(t_s, state.error_m)
-        if wheels is not None:
-            self.wheel_series.add(t_s, *wheels)
-        now = time.monotonic()
-        if now - self._last_plot_wall >= 0.2:
-            self._last_plot_wall = now
-            for plot, series in ((self.error_plot, self.error_series),
-                                 (self.wheel_plot, self.wheel_series)):  # fmt: skip
-                if len(series) >= 2:
-                    plot.data = series.data()
-
-    def show_jobs(self, rows: Sequence[Mapping[str, object]] | None) -> None:
-        """The jobs table (None: the console has no jobs service)."""
-        if rows is None:
-            self.jobs.content = "_no jobs service_"
-            return
-        if not rows:
-            self.jobs.content = "_no jobs_"
-            return
-        wanted = ("id", "state", "status", "pickup", "dropoff", "from", "to", "robot", "reason")
-        cols = [c for c in wanted if c in rows[0]]
-        if not cols:
-            cols = list(rows[0])[:4]
-        head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
-        body = "\n".join(
-            "| " + " | ".join(str(r.get(c, "")) for c in cols) + " |" for r in rows[:20]
-        )
-        self.jobs.content = head + body
+            h.visible = not self.from_robot.value
+        self.markers.show("start", start)
 
 
-def _resting(columns: int) -> tuple[np.ndarray, ...]:
-    """Two samples at rest (t = 0 and 1 s, every value 0): a plot's first data."""
-    return (np.array([0.0, 1.0]), *(np.zeros(2) for _ in range(columns)))
+def _shown(x_m: float, y_m: float, deg: float) -> Pose | None:
+    """A marker's pose from typed fields (None while a field is not a finite number)."""
+    if not all(math.isfinite(v) for v in (x_m, y_m, deg)):
+        return None
+    return Pose(x_m, y_m, math.radians(deg))

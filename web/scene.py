@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -36,8 +37,10 @@ from web.draw import (
     sonar_cones,
     yaw_wxyz,
 )
+from web.live import LiveState
 from web.localization_view import BeliefLayer
-from web.panel import Panel, SceneActions
+from web.panel import ClientPanel, PanelContext, SceneActions
+from web.picking import ARROW_HEAD_M, ARROW_LENGTH_M, Z_MARKER_M, arrow_segments
 from web.trail import ChunkedTrail
 
 __all__ = ["Scene", "SceneActions", "SceneOptions", "ScenePortBusy"]
@@ -66,7 +69,7 @@ class SceneOptions:
         inflate_m: the planner's obstacle inflation, tinted on the map.
         cone_rad: sonar beam opening drawn (30° for the P3-DX's Polaroid transducers).
         plot_window_s: robot time shown in the live plots.
-        authorize: token → (role, rights); None lets every client do everything.
+        authorize: token → (role, rights); None makes every client admin.
         title: shown in the browser tab's title bar.
     """
 
@@ -81,7 +84,11 @@ class SceneOptions:
 
 
 class Scene:
-    """The viser server with the console's scene and control panel."""
+    """The viser server with the console's scene, and one control panel per client.
+
+    The scene (map, robot, path, belief) is shared by every client; each client's GUI and
+    its picked markers are its own, built for its rights when it connects or signs in.
+    """
 
     def __init__(
         self,
@@ -114,15 +121,36 @@ class Scene:
         self._path_drawn: NDArray[np.float64] | None = None  # held, so `is` cannot mistake
         self._last_obstacles: NDArray[np.bool_] | None = None
         self._last_notes: dict[str, float] = {}
-        self.access = Access(self.server, o.authorize)
         self._draw_map(grid, stations)
         self._build_robot(o.model)
         self._build_markers()
         self.belief = BeliefLayer(self.server.scene)
-        self.panel = Panel(
-            self.server, actions, self.access, self.show_marker, self.clear_trail,
-            o.plot_window_s,
-        )  # fmt: skip
+        self.live = LiveState(o.plot_window_s)
+        #: Each connected client's panel, by viser client id (none before it signed in).
+        self.panels: dict[int, ClientPanel] = {}
+        self._panels_lock = threading.Lock()
+        self._actions = actions
+        self.access = Access(self.server, o.authorize, self._rights_changed)
+
+    def _rights_changed(self, client: viser.ClientHandle) -> None:
+        """(Re)build ``client``'s panel for its rights (none while it is not signed in)."""
+        with self._panels_lock:
+            old = self.panels.pop(client.client_id, None)
+            connected = client.client_id in self.server.get_clients()
+            if old is not None and connected:  # a gone client's handles need no removal
+                old.remove()
+            if not connected or not self.access.rights(client.client_id):
+                return
+            ctx = PanelContext(self._actions, self.access, self.live, lambda: self.grid,
+                               self.clear_trail)  # fmt: skip
+            self.panels[client.client_id] = ClientPanel(client, ctx)
+
+    def _refresh_panels(self) -> None:
+        """Send every panel what changed in the live state."""
+        with self._panels_lock:
+            panels = list(self.panels.values())
+        for panel in panels:
+            panel.view.refresh()
 
     @property
     def port(self) -> int:
@@ -231,28 +259,25 @@ class Scene:
         self._reference = s.add_icosphere(
             "/reference", radius=0.06, color=(247, 103, 7), position=(0, 0, 0.06), visible=False
         )
-        self._markers: dict[str, viser.FrameHandle] = {}
-        for name, colour in (("target", (55, 178, 77)), ("goal", (250, 176, 5)),
-                             ("start", (21, 170, 191))):  # fmt: skip
-            frame = s.add_frame(f"/marker/{name}", show_axes=False, visible=False)
-            s.add_icosphere(f"/marker/{name}/dot", radius=0.09, color=colour, position=(0, 0, 0.05))
-            s.add_line_segments(
-                f"/marker/{name}/heading",
-                np.array([[[0.0, 0.0, 0.05], [0.45, 0.0, 0.05]]]),
-                colour,
-                thickness=0.04,
-            )
-            self._markers[name] = frame
+        # the mission's goal, seen by everyone (what a client picks is in its own scene)
+        colour = (55, 178, 77)
+        self._target = s.add_frame("/marker/target", show_axes=False, visible=False)
+        s.add_icosphere("/marker/target/dot", radius=0.09, color=colour, position=(0, 0, 0.05))
+        s.add_line_segments(
+            "/marker/target/heading",
+            arrow_segments(ARROW_LENGTH_M, ARROW_HEAD_M, Z_MARKER_M),
+            colour,
+            thickness=0.04,
+        )
 
-    def show_marker(self, which: str, pose: Pose | None) -> None:
-        """Show the picked ``goal`` or ``start`` (None hides it); ``target`` is the mission's."""
-        frame = self._markers[which]
+    def _show_target(self, pose: Pose | None) -> None:
+        """Show the mission's goal (None hides it)."""
         if pose is None:
-            frame.visible = False
+            self._target.visible = False
             return
-        frame.position = (pose.x, pose.y, 0.0)
-        frame.wxyz = yaw_wxyz(pose.theta)
-        frame.visible = True
+        self._target.position = (pose.x, pose.y, 0.0)
+        self._target.wxyz = yaw_wxyz(pose.theta)
+        self._target.visible = True
 
     def clear_trail(self) -> None:
         """Forget the travelled trail."""
@@ -312,7 +337,8 @@ class Scene:
         wheels = (obs.left_mps, obs.right_mps) if obs is not None else None
         v = (obs.v_mps, obs.omega_radps) if obs is not None else None
         t_s = obs.t_s if obs is not None else state.t_s
-        self.panel.show_state(state, t_s, wheels, estopped, link_ok, v)
+        self.live.tick(state, t_s, wheels, estopped, link_ok, v)
+        self._refresh_panels()
 
     def _draw_trail(self) -> None:
         index = self.trail.open_index
@@ -352,7 +378,7 @@ class Scene:
             self._reference.visible = True
         else:
             self._reference.visible = False
-        self.show_marker("target", state.goal if state.goal is not None and active else None)
+        self._show_target(state.goal if state.goal is not None and active else None)
 
     def _draw_obstacles(self, marked: NDArray[np.bool_]) -> None:
         if marked.shape != self.grid.shape:
@@ -386,4 +412,5 @@ class Scene:
 
     def set_jobs(self, rows: Sequence[Mapping[str, object]] | None) -> None:
         """Show the transport jobs (None: the console has no jobs service)."""
-        self.panel.show_jobs(rows)
+        self.live.set_jobs(rows)
+        self._refresh_panels()

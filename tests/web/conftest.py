@@ -14,6 +14,35 @@ from server.settings import Settings
 from tests.web.viser_probe import ViserProbe
 
 TOKENS = {"viewer": "viewer-secret-1", "operator": "operator-secret-1", "admin": "admin-secret-1"}
+#: CARGA_TOKENS for a console that checks tokens.
+TOKEN_SPEC = ",".join(f"{role}:{secret}" for role, secret in TOKENS.items())
+
+
+def scene_port(console: TestClient) -> int:
+    """The port the console's scene serves on."""
+    port = console.app.state.scene_port  # type: ignore[attr-defined]
+    assert isinstance(port, int) and port > 0
+    return port
+
+
+def panels(console: TestClient) -> list[Any]:
+    """The scene's client panels in the order the clients connected (viser counts ids up)."""
+    by_id = console.app.state.scene.panels  # type: ignore[attr-defined]
+    return [by_id[k] for k in sorted(by_id)]
+
+
+def count_requests(console: TestClient) -> list[Any]:
+    """From now on, every request submitted to the console's runtime is appended here."""
+    runtime = console.app.state.runtime  # type: ignore[attr-defined]
+    seen: list[Any] = []
+    submit = runtime.submit
+
+    async def counted(request: Any) -> Any:
+        seen.append(request)
+        return await submit(request)
+
+    runtime.submit = counted
+    return seen
 
 
 def console_settings(tmp_path: Path, **overrides: Any) -> Settings:

@@ -1,7 +1,8 @@
 """The console in a real browser: headless Debian Chromium driven by Playwright.
 
-Load the dashboard, pick a goal by clicking the embedded scene's canvas, press Go, and see
-the robot move and the error plot grow; the screenshot is kept in ``tests/artifacts/``.
+Load the dashboard, sign in with an operator's token (the scene shows its controls only
+then), pick a goal by clicking the embedded scene's canvas, press Go, and see the robot move
+and the error plot grow; the screenshot is kept in ``tests/artifacts/``.
 Skipped when Chromium or Playwright is missing, unless ``CARGA_REQUIRE_BROWSER=1`` (CI) makes
 that a failure. One short test: Chromium takes a core.
 """
@@ -21,7 +22,7 @@ import pytest
 import uvicorn
 
 from server.app import create_app
-from tests.web.conftest import console_settings
+from tests.web.conftest import TOKEN_SPEC, TOKENS, console_settings
 
 CHROMIUM = "/usr/bin/chromium"
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
@@ -45,7 +46,7 @@ def _need_browser() -> Any:
 @pytest.fixture
 def served(tmp_path: Path) -> Iterator[tuple[str, Any]]:
     """The console on a free port (real sockets, since a browser connects)."""
-    app = create_app(console_settings(tmp_path, sim_speed=4.0))
+    app = create_app(console_settings(tmp_path, sim_speed=4.0, auth="tokens", tokens=TOKEN_SPEC))
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
@@ -73,6 +74,9 @@ def test_pick_a_goal_on_the_canvas_and_watch_the_robot_go(served: tuple[str, Any
             page.set_default_timeout(30_000)
             page.goto(url)
             scene = page.frame_locator("#scene")
+            scene.get_by_role("button", name="Sign in").wait_for()  # the scene's own prompt
+            page.fill("#token", TOKENS["operator"])
+            page.click("#login-form button[type=submit]")  # the dashboard re-embeds the scene
             pick = scene.get_by_role("button", name="Pick goal on map")
             pick.wait_for()
             canvas = scene.locator("canvas").first
@@ -85,7 +89,8 @@ def test_pick_a_goal_on_the_canvas_and_watch_the_robot_go(served: tuple[str, Any
             page.mouse.click(cx, cy)  # the goal: the middle of the map
             page.wait_for_timeout(400)
             page.mouse.click(cx + 80, cy)  # facing east (right on screen)
-            panel = app.state.scene.panel
+            _until(lambda: len(app.state.scene.panels) == 1, "one panel: the operator's")
+            (panel,) = app.state.scene.panels.values()
             _until(lambda: panel.goal_deg.value != 0.0 or panel.goal_x.value != 0.0, "the pick")
             goal = (panel.goal_x.value, panel.goal_y.value)
             assert math.dist(goal, (4.1, 3.0)) < 1.0  # the camera looks at the map's middle

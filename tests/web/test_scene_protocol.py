@@ -18,22 +18,17 @@ from core.catalogue import (
 )
 from core.maps import load_map
 from server.settings import Settings
-from tests.web.conftest import TOKENS
+from tests.web.conftest import TOKEN_SPEC, TOKENS, panels, scene_port
 from tests.web.viser_probe import ViserProbe
 
 MAP = load_map(Settings().map_path)
 GOAL = (4.6, 4.5)  # free space in the courtyard, north of the home station
 
 
-def scene_port(console: TestClient) -> int:
-    port = console.app.state.scene_port  # type: ignore[attr-defined]
-    assert isinstance(port, int) and port > 0
-    return port
-
-
 def console_panel(console: TestClient) -> Any:
-    """The scene's panel (to read what the server holds after a client's input)."""
-    return console.app.state.scene.panel  # type: ignore[attr-defined]
+    """The one connected client's panel (to read what the server holds after its input)."""
+    (panel,) = panels(console)
+    return panel
 
 
 def pick_goal(probe: ViserProbe, xy: tuple[float, float], toward: tuple[float, float]) -> None:
@@ -117,10 +112,13 @@ def test_estop_reset_and_events_reach_every_client(
     actor.wait_for(lambda: runtime.estopped, why="the e-stop")
     for probe in (actor, watcher):  # notifications go to everyone, not just the one who acted
         probe.wait_for(lambda p=probe: any(n["title"] == "Estop" for n in p.notifications))
-    actor.wait_for(
-        lambda: any("EMERGENCY STOP" in str(g.get("_markdown")) for g in actor.gui.values()),
-        why="the status to say so",
-    )
+        # and each client's own status panel is updated with the live state
+        probe.wait_for(
+            lambda p=probe: any(
+                "EMERGENCY STOP" in str(g.get("_markdown")) for g in p.gui.values()
+            ),
+            why="the status to say so",
+        )
     actor.press("Mission", "Reset")
     actor.wait_for(lambda: not runtime.estopped, why="the reset")
 
@@ -187,27 +185,30 @@ def test_trajectory_form_runs_a_shape_and_draws_its_curve(
 def test_a_viewer_watches_and_an_operator_drives(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
-    spec = ",".join(f"{r}:{s}" for r, s in TOKENS.items())
-    console = make_console(auth="tokens", tokens=spec)
+    console = make_console(auth="tokens", tokens=TOKEN_SPEC)
     port = scene_port(console)
     runtime = console.app.state.runtime  # type: ignore[attr-defined]
     viewer = probes(port, f"?token={TOKENS['viewer']}")
+    viewer.find("Sign out")
     viewer.wait_for(lambda: viewer.nodes.get("/map"))
-    viewer.press("Run trajectory")
-    viewer.wait_for(lambda: any(n["title"] == "Not allowed" for n in viewer.notifications))
-    assert runtime.state().status == "idle"
+    # a read-only status: the only inputs are E-STOP and signing out
+    assert viewer.labels(inputs_only=True) == {"E-STOP", "Sign out"}
+    assert {"Plots", "Jobs"} <= viewer.labels()
 
     anonymous = probes(port)  # no token: signs in with the per-client box
-    anonymous.press("Mission", "Stop")
-    anonymous.wait_for(lambda: any(n["title"] == "Not allowed" for n in anonymous.notifications))
     anonymous.set("Token", TOKENS["operator"])
     anonymous.press("Sign in")
-    anonymous.wait_for(lambda: any(n["title"] == "Signed in" for n in anonymous.notifications))
+    anonymous.wait_note("Signed in")
+    anonymous.find("Run trajectory")
     # what one client types stays with it
     assert all(g.get("label") != "Token" or not g.get("value") for g in viewer.gui.values())
     anonymous.set("shape", "line")
     anonymous.press("Run trajectory")
     anonymous.wait_for(lambda: runtime.state().mode == "trajectory", why="the operator's run")
+    anonymous.press("Sign out")
+    anonymous.find("Sign in")
+    anonymous.wait_for(lambda: "Run trajectory" not in anonymous.labels(), why="the controls to go")
+    assert viewer.labels(inputs_only=True) == {"E-STOP", "Sign out"}
 
 
 def test_map_upload_switches_the_map(

@@ -23,6 +23,12 @@ from viser import _messages as m
 from websockets.sync.client import ClientConnection, connect
 from websockets.typing import Subprotocol
 
+#: GUI elements that show something and take no input.
+DISPLAY_ONLY = frozenset(
+    {"GuiFolderMessage", "GuiMarkdownMessage", "GuiUplotMessage", "GuiHtmlMessage",
+     "GuiProgressBarMessage", "GuiImageMessage", "GuiTabGroupMessage"}
+)  # fmt: skip
+
 
 def decode_frame(raw: bytes) -> list[dict[str, Any]]:
     """The messages of one server frame, numpy arrays restored (flat)."""
@@ -110,7 +116,7 @@ class ViserProbe:
         elif kind == "GuiUpdateMessage":
             self.gui.setdefault(msg["uuid"], {}).update(msg["updates"])
         elif kind == "GuiRemoveMessage":
-            self.gui.pop(msg["uuid"], None)
+            self._remove_gui(msg["uuid"])
         elif kind.startswith("Gui") and "props" in msg and "uuid" in msg:
             entry = {"type": kind, "container": msg.get("container_uuid"), **msg["props"]}
             if "value" in msg:
@@ -131,6 +137,12 @@ class ViserProbe:
         elif "name" in msg and "props" in msg:
             node = self.nodes.setdefault(msg["name"], {})
             node.update({"type": kind, **msg["props"]})
+
+    def _remove_gui(self, key: str) -> None:
+        """Forget a GUI element and everything inside it (a folder's children)."""
+        self.gui.pop(key, None)
+        for child in [k for k, e in self.gui.items() if e.get("container") == key]:
+            self._remove_gui(child)
 
     def wait_for(self, what: Callable[[], Any], timeout_s: float = 20.0, why: str = "") -> Any:
         """Wait until ``what()`` is truthy (evaluated under the state lock); return it."""
@@ -162,6 +174,30 @@ class ViserProbe:
         with self._cv:
             return self.gui[self.find(label)].get("value")
 
+    def labels(self, inputs_only: bool = False) -> set[str]:
+        """The labels of the GUI elements shown now (only those one can change, if asked)."""
+        with self._cv:
+            return {
+                str(e["label"])
+                for e in self.gui.values()
+                if "label" in e and not (inputs_only and e.get("type") in DISPLAY_ONLY)
+            }
+
+    def titles(self) -> list[str]:
+        """The titles of the notifications received so far."""
+        with self._cv:
+            return [str(n.get("title")) for n in self.notifications]
+
+    def wait_note(self, title: str, timeout_s: float = 20.0) -> dict[str, Any]:
+        """Wait for a notification titled ``title``; return it."""
+        return dict(
+            self.wait_for(
+                lambda: next((n for n in self.notifications if n.get("title") == title), None),
+                timeout_s,
+                why=f"a notification {title!r}",
+            )
+        )
+
     def node(self, name: str) -> dict[str, Any]:
         with self._cv:
             return dict(self.nodes.get(name, {}))
@@ -170,6 +206,11 @@ class ViserProbe:
 
     def send(self, message: m.Message) -> None:
         self.ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
+    def send_value(self, key: str, value: Any) -> None:
+        """Send a value for the GUI element ``key`` (any uuid: also one this client was never
+        shown, as a hostile client could)."""
+        self.send(m.GuiUpdateMessage(key, {"value": value}))
 
     def set(self, label: str, value: Any) -> None:
         """Set an input's value as a user would (the server does not echo it back)."""
@@ -182,9 +223,11 @@ class ViserProbe:
         """Press a button (or a button group's ``option``)."""
         self.send(m.GuiUpdateMessage(self.find(label), {"value": option or True}))
 
-    def click_ground(self, x_m: float, y_m: float) -> None:
-        """Click the ground at (x, y) with a ray straight down from 10 m."""
-        self.wait_for(lambda: self.click_enabled, why="a click handler")
+    def click_ground(self, x_m: float, y_m: float, wait: bool = True) -> None:
+        """Click the ground at (x, y) with a ray straight down from 10 m (after the server
+        asked for clicks, unless ``wait`` is False)."""
+        if wait:
+            self.wait_for(lambda: self.click_enabled, why="a click handler")
         self.send(
             m.ScenePointerMessage(
                 event_type="click",
@@ -197,6 +240,10 @@ class ViserProbe:
 
     def upload(self, label: str, filename: str, content: bytes) -> None:
         """Upload a file through an upload button."""
-        button, transfer = self.find(label), str(uuid.uuid4())
+        self.upload_to(self.find(label), filename, content)
+
+    def upload_to(self, button: str, filename: str, content: bytes) -> None:
+        """Upload a file through the upload button ``button`` (any uuid)."""
+        transfer = str(uuid.uuid4())
         self.send(m.FileTransferStartUpload(button, transfer, filename, "*/*", 1, len(content)))
         self.send(m.FileTransferPart(button, transfer, 0, content))
