@@ -35,6 +35,7 @@ from server.robots import ArcosRobot, Robot, SimRobot
 from server.runtime import Runtime, RuntimeOptions
 from server.scene_link import SceneLink
 from server.settings import Settings, SettingsError
+from server.vda5050 import Vda5050Bridge, Vda5050Settings
 from web import STATIC_DIR, viser_client_html
 
 log = logging.getLogger("carga.app")
@@ -174,12 +175,18 @@ def create_app(
             heartbeat_s=settings.jobs_heartbeat_s,
             statement_timeout_s=settings.database_statement_timeout_s,
         )
+        vda = Vda5050Settings.from_env()
+        app.state.vda5050 = Vda5050Bridge(runtime, vda, runtime.model) if vda.enabled else None
+        if app.state.vda5050 is not None:
+            await app.state.vda5050.start()
         stop_scene = start_scene(app, settings) if settings.scene else None
         try:
             yield
         finally:
             if stop_scene is not None:
                 await stop_scene()
+            if app.state.vda5050 is not None:
+                await app.state.vda5050.stop()
             await app.state.jobs.stop()
             await runtime.stop()
 

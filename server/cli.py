@@ -26,6 +26,7 @@ COMMANDS: tuple[str, ...] = (
     "mission",
     "bench",
     "calibrate",
+    "vda5050",
 )
 
 

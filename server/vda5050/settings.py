@@ -11,6 +11,8 @@ from urllib.parse import urlsplit
 
 from pydantic import BaseModel, Field, field_validator
 
+from core.catalogue import DEFAULT_PLANNER, PlannerName
+
 #: Characters VDA 5050 2.1 §6.2 recommends for ids and topic levels (no ``/``, ``$``, ``+``, ``#``).
 _TOPIC_LEVEL_PATTERN = r"^[A-Za-z0-9_.:\-]+$"
 
@@ -70,7 +72,7 @@ class Vda5050Settings(BaseModel):
     deviation_xy_m: float = Field(default=0.15, gt=0, le=10)
     deviation_theta_rad: float = Field(default=math.radians(10.0), gt=0, le=math.pi)
     pick_drop_s: float = Field(default=5.0, ge=0, le=3600)
-    planner: Literal["astar", "rrt", "rrtstar", "hybrid_astar"] = "hybrid_astar"
+    planner: PlannerName = DEFAULT_PLANNER
     protocol: Literal["3.1.1", "5"] = "3.1.1"
 
     @field_validator("broker")
