@@ -115,3 +115,38 @@ class FreeCellSampler:
         out[:, 1] = self._origin[1] + (self._iy[k] + jitter[:, 1]) * self._res
         out[:, 2] = (jitter[:, 2] * 2.0 - 1.0) * math.pi
         return out
+
+
+def main_mode(
+    particles: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    radius_m: float,
+    shifts: int = 3,
+) -> NDArray[np.bool_]:
+    """Which particles form the cloud's heaviest cluster (a mask over the cloud).
+
+    The heaviest square of side ``radius_m`` seeds the centre; a few mean-shift steps (the
+    weighted mean of the particles within ``radius_m``) settle it on the cluster. The weighted
+    mean of the whole cloud would not do: a few injected particles 20 m away that hold 2 % of
+    the weight pull it 0.4 m off the cluster that holds the rest.
+
+    Args:
+        particles: (N, 3) map poses.
+        weights: their normalized weights.
+        radius_m: the cluster's radius (m).
+        shifts: mean-shift steps after the seed.
+    """
+    if not radius_m > 0:
+        raise ValueError(f"the mode radius must be > 0 m; got {radius_m}")
+    xy = particles[:, :2]
+    cells = np.floor(xy / radius_m).astype(np.int64)
+    cell_of = np.unique(cells, axis=0, return_inverse=True)[1].ravel()
+    near = cell_of == int(np.argmax(np.bincount(cell_of, weights=weights)))
+    for _ in range(shifts + 1):
+        w = weights[near]
+        centre = (w @ xy[near]) / w.sum() if w.sum() > 0 else xy[near].mean(axis=0)
+        moved = np.hypot(xy[:, 0] - centre[0], xy[:, 1] - centre[1]) <= radius_m
+        if not moved.any():  # a ring around an empty centre: keep the last members
+            break
+        near = moved
+    return np.asarray(near, dtype=np.bool_)

@@ -6,9 +6,13 @@ depend on the SIP rate). Once the robot has moved ``update_min_d_m`` or turned
 ``update_min_a_rad`` (AMCL's ``update_min_d`` / ``update_min_a``; updating while standing
 still would reuse one measurement until the cloud locks on), the sonars weigh the particles,
 a low-variance resample follows when the effective sample size falls below a fraction of N,
-and random particles over the free cells are injected when the short-term average weight
-drops below the long-term one (w_fast / w_slow, Thrun et al. *Probabilistic Robotics* §8.3.5)
-so that a robot carried away can relocalize, or at least notice. While the verdict is
+and, once the verdict is no longer ``localized``, random particles over the free cells are
+injected when the short-term average weight drops below the long-term one (w_fast / w_slow,
+Thrun et al. *Probabilistic Robotics* §8.3.5) so that a robot carried away can relocalize. A
+``localized`` filter injects none: a kidnap shows first in the score (the sonars stop agreeing
+with the map), while beside unmapped pallets the average weight dips by 10–20 % and random
+particles that landed in a look-alike aisle grew into a second mode that took 40 % of the
+weight from a right cloud (shift seed 1, 531 s), a spurious ``lost``. While the verdict is
 suspect (see :mod:`core.localization.status`) a small share of the cloud is always random, so
 a cloud on a look-alike pose keeps meeting the right one.
 
@@ -40,6 +44,7 @@ from core.localization.cloud import (
     effective_sample_size,
     gaussian_cloud,
     low_variance_indices,
+    main_mode,
     normalized,
     weighted_covariance,
     weighted_mean,
@@ -74,7 +79,7 @@ class MCLOptions:
         alpha_slow: rate of the long-term average weight (AMCL ``recovery_alpha_slow``).
         alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
         max_inject_frac: at most this fraction of the cloud is replaced by random particles
-            per update.
+            per update (none while the verdict is ``localized``).
         suspect_inject_frac: at least this fraction is, while the verdict is suspect.
         inject_candidates: while the verdict is suspect, each injected particle is the best
             of this many random poses scored against the update's readings (1: uniform). A
@@ -92,7 +97,7 @@ class MCLOptions:
             one step see the same walls; 0 would count them as independent).
         inside_log_penalty: log-weight added to a particle whose centre is in a blocked cell
             or off the map (a robot cannot stand in a wall).
-        mode_radius_m: the cloud's main mode is the particles this close to the mean.
+        mode_radius_m: the cloud's main mode is its heaviest cluster of this radius.
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
         frame_step_rad: the same for the heading.
         frame_jump_m: a correction larger than this is taken at once (a relocalization).
@@ -329,8 +334,7 @@ class MonteCarloLocalizer:
         cloud[:, 2] = wrap_angles(heading + share * step.rot2_rad)
         self._cloud, self._odom_ref = cloud, odom
         self._readings = []  # their poses were placed with the odometry that did not happen
-        self._mean_ref = weighted_mean(cloud, self._weights)
-        self._cov = weighted_covariance(cloud, self._weights, self._mean_ref)
+        self._summarize(cloud, self._weights)
 
     def _update(self, obs: Observation) -> None:
         """Move the cloud by the noisy step, weigh it by the sonars, resample or inject."""
@@ -350,9 +354,12 @@ class MonteCarloLocalizer:
             scores = self._field.score(cloud, beams)
             log_w = (o.beam_exponent / sets**o.readings_exponent) * scores.log_likelihood
             log_w = log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
-            # the average beam's likelihood (geometric mean): comparable however many echoed
-            w_avg = float(np.dot(weights, np.exp(scores.log_likelihood / scores.beam_count)))
+            # the average judged beam's likelihood: short (unmapped-obstacle) echoes left out,
+            # or every pallet beside the route would inject look-alikes into a placed cloud
+            w_avg = float(np.dot(weights, scores.judged_beam_likelihood()))
             inject = self._recovery(w_avg)
+            if self._tracker.status == "localized":
+                inject = 0.0
             if self._tracker.suspect:
                 inject = max(inject, o.suspect_inject_frac)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)
@@ -361,11 +368,8 @@ class MonteCarloLocalizer:
                 self._score = agreement
             if scores.echo_count:
                 strict = float(np.dot(weights, scores.explained)) / scores.echo_count
-        self._mean_ref = weighted_mean(cloud, weights)
-        self._cov = weighted_covariance(cloud, weights, self._mean_ref)
+        std_xy, std_th, mode = self._summarize(cloud, weights)
         if beams is not None and not math.isnan(self._score):
-            std_xy, std_th = _spread(self._cov)
-            mode = self._main_mode(cloud, weights)
             self._tracker.update(std_xy, std_th, self._score, travel_m, mode, strict)
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
@@ -378,16 +382,27 @@ class MonteCarloLocalizer:
                 cloud[slots] = self._guided_poses(k, guided)
         self._cloud, self._weights = cloud, weights
 
-    def _main_mode(self, cloud: NDArray[np.float64], weights: NDArray[np.float64]) -> ModeSpread:
-        """The weight and spread of the particles within ``mode_radius_m`` of the mean."""
-        m = self._mean_ref
-        near = np.hypot(cloud[:, 0] - m.x, cloud[:, 1] - m.y) <= self.options.mode_radius_m
+    def _summarize(
+        self, cloud: NDArray[np.float64], weights: NDArray[np.float64]
+    ) -> tuple[float, float, ModeSpread]:
+        """Set the estimate from the cloud's main mode; the whole cloud's σ (m, rad) and the mode.
+
+        The mean is the main mode's (as AMCL reports its heaviest cluster): the few uniform
+        particles that recovery injects into a placed robot's cloud must not pull it. The
+        covariance is the mode's when the mode holds ``relocalize_mode_mass`` of the weight
+        (it then stands for the cloud, as in the verdict), else the whole cloud's.
+        """
+        near = main_mode(cloud, weights, self.options.mode_radius_m)
         mass = float(weights[near].sum())
-        if mass <= 0.0:
-            return ModeSpread(0.0, math.inf, math.inf)
-        w = weights[near] / mass
-        std_xy, std_th = _spread(weighted_covariance(cloud[near], w, weighted_mean(cloud[near], w)))
-        return ModeSpread(mass, std_xy, std_th)
+        w = weights[near] / mass if mass > 0.0 else np.full(int(near.sum()), 1.0 / near.sum())
+        self._mean_ref = weighted_mean(cloud[near], w)
+        mode_cov = weighted_covariance(cloud[near], w, self._mean_ref)
+        whole_cov = weighted_covariance(cloud, weights, weighted_mean(cloud, weights))
+        stands = mass >= self.options.status.relocalize_mode_mass
+        self._cov = mode_cov if stands else whole_cov
+        mode_xy, mode_th = _spread(mode_cov)
+        std_xy, std_th = _spread(whole_cov)
+        return std_xy, std_th, ModeSpread(mass, mode_xy, mode_th)
 
     def _guided_poses(self, count: int, beams: NDArray[np.float64] | None) -> NDArray[np.float64]:
         """``count`` random free poses, each the best of ``inject_candidates`` by the beams."""
