@@ -91,9 +91,12 @@ class LiveState:
         self.jobs = NO_JOBS_SERVICE
         self.error_data: Columns = resting(1)
         self.wheel_data: Columns = resting(2)
-        #: Bumped each time new plot columns are made.
-        self.plot_version = 0
+        #: Bumped each time new columns of that plot are made.
+        self.error_version = self.wheel_version = 0
         self._last_plot_wall = -math.inf
+        # samples added to each series, and how many there were when it was last plotted
+        self._error_added = self._error_plotted = 0
+        self._wheel_added = self._wheel_plotted = 0
 
     def tick(
         self,
@@ -109,19 +112,23 @@ class LiveState:
         self.status = status_text(state, estopped, link_ok, v)
         if state.status == "moving":
             self.error_series.add(t_s, state.error_m)
+            self._error_added += 1
         if wheels is not None:
             self.wheel_series.add(t_s, *wheels)
+            self._wheel_added += 1
         now = time.monotonic()
         if now - self._last_plot_wall < PLOT_EVERY_S:
             return
         self._last_plot_wall = now
-        changed = False
-        if len(self.error_series) >= 2:
-            self.error_data, changed = self.error_series.data(), True
-        if len(self.wheel_series) >= 2:
-            self.wheel_data, changed = self.wheel_series.data(), True
-        if changed:
-            self.plot_version += 1
+        # a plot is made again only when samples came since it was last made
+        if len(self.error_series) >= 2 and self._error_added != self._error_plotted:
+            self._error_plotted = self._error_added
+            self.error_data = self.error_series.data()
+            self.error_version += 1
+        if len(self.wheel_series) >= 2 and self._wheel_added != self._wheel_plotted:
+            self._wheel_plotted = self._wheel_added
+            self.wheel_data = self.wheel_series.data()
+            self.wheel_version += 1
 
     def set_jobs(self, rows: Sequence[Mapping[str, object]] | None) -> None:
         """Take a new jobs listing (None: the console has no jobs service)."""
@@ -139,7 +146,7 @@ class LiveView:
         self.wheel_plot: viser.GuiUplotHandle | None = None
         self.jobs: viser.GuiMarkdownHandle | None = None
         self._sent_status = self._sent_jobs = ""
-        self._sent_plots = -1
+        self._sent_error = self._sent_wheel = -1
 
     def add_status(self) -> viser.GuiMarkdownHandle:
         """The status text, at the current state."""
@@ -173,7 +180,7 @@ class LiveView:
                 scales=x_scale,
                 aspect=2.0,
             )
-        self._sent_plots = live.plot_version
+        self._sent_error, self._sent_wheel = live.error_version, live.wheel_version
         return folder
 
     def add_jobs(self) -> viser.GuiFolderHandle:
@@ -192,9 +199,9 @@ class LiveView:
         if self.jobs is not None and live.jobs != self._sent_jobs:
             self._sent_jobs = live.jobs
             self.jobs.content = live.jobs
-        if live.plot_version != self._sent_plots:
-            self._sent_plots = live.plot_version
-            if self.error_plot is not None:
-                self.error_plot.data = live.error_data
-            if self.wheel_plot is not None:
-                self.wheel_plot.data = live.wheel_data
+        if self.error_plot is not None and live.error_version != self._sent_error:
+            self._sent_error = live.error_version
+            self.error_plot.data = live.error_data
+        if self.wheel_plot is not None and live.wheel_version != self._sent_wheel:
+            self._sent_wheel = live.wheel_version
+            self.wheel_plot.data = live.wheel_data

@@ -84,14 +84,17 @@ def test_pick_a_goal_on_the_canvas_and_watch_the_robot_go(served: tuple[str, Any
             assert box is not None and box["width"] > 300
             start = _pose(page)
 
-            pick.click()
-            cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-            page.mouse.click(cx, cy)  # the goal: the middle of the map
-            page.wait_for_timeout(400)
-            page.mouse.click(cx + 80, cy)  # facing east (right on screen)
             _until(lambda: len(app.state.scene.panels) == 1, "one panel: the operator's")
             (panel,) = app.state.scene.panels.values()
-            _until(lambda: panel.goal_deg.value != 0.0 or panel.goal_x.value != 0.0, "the pick")
+            client_scene = panel.client.scene  # its click handlers tell when a pick is on
+
+            pick.click()
+            scene.get_by_text("Pick the goal").wait_for()  # the scene now takes clicks
+            cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+            page.mouse.click(cx, cy)  # the goal: the middle of the map
+            _until(lambda: panel.goal_x.value != 0.0, "the goal's position")
+            page.mouse.click(cx + 80, cy)  # facing east (right on screen)
+            _until(lambda: not client_scene._scene_pointer_cb, "the pick to end")
             goal = (panel.goal_x.value, panel.goal_y.value)
             assert math.dist(goal, (4.1, 3.0)) < 1.0  # the camera looks at the map's middle
             assert abs(panel.goal_deg.value) < 20.0

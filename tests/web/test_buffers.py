@@ -47,8 +47,8 @@ def test_trail_keeps_every_point_that_moved_in_order(points: list[tuple[float, f
 
 def test_series_keeps_the_window_and_restarts_when_time_goes_back() -> None:
     s = RollingSeries(2, window_s=10.0)
-    for t in range(30):
-        s.add(float(t), t * 0.1, -t * 0.1)
+    for step in range(30):
+        s.add(float(step), step * 0.1, -step * 0.1)
     t, a, b = s.data()
     assert t[0] == 19.0 and t[-1] == 29.0 and b[-1] == pytest.approx(-2.9)
     s.add(3.0, 0.0, 0.0)  # the robot's clock restarted

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -111,16 +112,16 @@ def test_estop_reset_and_events_reach_every_client(
     actor.press("E-STOP")
     actor.wait_for(lambda: runtime.estopped, why="the e-stop")
     for probe in (actor, watcher):  # notifications go to everyone, not just the one who acted
-        probe.wait_for(lambda p=probe: any(n["title"] == "Estop" for n in p.notifications))
+        probe.wait_note("Estop")
         # and each client's own status panel is updated with the live state
-        probe.wait_for(
-            lambda p=probe: any(
-                "EMERGENCY STOP" in str(g.get("_markdown")) for g in p.gui.values()
-            ),
-            why="the status to say so",
-        )
+        probe.wait_for(partial(_says, probe, "EMERGENCY STOP"), why="the status to say so")
     actor.press("Mission", "Reset")
     actor.wait_for(lambda: not runtime.estopped, why="the reset")
+
+
+def _says(probe: ViserProbe, text: str) -> bool:
+    """Whether one of the client's markdown elements shows ``text``."""
+    return any(text in str(g.get("_markdown")) for g in probe.gui.values())
 
 
 def test_the_algorithm_dropdowns_are_the_catalogue_with_its_defaults_and_bounds(
