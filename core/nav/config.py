@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from core.avoidance.costmap import CostmapOptions
 from core.avoidance.impedance import ImpedanceParams
 from core.avoidance.monitor import SpeedLimits
+from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER
 from core.geometry import Pose
 from core.localization.base import PoseEstimate
 from core.maps.grid import OccupancyGrid
@@ -28,8 +29,6 @@ Avoidance = Literal["costmap", "impedance", "none"]
 EventKind = Literal[
     "planned", "replanned", "blocked", "arrived", "failed", "cancelled", "lost", "relocalized"
 ]
-#: Planners whose paths are polylines (corners turned on the spot) that shortcutting improves.
-POLYLINE_PLANNERS: frozenset[str] = frozenset({"astar", "rrt", "rrtstar"})
 
 
 @dataclass(frozen=True)
@@ -77,9 +76,9 @@ class NavigatorConfig:
         impedance: impedance-avoidance parameters.
     """
 
-    planner: str = "hybrid_astar"
+    planner: str = DEFAULT_PLANNER
     planner_options: Mapping[str, Any] = field(default_factory=dict)
-    controller: str = "kanayama-pred"
+    controller: str = DEFAULT_CONTROLLER
     controller_params: Mapping[str, Any] = field(default_factory=dict)
     avoid: Avoidance = "costmap"
     inflate_m: float = P3DX.radius_m + 0.08

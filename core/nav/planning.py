@@ -17,26 +17,35 @@ from scipy import ndimage
 from core.errors import NoPath, PlanningError, PlanningTimeout
 from core.geometry import Pose
 from core.maps.grid import FREE, OccupancyGrid
-from core.nav.config import POLYLINE_PLANNERS, NavigatorConfig, ReplanRequest
+from core.nav.config import NavigatorConfig, ReplanRequest
 from core.planning import PlanResult, plan
-from core.planning.base import COMMON_OPTIONS
+from core.planning.base import COMMON_OPTIONS, PlannerCapabilities
+from core.planning.registry import PLANNERS
 
 #: A path with the preferred extra clearance is taken only if at most this much longer.
 DETOUR_FACTOR = 1.2
-#: Hybrid A* expansions per attempt in a mission (a deterministic budget, about 0.5 s here):
-#: its search can wander for seconds where the extra clearance does not fit; A* takes over.
-HYBRID_EXPANSIONS = 5000
+#: Expansions per attempt in a mission of a planner that may fall back (Hybrid A*: a
+#: deterministic budget, about 0.5 s here): its search can wander for seconds where the extra
+#: clearance does not fit; the fallback (A*) takes over.
+FALLBACK_BUDGET_EXPANSIONS = 5000
+
+
+def capabilities(planner: str) -> PlannerCapabilities:
+    """What the catalogue says ``planner`` can do (nothing special for an unknown name, which
+    :func:`core.planning.plan` then refuses with the known ones)."""
+    spec = PLANNERS.get(planner)
+    return spec.capabilities if spec is not None else PlannerCapabilities()
 
 
 def planner_options(config: NavigatorConfig) -> dict[str, Any]:
     """The planner options of a mission: inflation, smoothing of polylines, search budget."""
-    c = config
+    c, caps = config, capabilities(config.planner)
     options = {"inflate_m": c.inflate_m, **dict(c.planner_options)}
-    straight = options.get("steering", "straight") == "straight"
-    if c.smooth and "smooth" not in options and c.planner in POLYLINE_PLANNERS and straight:
+    polyline = not caps.returns_curves and options.get("steering", "straight") == "straight"
+    if c.smooth and "smooth" not in options and polyline:
         options["smooth"] = True
-    if c.planner == "hybrid_astar" and "iterations" not in options:
-        options["iterations"] = HYBRID_EXPANSIONS  # then A* (see plan_or_fallback)
+    if caps.may_fall_back_to is not None and "iterations" not in options:
+        options["iterations"] = FALLBACK_BUDGET_EXPANSIONS  # then the fallback
     return options
 
 
@@ -101,7 +110,8 @@ def compute_plan(request: ReplanRequest) -> PlanResult:
 def plan_or_fallback(
     work: OccupancyGrid, request: ReplanRequest, options: dict[str, Any]
 ) -> PlanResult:
-    """The request's planner on ``work``; A* when Hybrid A* finds no path.
+    """The request's planner on ``work``; its fallback (the catalogue's ``may_fall_back_to``,
+    with the common options, smoothed) when it finds no path within its budget.
 
     Hybrid A*'s turning radius buys smooth paths; it is no limit of the robot, which turns on
     the spot (short final approaches, tight spots), so A* plans those.
@@ -109,9 +119,10 @@ def plan_or_fallback(
     try:
         return plan(work, request.start, request.goal, request.planner, **options)
     except (NoPath, PlanningTimeout):
-        if request.planner != "hybrid_astar":
+        name = capabilities(request.planner).may_fall_back_to
+        if name is None:
             raise
     fallback = {k: v for k, v in options.items() if k in COMMON_OPTIONS}
     fallback["smooth"] = True
-    result = plan(work, request.start, request.goal, "astar", **fallback)
-    return replace(result, planner="hybrid_astar→astar")
+    result = plan(work, request.start, request.goal, name, **fallback)
+    return replace(result, planner=f"{request.planner}→{name}")
