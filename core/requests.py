@@ -13,7 +13,7 @@ from typing import Any
 
 from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER
 from core.geometry import Pose
-from core.navigator import Avoidance
+from core.nav.navigator import Avoidance
 from core.trajectory import Reference, make_shape
 
 

@@ -1,6 +1,6 @@
 """Pole-placement design of PID and PI-PD (2-DOF PID) gains from a process model.
 
-Process models (MATLAB ``ident`` "process models", :mod:`core.ident` fits them):
+Process models (MATLAB ``ident`` "process models", :mod:`core.control.ident` fits them):
 
 * ``lag``: ``K / (τ s + 1)``;
 * ``integrator_lag``: ``K / (s (τ s + 1))`` (velocity command → position, a delay is lumped

@@ -19,7 +19,7 @@ The reading implemented here:
   feed-forward ``q̇_ref`` already carries. That is what set-point weighting is for
   (softening the response to a set-point jump without a derivative kick); for a reference
   that starts at the robot, as all the thesis' tests do, the law is then a PID on the error;
-* the gains are re-designed the thesis' way on our plant: identified (:mod:`core.ident`)
+* the gains are re-designed the thesis' way on our plant: identified (:mod:`core.control.ident`)
   from the thesis' own open-loop experiment - 3 m along x in 30 s, feed-forward only -
   as an integrator with a 0.27 s lag and a 0.23 s dead time (fit 99.99 %), then placed by
   :func:`core.control.design.design_two_dof` for the thesis' specification (ζ = 1,

@@ -35,7 +35,7 @@ from typing import Any, TypeVar
 from core.catalogue import DEFAULT_PLANNER
 from core.errors import CargaError
 from core.geometry import Pose
-from core.navigator import Avoidance
+from core.nav.navigator import Avoidance
 from server.jobs.errors import JobConflict, JobStoreUnavailable
 from server.jobs.events import JobEvents
 from server.jobs.lease import HEARTBEAT_S, LEASE_S, LeaseKeeper

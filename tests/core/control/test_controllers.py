@@ -12,8 +12,8 @@ from core.errors import InvalidParameter
 from core.geometry import Pose
 from core.messages import DriveCommand
 from core.robot import P3DX
+from core.scenarios.tracking import run_tracking
 from core.sim.plant import DiffDrivePlant
-from core.tracking import run_tracking
 from core.trajectory import make_shape
 
 #: steady error bounds on the 60 s circle (the thesis: PID 0.020 m, 2-DOF 0.010 m)

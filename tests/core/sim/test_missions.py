@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from core.planning import plan
-from core.sim.missions import KINDS, SOLVABLE_INFLATE_M, random_mission
+from core.scenarios.missions import KINDS, SOLVABLE_INFLATE_M, random_mission
 
 
 def test_the_same_seed_gives_the_same_mission() -> None:
