@@ -19,9 +19,11 @@ $(STAMP): pyproject.toml | $(BIN)/python
 run: $(STAMP)
 	$(BIN)/carga serve
 
+# ruff, and the layer rule (core <- server <- web; only server/app.py imports web) by import-linter
 lint: $(STAMP)
-	$(BIN)/ruff check core server web tests bench
-	$(BIN)/ruff format --check core server web tests bench
+	$(BIN)/ruff check core server web tests bench scripts
+	$(BIN)/ruff format --check core server web tests bench scripts
+	$(BIN)/lint-imports --no-cache
 
 typecheck: $(STAMP)
 	$(BIN)/mypy

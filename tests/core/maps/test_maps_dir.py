@@ -11,13 +11,14 @@ from scipy import ndimage
 from core.maps import Obstacle, OccupancyGrid, load_map, load_world
 from core.robot import P3DX
 
-MAPS = Path(__file__).resolve().parents[3] / "maps"
+ROOT = Path(__file__).resolve().parents[3]
+MAPS = ROOT / "maps"
 START, GOAL = (0.35, 3.05), (7.87, 2.98)
 ROBOT_R = P3DX.radius_m
 
 
 def test_the_generator_reproduces_the_committed_files(tmp_path: Path) -> None:
-    spec = importlib.util.spec_from_file_location("make_maps", MAPS / "make_maps.py")
+    spec = importlib.util.spec_from_file_location("make_maps", ROOT / "scripts" / "make_maps.py")
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -1,4 +1,4 @@
-"""Regenerate the maps in this directory: ``.venv/bin/python maps/make_maps.py``.
+"""Regenerate the maps in ``maps/``: ``.venv/bin/python scripts/make_maps.py``.
 
 Writes courtyard.{yaml,png,map,stations.yaml,world.yaml}, courtyard-true.map,
 warehouse.{yaml,png,stations.yaml,world.yaml}. Deterministic: running it twice gives the same
@@ -19,7 +19,8 @@ from core.maps.raster import box_vertices, mark_polygon
 from core.maps.stations import with_stations
 from core.maps.world import Obstacle, World, save_world
 
-HERE = Path(__file__).resolve().parent
+#: Where the generated maps are committed.
+MAPS_DIR = Path(__file__).resolve().parents[1] / "maps"
 RES = 0.05
 
 Box = tuple[float, float, float, float]  # x_min, y_min, x_max, y_max in metres
@@ -148,7 +149,7 @@ OUTPUTS = (
 )
 
 
-def main(out: Path = HERE) -> None:
+def main(out: Path = MAPS_DIR) -> None:
     """Write every map file into ``out``."""
     save_map(courtyard(), out / "courtyard.yaml")
     cairns: list[Cairn] = [station_cairn(s) for s in COURTYARD_STATIONS]

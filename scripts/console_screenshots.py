@@ -1,7 +1,7 @@
 """Take the README's console screenshots: docs/console.png (the dashboard mid-mission) and
 docs/scene.png (the 3-D scene on its own). Needs Debian's Chromium and playwright (dev extra).
 
-    .venv/bin/python docs/console_screenshots.py [--sim-speed 2] [--wait-s 9]
+    .venv/bin/python scripts/console_screenshots.py [--sim-speed 2] [--wait-s 9]
 
 The console runs in this process with tokens; the dashboard is opened with the operator
 token in the URL fragment, and the robot is sent from home to the courtyard's goal station.
