@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 from urllib.parse import urlsplit
 
-from server.api.errors import ERROR_MEDIA_TYPE, error_body
+from server.api.problems import PROBLEM_MEDIA_TYPE, problem_body
 
 Role = Literal["viewer", "operator", "mes", "admin"]
 Permission = Literal["read", "drive", "jobs", "maps"]
@@ -306,13 +306,14 @@ async def _refuse(
     detail: str,
     extra: dict[str, str] | None = None,
 ) -> None:
-    """Answer with the API's error body (or close a WebSocket with a policy violation)."""
+    """Answer with the API's problem body (or close a WebSocket with a policy violation)."""
     if scope["type"] == "websocket":
         await send({"type": "websocket.close", "code": 1008, "reason": detail[:120]})
         return
-    body = json.dumps(error_body(kind, detail)).encode("utf-8")
+    problem = problem_body(status, kind, detail, str(scope.get("path", "/")))
+    body = json.dumps(problem).encode("utf-8")
     headers = [
-        (b"content-type", ERROR_MEDIA_TYPE.encode()),
+        (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
         (b"content-length", str(len(body)).encode()),
     ]
     headers += [(k.encode(), v.encode()) for k, v in (extra or {}).items()]

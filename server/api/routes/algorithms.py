@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import logging
+import threading
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, HTTPException, status
 
 from core.catalogue import CONTROLLERS, PLANNERS
-from core.planning import plan
+from core.errors import CargaError, PlanningError, RobotLinkError
+from core.maps import OccupancyGrid
+from core.planning import PlanResult, plan
 from server.api.deps import Reader, RuntimeDep
+from server.api.problems import problems
 from server.api.schemas import (
     AlgorithmPublic,
     CapabilitiesPublic,
@@ -20,6 +25,12 @@ from server.api.schemas import (
 )
 
 router = APIRouter(tags=["planning"])
+log = logging.getLogger("carga.api")
+
+#: Dry-run plans made at once (one per core of the machine the console is sized for); more
+#: are refused with 503 instead of queueing threads that each hold a planner's memory.
+PLAN_SLOTS = 2
+_plan_slots = threading.BoundedSemaphore(PLAN_SLOTS)
 
 
 @router.get("/planners", operation_id="list_planners", response_model=list[AlgorithmPublic])
@@ -50,7 +61,57 @@ async def list_controllers(_: Reader) -> list[AlgorithmPublic]:
     ]
 
 
-@router.post("/plan", operation_id="plan_path", response_model=PlanPublic)
+def plan_guarded(
+    grid: OccupancyGrid, start: Any, goal: Any, planner: str, options: dict[str, Any]
+) -> PlanResult:
+    """:func:`core.planning.plan` whose every failure is a ``CargaError`` naming what failed.
+
+    A planner's own errors (``NoPath``, ``StartOccupied``…) pass through; anything else
+    (a ``ValueError`` or ``MemoryError`` from inside a planner, a bug) becomes a
+    ``PlanningError`` saying so, so the request gets a problem answer instead of a traceback.
+    """
+    try:
+        return plan(grid, start, goal, planner, **options)
+    except CargaError:
+        raise
+    except MemoryError as err:
+        raise PlanningError(
+            f"planner {planner!r} ran out of memory; lower options.iterations or "
+            "options.time_limit_s (GET /planners lists their limits)"
+        ) from err
+    except Exception as err:
+        log.exception("planner %r failed", planner)
+        raise PlanningError(
+            f"planner {planner!r} failed with {type(err).__name__}: {err}; no path was made "
+            "(a fault of carga, not of the request: report it with the request body)"
+        ) from err
+
+
+def _plan_in_slot(
+    grid: OccupancyGrid, start: Any, goal: Any, planner: str, options: dict[str, Any]
+) -> PlanResult:
+    """:func:`plan_guarded` in a slot the caller took; freed when the planner returns, even
+    if the request that asked for it has gone."""
+    try:
+        return plan_guarded(grid, start, goal, planner, options)
+    finally:
+        _plan_slots.release()
+
+
+@router.post(
+    "/plan",
+    operation_id="plan_path",
+    response_model=PlanPublic,
+    responses=problems(
+        {
+            409: "no collision-free path joins the start and the goal",
+            422: "the start or the goal is off the map or in an obstacle, an option is unknown "
+            "or out of its bounds, or the planner's budget ran out",
+            500: "the planner failed in a way carga has no name for (the detail says how)",
+            503: "no start given and no robot pose yet, or PLAN_SLOTS plans are being made",
+        }
+    ),
+)
 async def plan_path(body: PlanRequest, runtime: RuntimeDep, _: Reader) -> PlanPublic:
     """Plan a path on the active map without moving the robot.
 
@@ -64,13 +125,19 @@ async def plan_path(body: PlanRequest, runtime: RuntimeDep, _: Reader) -> PlanPu
     elif obs is not None:
         start = (obs.pose.x, obs.pose.y, obs.pose.theta)
     else:
-        from core.errors import RobotLinkError
-
         raise RobotLinkError("no robot pose yet; give a start")
     goal = body.goal
     goal_t = (goal.x, goal.y) if goal.theta is None else (goal.x, goal.y, goal.theta)
     options = {"inflate_m": runtime.defaults.inflate_m, **body.options}
-    result = await asyncio.to_thread(plan, runtime.grid, start, goal_t, body.planner, **options)
+    if not _plan_slots.acquire(blocking=False):
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE,
+            f"{PLAN_SLOTS} plans are being made already; retry when one has finished",
+        )
+    # the catalogue bounds iterations and time_limit_s, so the thread ends in bounded time
+    result = await asyncio.to_thread(
+        _plan_in_slot, runtime.grid, start, goal_t, body.planner, options
+    )
     return PlanPublic(
         planner=result.planner,
         length_m=result.length_m,

@@ -14,19 +14,42 @@ import asyncio
 import contextlib
 import logging
 from pathlib import Path
-from typing import Any
+from typing import Literal
 
 import websockets
 from fastapi import APIRouter, HTTPException, Request, WebSocket, status
-from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.responses import FileResponse, Response
+from pydantic import BaseModel, Field
 from websockets.asyncio.client import connect
 
 from server.api.deps import Reader, websocket_principal
+from server.api.problems import problems
 
 log = logging.getLogger("carga.dashboard")
 
 _MEDIA = {".html": "text/html", ".js": "text/javascript", ".css": "text/css",
           ".png": "image/png", ".svg": "image/svg+xml"}  # fmt: skip
+_HTML = {"content": {"text/html": {"schema": {"type": "string"}}}}
+
+
+class SceneConfig(BaseModel):
+    """Where the dashboard finds the 3-D scene."""
+
+    mode: Literal["direct", "relay"] = Field(description="iframe on the scene's port, or relayed")
+    port: int = Field(description="the scene's own port")
+
+
+class DashboardConfig(BaseModel):
+    """What the page needs before login."""
+
+    auth: str = Field(description="'tokens' or 'open'")
+    scene: SceneConfig | None = Field(description="null: no scene is served")
+
+
+class WhoAmI(BaseModel):
+    """The caller's role."""
+
+    role: Literal["viewer", "operator", "mes", "admin"]
 
 
 def router(static_dir: Path, viser_client: Path | None) -> APIRouter:
@@ -36,37 +59,56 @@ def router(static_dir: Path, viser_client: Path | None) -> APIRouter:
         static_dir: the page and its scripts (``index.html`` and what it loads).
         viser_client: viser's bundled client page, for the relay (None: no relay).
     """
-    r = APIRouter(include_in_schema=False)
+    r = APIRouter(tags=["dashboard"])
     files = {p.name: p for p in static_dir.iterdir() if p.suffix in _MEDIA}
+    static_media = {m: {"schema": {"type": "string"}} for m in sorted(set(_MEDIA.values()))}
 
-    @r.get("/")
+    @r.get("/", operation_id="get_dashboard", response_class=FileResponse,
+           responses={200: {"description": "the dashboard page", **_HTML}})  # fmt: skip
     async def index() -> FileResponse:
+        """The dashboard page (jobs, robot state, telemetry charts, the scene)."""
         return FileResponse(static_dir / "index.html", media_type="text/html")
 
-    @r.get("/static/{name}")
+    @r.get(
+        "/static/{name}",
+        operation_id="get_static_file",
+        response_class=FileResponse,
+        responses={
+            200: {"description": "a script, style sheet or image", "content": static_media},
+            **problems({404: "no static file of this name"}),
+        },
+    )
     async def static(name: str) -> FileResponse:
+        """One of the page's files (scripts, style sheets, images)."""
         path = files.get(name)
         if path is None:
             raise HTTPException(status.HTTP_404_NOT_FOUND, f"no static file {name!r}")
         return FileResponse(path, media_type=_MEDIA[path.suffix])
 
-    @r.get("/dashboard/config.json")
-    async def config(request: Request) -> JSONResponse:
+    @r.get("/dashboard/config.json", operation_id="get_dashboard_config")
+    async def config(request: Request) -> DashboardConfig:
         """What the page needs before login: the auth mode and where the scene is."""
         settings = request.app.state.settings
         port = getattr(request.app.state, "scene_port", None)
-        scene: dict[str, Any] | None = None
-        if port is not None:
-            scene = {"mode": settings.scene_embed, "port": port}
-        return JSONResponse({"auth": settings.auth, "scene": scene})
+        scene = None if port is None else SceneConfig(mode=settings.scene_embed, port=port)
+        return DashboardConfig(auth=settings.auth, scene=scene)
 
-    @r.get("/dashboard/whoami")
-    async def whoami(principal: Reader) -> JSONResponse:
+    @r.get("/dashboard/whoami", operation_id="whoami")
+    async def whoami(principal: Reader) -> WhoAmI:
         """The caller's role (the page enables what the role may do)."""
-        return JSONResponse({"role": principal.role})
+        return WhoAmI(role=principal.role)
 
-    @r.get("/viser/")
+    @r.get(
+        "/viser/",
+        operation_id="get_scene_page",
+        response_class=FileResponse,
+        responses={
+            200: {"description": "viser's client page", **_HTML},
+            **problems({404: "the scene is not running on this console"}),
+        },
+    )
     async def viser_page(request: Request) -> Response:
+        """The 3-D scene's page, for the relay (``CARGA_SCENE_EMBED=relay``)."""
         if viser_client is None or getattr(request.app.state, "scene_port", None) is None:
             raise HTTPException(status.HTTP_404_NOT_FOUND, "the scene is not served")
         return FileResponse(viser_client, media_type="text/html")

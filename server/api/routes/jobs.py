@@ -12,11 +12,15 @@ from pydantic.types import FiniteFloat
 
 from server.api.auth import Principal
 from server.api.deps import JobsWriter, Reader, get_principal
+from server.api.problems import problems
 from server.jobs.models import Job, JobSpec, JobState, job_to_dict
 from server.jobs.service import Jobs
 from server.jobs.store import JobFilter
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+_NO_JOB = "no job with this id"
+_STORE_DOWN = "the jobs database cannot be reached; retry"
 
 JobId = Annotated[int, Path(ge=1, le=2**63 - 1, description="the job's id")]
 StationName = Annotated[str, Field(min_length=1, max_length=64)]
@@ -136,7 +140,15 @@ class JobConfirm(BaseModel):
     operation_id="create_job",
     response_model=JobPublic,
     status_code=status.HTTP_201_CREATED,
-    responses={200: {"model": JobPublic, "description": "the job this external_id created"}},
+    responses={
+        200: {"model": JobPublic, "description": "the job this external_id created"},
+        **problems(
+            {
+                422: "an unknown station, pickup = dropoff, or a payload over the robot's rating",
+                503: _STORE_DOWN,
+            }
+        ),
+    },
 )
 async def create_job(
     body: JobCreate, response: Response, jobs: JobsDep, _: JobsWriter
@@ -151,7 +163,9 @@ async def create_job(
     return JobPublic.of(job)
 
 
-@router.get("", operation_id="list_jobs", response_model=JobsPublic)
+@router.get(
+    "", operation_id="list_jobs", response_model=JobsPublic, responses=problems({503: _STORE_DOWN})
+)
 async def list_jobs(
     jobs: JobsDep,
     _: Reader,
@@ -171,20 +185,43 @@ async def list_jobs(
                       offset=offset)  # fmt: skip
 
 
-@router.get("/{job_id}", operation_id="get_job", response_model=JobPublic)
+@router.get(
+    "/{job_id}",
+    operation_id="get_job",
+    response_model=JobPublic,
+    responses=problems({404: _NO_JOB, 503: _STORE_DOWN}),
+)
 async def get_job(job_id: JobId, jobs: JobsDep, _: Reader) -> JobPublic:
     """One job with its history (404 if unknown)."""
     return JobPublic.of(await jobs.get(job_id))
 
 
-@router.post("/{job_id}/cancel", operation_id="cancel_job", response_model=JobPublic)
+@router.post(
+    "/{job_id}/cancel",
+    operation_id="cancel_job",
+    response_model=JobPublic,
+    responses=problems(
+        {404: _NO_JOB, 409: "the job has already ended (done or failed)", 503: _STORE_DOWN}
+    ),
+)
 async def cancel_job(job_id: JobId, jobs: JobsDep, who: JobsWriter) -> JobPublic:
     """Cancel a job that has not ended (its robot stops); 409 for a job done or failed.
     Cancelling a cancelled job returns it unchanged."""
     return JobPublic.of(await jobs.cancel(job_id, who.role))
 
 
-@router.post("/{job_id}/confirm", operation_id="confirm_job", response_model=JobPublic)
+@router.post(
+    "/{job_id}/confirm",
+    operation_id="confirm_job",
+    response_model=JobPublic,
+    responses=problems(
+        {
+            404: _NO_JOB,
+            409: "the job is not dwelling at a station, or not in the state confirmed",
+            503: _STORE_DOWN,
+        }
+    ),
+)
 async def confirm_job(
     job_id: JobId, jobs: JobsDep, who: Confirmer, body: JobConfirm | None = None
 ) -> JobPublic:

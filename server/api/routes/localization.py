@@ -12,6 +12,7 @@ from pydantic import BaseModel, Field
 from core.geometry import Pose
 from core.localization.base import PoseEstimate, PoseSpread
 from server.api.deps import Driver, Reader, RuntimeDep
+from server.api.problems import ROBOT_UNAVAILABLE, problems
 from server.runtime import Runtime
 
 router = APIRouter(tags=["localization"])
@@ -91,7 +92,12 @@ async def get_localization(
     return localization_public(runtime, _localizer_name(request), particles)
 
 
-@router.post("/robot/pose", operation_id="set_robot_pose", response_model=LocalizationPublic)
+@router.post(
+    "/robot/pose",
+    operation_id="set_robot_pose",
+    response_model=LocalizationPublic,
+    responses=problems({503: ROBOT_UNAVAILABLE}),
+)
 async def set_robot_pose(
     request: Request, body: SetPoseRequest, runtime: RuntimeDep, _: Driver
 ) -> LocalizationPublic:

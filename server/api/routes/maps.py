@@ -13,11 +13,14 @@ from PIL import Image
 from core.maps import OccupancyGrid
 from core.maps.grid import FREE, OCCUPIED
 from server.api.deps import MapsAdmin, Reader, RuntimeDep, SettingsDep
+from server.api.problems import problems
 from server.api.schemas import ActiveMapRequest, MapPublic, PoseOut
 from server.maps_store import MapEntry, MapStore
 from server.runtime import SetMap
 
 router = APIRouter(prefix="/maps", tags=["maps"])
+
+_NO_MAP = "no map with this id (GET /maps lists them)"
 
 
 def _store(request: Request) -> MapStore:
@@ -59,13 +62,25 @@ async def list_maps(request: Request, _: Reader) -> list[MapPublic]:
 
 
 @router.post(
-    "", operation_id="upload_map", response_model=MapPublic, status_code=status.HTTP_201_CREATED
+    "",
+    operation_id="upload_map",
+    response_model=MapPublic,
+    status_code=status.HTTP_201_CREATED,
+    responses=problems(
+        {
+            413: "the files are larger than CARGA_MAX_MAP_UPLOAD_BYTES",
+            422: "the files are not a map carga reads (the detail names the file and line)",
+        }
+    ),
 )
 async def upload_map(
     request: Request,
     settings: SettingsDep,
     _: MapsAdmin,
-    files: Annotated[list[UploadFile], File(description="a .map, a .yaml + image, or an image")],
+    files: Annotated[
+        list[UploadFile],
+        File(min_length=1, description="a .map, a .yaml + image, or an image"),
+    ],
     resolution_m: Annotated[float | None, Form(gt=0, lt=100)] = None,
 ) -> MapPublic:
     """Upload a map; it is loaded (and so validated) before it is kept."""
@@ -84,7 +99,12 @@ async def upload_map(
     return _public(entry, store.grid(entry.id), request.app.state.active_map)
 
 
-@router.put("/active", operation_id="set_active_map", response_model=MapPublic)
+@router.put(
+    "/active",
+    operation_id="set_active_map",
+    response_model=MapPublic,
+    responses=problems({404: _NO_MAP, 503: "the navigation loop is not answering"}),
+)
 async def set_active_map(
     body: ActiveMapRequest, request: Request, runtime: RuntimeDep, _: MapsAdmin
 ) -> MapPublic:
@@ -97,7 +117,12 @@ async def set_active_map(
     return _public(entry, grid, entry.id)
 
 
-@router.get("/{map_id}", operation_id="get_map", response_model=MapPublic)
+@router.get(
+    "/{map_id}",
+    operation_id="get_map",
+    response_model=MapPublic,
+    responses=problems({404: _NO_MAP}),
+)
 async def get_map(map_id: str, request: Request, _: Reader) -> MapPublic:
     """One map's metadata and stations."""
     store = _store(request)
@@ -109,7 +134,13 @@ async def get_map(map_id: str, request: Request, _: Reader) -> MapPublic:
     "/{map_id}/image",
     operation_id="get_map_image",
     response_class=Response,
-    responses={200: {"content": {"image/png": {}}}},
+    responses={
+        200: {
+            "description": "the map as a PNG image",
+            "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+        },
+        **problems({404: _NO_MAP}),
+    },
 )
 async def get_map_image(map_id: str, request: Request, _: Reader) -> Response:
     """The map as a PNG, north up (row 0 of the image is the highest y)."""

@@ -12,6 +12,7 @@ from core.errors import InvalidOption, OutOfMap
 from core.planning import planner_spec
 from core.trajectory import make_shape
 from server.api.deps import Driver, Reader, RuntimeDep
+from server.api.problems import ROBOT_UNAVAILABLE, problems
 from server.api.schemas import GoalRequest, NavigationPublic, TrajectoryRequest
 from server.runtime import Cancel, Follow, GoTo, Runtime
 
@@ -42,7 +43,20 @@ def _overrides(body: GoalRequest) -> dict[str, Any]:
     return out
 
 
-@router.post("/goal", operation_id="navigate_to_goal", response_model=NavigationPublic)
+@router.post(
+    "/goal",
+    operation_id="navigate_to_goal",
+    response_model=NavigationPublic,
+    responses=problems(
+        {
+            409: "no collision-free path joins the start and the goal",
+            422: "the goal (or start) is off the map or in an obstacle, or a planner option or "
+            "controller parameter is unknown or out of its bounds",
+            500: "planning failed in a way carga has no name for (the detail says how)",
+            503: ROBOT_UNAVAILABLE,
+        }
+    ),
+)
 async def navigate_to_goal(body: GoalRequest, runtime: RuntimeDep, _: Driver) -> NavigationPublic:
     """Plan to the goal (in a worker thread) and start driving; answers once the plan is made.
 
@@ -63,7 +77,17 @@ async def navigate_to_goal(body: GoalRequest, runtime: RuntimeDep, _: Driver) ->
     return NavigationPublic.of(state)
 
 
-@router.post("/trajectory", operation_id="run_trajectory", response_model=NavigationPublic)
+@router.post(
+    "/trajectory",
+    operation_id="run_trajectory",
+    response_model=NavigationPublic,
+    responses=problems(
+        {
+            422: "a controller parameter is unknown or out of its bounds, or a line has no length",
+            503: ROBOT_UNAVAILABLE,
+        }
+    ),
+)
 async def run_trajectory(
     body: TrajectoryRequest, runtime: RuntimeDep, _: Driver
 ) -> NavigationPublic:
@@ -79,7 +103,12 @@ async def run_trajectory(
     return NavigationPublic.of(state)
 
 
-@router.post("/cancel", operation_id="cancel_navigation", response_model=NavigationPublic)
+@router.post(
+    "/cancel",
+    operation_id="cancel_navigation",
+    response_model=NavigationPublic,
+    responses=problems({503: ROBOT_UNAVAILABLE}),
+)
 async def cancel_navigation(runtime: RuntimeDep, _: Driver) -> NavigationPublic:
     """Cancel the mission; the robot stops."""
     return NavigationPublic.of(await runtime.submit(Cancel()))

@@ -7,10 +7,13 @@ import math
 from fastapi import APIRouter
 
 from server.api.deps import Driver, Reader, RuntimeDep
+from server.api.problems import ROBOT_UNAVAILABLE, problems
 from server.api.schemas import PoseOut, RobotPublic, TeleopRequest
 from server.runtime import EStop, Reset, Runtime, Stop, Teleop
 
 router = APIRouter(prefix="/robot", tags=["robot"])
+
+_UNAVAILABLE = problems({503: ROBOT_UNAVAILABLE})
 
 
 def _public(runtime: Runtime) -> RobotPublic:
@@ -36,28 +39,34 @@ async def get_robot(runtime: RuntimeDep, _: Reader) -> RobotPublic:
     return _public(runtime)
 
 
-@router.post("/stop", operation_id="stop_robot", response_model=RobotPublic)
+@router.post("/stop", operation_id="stop_robot", response_model=RobotPublic, responses=_UNAVAILABLE)
 async def stop_robot(runtime: RuntimeDep, _: Driver) -> RobotPublic:
     """Stop the robot and end any mission."""
     await runtime.submit(Stop())
     return _public(runtime)
 
 
-@router.post("/estop", operation_id="estop_robot", response_model=RobotPublic)
+@router.post(
+    "/estop", operation_id="estop_robot", response_model=RobotPublic, responses=_UNAVAILABLE
+)
 async def estop_robot(runtime: RuntimeDep, _: Reader) -> RobotPublic:
     """Emergency stop: motors off until ``POST /robot/reset``. Any role may press it."""
     await runtime.submit(EStop())
     return _public(runtime)
 
 
-@router.post("/reset", operation_id="reset_robot", response_model=RobotPublic)
+@router.post(
+    "/reset", operation_id="reset_robot", response_model=RobotPublic, responses=_UNAVAILABLE
+)
 async def reset_robot(runtime: RuntimeDep, _: Driver) -> RobotPublic:
     """Clear an emergency stop."""
     await runtime.submit(Reset())
     return _public(runtime)
 
 
-@router.post("/teleop", operation_id="teleop_robot", response_model=RobotPublic)
+@router.post(
+    "/teleop", operation_id="teleop_robot", response_model=RobotPublic, responses=_UNAVAILABLE
+)
 async def teleop_robot(body: TeleopRequest, runtime: RuntimeDep, _: Driver) -> RobotPublic:
     """Drive directly for ``hold_s``; send again before it runs out to keep moving."""
     await runtime.submit(Teleop(body.v_mps, body.omega_radps, body.hold_s))

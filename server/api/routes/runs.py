@@ -4,24 +4,37 @@ from __future__ import annotations
 
 import asyncio
 from dataclasses import asdict
+from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, status
+from fastapi import APIRouter, HTTPException, Query, status
 from fastapi.responses import FileResponse
 
 from server.api.deps import Reader, RuntimeDep
+from server.api.problems import problems
 from server.api.schemas import RunPublic
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 
+_NO_RUN = "no run with this id (GET /runs lists them)"
+
 
 @router.get("", operation_id="list_runs", response_model=list[RunPublic])
-async def list_runs(runtime: RuntimeDep, _: Reader, limit: int = 50) -> list[RunPublic]:
+async def list_runs(
+    runtime: RuntimeDep,
+    _: Reader,
+    limit: Annotated[int, Query(ge=1, le=500, description="the most runs to list")] = 50,
+) -> list[RunPublic]:
     """The newest runs first."""
     runs = await asyncio.to_thread(runtime.runs.list)  # file reads stay off the control loop
-    return [RunPublic(**asdict(r)) for r in runs[: max(1, min(limit, 500))]]
+    return [RunPublic(**asdict(r)) for r in runs[:limit]]
 
 
-@router.get("/{run_id}", operation_id="get_run", response_model=RunPublic)
+@router.get(
+    "/{run_id}",
+    operation_id="get_run",
+    response_model=RunPublic,
+    responses=problems({404: _NO_RUN}),
+)
 async def get_run(run_id: str, runtime: RuntimeDep, _: Reader) -> RunPublic:
     """One run's summary."""
     info = await asyncio.to_thread(runtime.runs.get, run_id)
@@ -34,7 +47,13 @@ async def get_run(run_id: str, runtime: RuntimeDep, _: Reader) -> RunPublic:
     "/{run_id}/log.csv",
     operation_id="get_run_log",
     response_class=FileResponse,
-    responses={200: {"content": {"text/csv": {}}}},
+    responses={
+        200: {
+            "description": "one CSV row per tick, with a header row",
+            "content": {"text/csv": {"schema": {"type": "string"}}},
+        },
+        **problems({404: _NO_RUN}),
+    },
 )
 async def get_run_log(run_id: str, runtime: RuntimeDep, _: Reader) -> FileResponse:
     """Every tick of the run: reference, odometric pose, command, wheel speeds, sonar."""

@@ -1,4 +1,13 @@
-"""Property-based run of the whole OpenAPI schema (schemathesis): no request may get a 5xx.
+"""Property-based run of the whole OpenAPI schema (schemathesis) with every check it has:
+no request may get a 5xx, and every answer must be one the document declares (status, media
+type, headers, body schema), valid data accepted and invalid data refused.
+
+One check is refined, not dropped: schemathesis' ``positive_data_acceptance`` expects every
+schema-valid request to succeed, but a goal inside an obstacle or a station that is not on the
+map is schema-valid and still wrong; no schema can say where the obstacles are. Such a request
+may get a 422 whose ``kind`` is one of the domain errors mapped to 422 in
+``server.api.errors.STATUS_BY_ERROR``, never a ``ValidationError`` (that would be the schema
+and the validator disagreeing, which is what the check is for).
 
 The console runs for real (uvicorn on a loopback port, the simulated robot at 25x), and
 schemathesis sends what the schema allows and what it does not, as an admin (who may call
@@ -18,11 +27,35 @@ import pytest
 import schemathesis
 import uvicorn
 from hypothesis import HealthCheck, given, settings
+from schemathesis.checks import CHECKS, CheckContext, load_all_checks
+from schemathesis.specs.openapi.checks import positive_data_acceptance
 
+from server.api.errors import STATUS_BY_ERROR
 from server.app import create_app
 from server.settings import Settings
 
 ADMIN = {"Authorization": "Bearer admin-secret-fuzz"}
+load_all_checks()
+#: The kinds of a schema-valid request refused on what the map or the catalogue holds.
+DOMAIN_422 = frozenset(cls.__name__ for cls, status in STATUS_BY_ERROR if status == 422)
+
+
+def positive_data_acceptance_but_domain_refusals(
+    ctx: CheckContext, response: schemathesis.Response, case: schemathesis.Case
+) -> bool | None:
+    """``positive_data_acceptance``, except for a 422 naming a domain error (see above)."""
+    if response.status_code == 422:
+        kind = response.json().get("kind")
+        if kind in DOMAIN_422:
+            return None
+    return positive_data_acceptance(ctx, response, case)
+
+
+#: Every check schemathesis has (response schema and status code conformance included).
+ALL_CHECKS = [
+    positive_data_acceptance_but_domain_refusals if c is positive_data_acceptance else c
+    for c in CHECKS.get_all()
+]
 
 
 def _free_port() -> int:
@@ -57,7 +90,7 @@ def console_url() -> Iterator[str]:
     thread.join(10)
 
 
-def test_no_request_gets_a_server_error(console_url: str) -> None:
+def test_every_answer_conforms_to_the_schema(console_url: str) -> None:
     schema = schemathesis.openapi.from_url(f"{console_url}/openapi.json")
     checked: list[str] = []
     statuses: dict[int, int] = {}
@@ -71,13 +104,15 @@ def test_no_request_gets_a_server_error(console_url: str) -> None:
             database=None,
             suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
         )
-        def no_5xx(case: schemathesis.Case) -> None:
-            response = case.call(base_url=console_url, headers=ADMIN, timeout=30)
+        def conforms(case: schemathesis.Case) -> None:
+            response = case.call_and_validate(
+                base_url=console_url, headers=ADMIN, checks=ALL_CHECKS, timeout=30
+            )
             statuses[response.status_code] = statuses.get(response.status_code, 0) + 1
-            assert response.status_code < 500, (case.method, case.path, response.text[:500])
 
-        no_5xx()
+        conforms()
         checked.append(operation.label)
-    assert len(checked) >= 15, checked  # every route of the schema was exercised
+    assert len(ALL_CHECKS) >= 14 and positive_data_acceptance not in ALL_CHECKS, ALL_CHECKS
+    assert len(checked) >= 34, checked  # every route of the schema was exercised
     assert sum(statuses.values()) >= 10 * len(checked), statuses
     assert any(200 <= code < 300 for code in statuses), statuses  # some requests were valid
