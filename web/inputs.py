@@ -19,6 +19,7 @@ from core.errors import InvalidParameter, OutOfMap
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.params import ParamSpec, ParamValue, changed_params
+from core.planning.base import check_free, to_pose
 
 
 def checked_choice(value: str, options: Sequence[str], what: str) -> str:
@@ -53,15 +54,10 @@ def pose_of(
 
 
 def checked_on_map(grid: OccupancyGrid, pose: Pose, what: str) -> None:
-    """Raise OutOfMap if ``pose`` is not a finite point on ``grid``, saying where the map is."""
-    if not (math.isfinite(pose.x) and math.isfinite(pose.y) and math.isfinite(pose.theta)):
-        raise OutOfMap(f"{what} ({pose.x}, {pose.y}, {pose.theta}) must be finite numbers")
-    if not grid.contains(pose.x, pose.y):
-        x0, y0 = grid.origin_xy
-        raise OutOfMap(
-            f"{what} ({pose.x:.2f}, {pose.y:.2f}) m lies outside the map, which spans "
-            f"x {x0:.2f}..{x0 + grid.width_m:.2f} m and y {y0:.2f}..{y0 + grid.height_m:.2f} m"
-        )
+    """Raise if ``pose`` is not finite, lies off ``grid`` (OutOfMap, saying where the map is)
+    or in one of its occupied cells (saying where the nearest free one is): the planners'
+    own checks, on the map as drawn (the planner adds its inflation when it plans)."""
+    check_free(grid, grid, to_pose(pose, what), what, 0.0)
 
 
 class ParamBox:

@@ -11,9 +11,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from core.errors import InvalidParameter, OutOfMap
+from core.errors import GoalOccupied, InvalidParameter, OutOfMap
 from core.geometry import Pose
-from core.maps.grid import FREE, OccupancyGrid
+from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
 from core.navigator import NavState
 from web.inputs import checked_choice, checked_number, checked_on_map, pose_of
 from web.live import PLOT_EVERY_S, LiveState, LiveView, jobs_table, status_text
@@ -117,12 +117,16 @@ def test_choices_and_numbers_are_checked_against_the_catalogue_and_their_bounds(
         pose_of(x, y, deg, "goal")  # type: ignore[arg-type]
 
 
-def test_a_pose_must_lie_on_the_map() -> None:
-    grid = OccupancyGrid(np.full((20, 40), FREE, dtype=np.int8), 0.1, (-1.0, -0.5))
-    checked_on_map(grid, Pose(2.9, 1.4, 0.0), "goal")  # the last cell
+def test_a_pose_must_lie_on_a_free_cell_of_the_map() -> None:
+    cells = np.full((20, 40), FREE, dtype=np.uint8)
+    cells[:, 20:] = OCCUPIED  # x from 1.0 m on is a wall
+    grid = OccupancyGrid(cells, 0.1, (-1.0, -0.5))
+    checked_on_map(grid, Pose(0.95, 1.45, 0.0), "goal")  # the last free cell
     with pytest.raises(OutOfMap, match=r"x -1.00..3.00 m and y -0.50..1.50 m"):
         checked_on_map(grid, Pose(3.05, 0.0, 0.0), "goal")
-    with pytest.raises(OutOfMap, match="finite"):
+    with pytest.raises(GoalOccupied, match=r"nearest free cell centre is \(0.95, 0.05\)"):
+        checked_on_map(grid, Pose(1.23, 0.0, 0.0), "pose")
+    with pytest.raises(OutOfMap, match="non-finite"):
         checked_on_map(grid, Pose(0.0, math.nan, 0.0), "start")
 
 
