@@ -128,14 +128,19 @@ class Scene:
         self.live = LiveState(o.plot_window_s)
         #: Each connected client's panel, by viser client id (none before it signed in).
         self.panels: dict[int, ClientPanel] = {}
-        self._panels_lock = threading.Lock()
+        self._panels_lock = threading.Lock()  # guards ``panels`` (ticks read it)
+        self._rebuild_lock = threading.Lock()  # one rebuild at a time
         self._actions = actions
         self.access = Access(self.server, o.authorize, self._rights_changed)
 
     def _rights_changed(self, client: viser.ClientHandle) -> None:
-        """(Re)build ``client``'s panel for its rights (none while it is not signed in)."""
-        with self._panels_lock:
-            old = self.panels.pop(client.client_id, None)
+        """(Re)build ``client``'s panel for its rights (none while it is not signed in).
+
+        Built outside the lock the ticks take, so a client signing in never holds up a tick.
+        """
+        with self._rebuild_lock:
+            with self._panels_lock:
+                old = self.panels.pop(client.client_id, None)
             connected = client.client_id in self.server.get_clients()
             if old is not None and connected:  # a gone client's handles need no removal
                 old.remove()
@@ -143,7 +148,10 @@ class Scene:
                 return
             ctx = PanelContext(self._actions, self.access, self.live, lambda: self.grid,
                                self.clear_trail)  # fmt: skip
-            self.panels[client.client_id] = ClientPanel(client, ctx)
+            panel = ClientPanel(client, ctx)
+            with self._panels_lock:
+                if client.client_id in self.server.get_clients():
+                    self.panels[client.client_id] = panel
 
     def _refresh_panels(self) -> None:
         """Send every panel what changed in the live state."""
