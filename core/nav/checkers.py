@@ -1,8 +1,9 @@
 """The goal checker and the progress checker: parts apart from the controller, as in Nav2.
 
-The goal checker says when a robot has arrived; the progress checker watches that a mission
-gets somewhere and says when it should replan (it went quiet away from the goal, ran out of
-time after its reference ended, or stopped closing in on the goal).
+The goal checker says when a robot has arrived (position, and heading unless the goal leaves
+it free); the progress checker watches that a mission gets somewhere and says when it should
+replan (it went quiet away from the goal, ran out of time after its reference ended, or
+stopped closing in on the goal).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from core.geometry import Pose
+from core.geometry import Pose, angle_diff
 from core.messages import Observation
 
 #: The robot has arrived only once it is this slow (ARIA's "stopped" is 4 mm/s; we allow more).
@@ -24,14 +25,36 @@ SETTLED_S = 1.0
 
 @dataclass(frozen=True, slots=True)
 class GoalChecker:
-    """Arrival: the reference has ended and the robot stands within ``tolerance_m``."""
+    """Arrival: the reference has ended, the robot stands within ``tolerance_m`` of the goal
+    and, for a goal with a heading, within ``heading_tolerance_rad`` of it, not turning.
+
+    A goal whose ``theta`` is NaN has a free heading: it is judged on position only.
+    """
 
     tolerance_m: float
+    heading_tolerance_rad: float = math.pi
 
-    def arrived(self, goal: Pose, obs: Observation, reference_ended: bool) -> bool:
-        """Whether the robot reporting ``obs`` has arrived at ``goal``."""
+    def in_position(self, goal: Pose, obs: Observation, reference_ended: bool) -> bool:
+        """Whether the robot stands at the goal's position (its heading not asked)."""
         dist = math.hypot(goal.x - obs.pose.x, goal.y - obs.pose.y)
         return reference_ended and dist <= self.tolerance_m and abs(obs.v_mps) < ARRIVED_SPEED_MPS
+
+    @staticmethod
+    def heading_error_rad(goal: Pose, pose: Pose) -> float:
+        """Signed turn (rad) from ``pose``'s heading to the goal's (0 for a free heading)."""
+        return angle_diff(goal.theta, pose.theta) if math.isfinite(goal.theta) else 0.0
+
+    def aligned(self, goal: Pose, obs: Observation) -> bool:
+        """Whether the robot faces the goal's heading within the tolerance and has stopped
+        turning (always, for a free heading)."""
+        if not math.isfinite(goal.theta):
+            return True
+        error = abs(self.heading_error_rad(goal, obs.pose))
+        return error <= self.heading_tolerance_rad and abs(obs.omega_radps) < TURNING_RADPS
+
+    def arrived(self, goal: Pose, obs: Observation, reference_ended: bool) -> bool:
+        """Whether the robot reporting ``obs`` has arrived at ``goal`` (position and heading)."""
+        return self.in_position(goal, obs, reference_ended) and self.aligned(goal, obs)
 
 
 @dataclass(frozen=True, slots=True)

@@ -48,7 +48,13 @@ class NavigatorConfig:
         smooth: shortcut polyline plans (A*, straight-edge RRT/RRT*) before timing them,
             unless ``planner_options`` says otherwise.
         max_speed_mps: speed cap of planned references.
-        goal_tolerance_m: arrival radius around the goal.
+        goal_tolerance_m: arrival radius around the goal (of the localized pose). Under
+            the 0.15 m station tolerance the missions are judged with on the truth
+            (:class:`core.scenarios.judge.StationTolerance`), leaving the rest to the
+            localization error.
+        goal_heading_tolerance_rad: a goal with a heading (finite ``theta``) is reached only
+            within this of it; under the station's 10° for the same reason (the localized
+            heading is off the true one by a few degrees). NaN ``theta``: a free heading.
         lag_hold_m: the reference clock waits while the robot is farther behind than this.
         progress_window_s: the distance to the goal must shrink within this time ...
         progress_min_m: ... by at least this much, or the navigator replans.
@@ -85,7 +91,8 @@ class NavigatorConfig:
     clearance_m: float = 0.15
     smooth: bool = True
     max_speed_mps: float = 0.5
-    goal_tolerance_m: float = 0.15
+    goal_tolerance_m: float = 0.08
+    goal_heading_tolerance_rad: float = math.radians(5.0)
     lag_hold_m: float = 0.35
     progress_window_s: float = 15.0
     progress_min_m: float = 0.15
@@ -113,6 +120,11 @@ class NavigatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number ≥ 0; got {value}")
+        if not 0 < self.goal_heading_tolerance_rad <= math.pi:
+            raise ValueError(
+                "goal_heading_tolerance_rad must be in (0, π] (π: any heading); got "
+                f"{self.goal_heading_tolerance_rad}"
+            )
         for name in ("lag_hold_m", "block_lookahead_m", "impedance_lead_m"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be ≥ 0; got {getattr(self, name)}")

@@ -9,6 +9,7 @@ the strategy make it safe.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -49,6 +50,8 @@ class PathFollower:
         self.sample: ReferenceSample | None = None
         self.error_m = 0.0
         self._approach = ApproachWatch(speed_limits)
+        self._cap_mps = math.inf  # the speed cap being ramped (see _ramp_cap)
+        self._cap_t_s: float | None = None
 
     def drive_along(self, poses: NDArray[np.float64], **timing: Any) -> None:
         """Follow ``poses`` from now on, timed under the planning limits with ``timing``
@@ -66,6 +69,7 @@ class PathFollower:
         avoidance: AvoidanceStrategy,
         planned: bool,
         junction_t_s: float | None,
+        speed_cap_mps: float = math.inf,
     ) -> tuple[DriveCommand, str, float]:
         """This cycle's command, the zone it leaves the robot in, and the clock's rate.
 
@@ -74,7 +78,12 @@ class PathFollower:
                 trajectory keeps real time).
             junction_t_s: reference time of a deferred replan's junction, where the clock
                 comes to a stop (``None``: no replan in flight).
+            speed_cap_mps: a speed the robot is brought under (e.g. on a doubtful pose), at
+                the planning deceleration from its speed now (a cap that dropped at once
+                would leave the robot ahead of its reference, which then backs it up); a
+                planned reference is replayed slower to match.
         """
+        cap = self._ramp_cap(speed_cap_mps, obs, avoidance.max_speed_mps)
         assert self.reference is not None
         sample = self.reference.sample(self.ref_t)
         self.sample = sample
@@ -85,6 +94,8 @@ class PathFollower:
             rate = avoidance.clock_rate(view)
             if junction_t_s is not None:
                 rate = min(rate, junction_rate(self.ref_t, junction_t_s))
+            if abs(sample.v_mps) > cap:
+                rate = min(rate, cap / abs(sample.v_mps))
         ranges = self._approach.update(
             obs.t_s, obs.sonar_ranges_m, sonar, obs.v_mps, obs.omega_radps
         )
@@ -93,8 +104,8 @@ class PathFollower:
             rate *= factor
         ref = self.reference if rate == 1.0 else RetimedReference(self.reference, self.ref_t, rate)
         cmd = self._as_drive(controller.command(self.ref_t, obs, ref))
-        if planned:
-            cmd = self._cap_speed(cmd, CATCH_UP * avoidance.max_speed_mps)
+        cap_mps = CATCH_UP * avoidance.max_speed_mps if planned else math.inf
+        cmd = self._cap_speed(cmd, min(cap_mps, cap))
         cmd, zone = avoidance.filter(cmd, obs, ranges, sonar)
         if blocked_ahead or zone == "stop":
             self.stop_since = obs.t_s if self.stop_since is None else self.stop_since
@@ -108,6 +119,21 @@ class PathFollower:
         self.ref_t += dt_s
         if self.ref_t >= self.reference.duration_s and self.ended_t is None:
             self.ended_t = now_s
+
+    def _ramp_cap(self, target_mps: float, obs: Observation, top_mps: float) -> float:
+        """The speed cap of this cycle: down toward ``target_mps`` from the robot's speed when
+        it comes, back up when it goes (``inf`` once above ``top_mps``, the mission's speed),
+        both at the planning acceleration."""
+        cap, a = self._cap_mps, self.planning_model.accel_mps2
+        dt = 0.0 if self._cap_t_s is None else max(0.0, obs.t_s - self._cap_t_s)
+        self._cap_t_s = obs.t_s
+        if math.isinf(cap) and math.isinf(target_mps):
+            return cap
+        if math.isinf(cap):
+            cap = max(target_mps, abs(obs.v_mps))
+        cap = max(target_mps, cap - a * dt) if target_mps <= cap else cap + a * dt
+        self._cap_mps = math.inf if math.isinf(target_mps) and cap >= top_mps else cap
+        return cap
 
     def _as_drive(self, cmd: DriveCommand | WheelCommand) -> DriveCommand:
         if isinstance(cmd, WheelCommand):

@@ -35,6 +35,7 @@ from core.errors import CargaError, PlanningError
 from core.geometry import Pose
 from core.localization.base import PoseEstimate, PoseSpread
 from core.messages import DriveCommand, Observation
+from core.nav.arrival import Arrival
 from core.nav.config import (
     Avoidance,
     EventKind,
@@ -80,6 +81,10 @@ __all__ = [
 REPLAN_WAIT_S = 2.0
 #: Planned references slow at steps of curvature so the turn rate's ramp lags by at most this.
 HEADING_LAG_RAD = 0.1
+#: While the localizer's verdict is ``uncertain`` the robot keeps under this speed (m/s): a
+#: doubtful pose is driven on, since stopping would not make it better (the filter needs
+#: motion to update), but slowly, so that an error is met at walking pace with room to brake.
+UNCERTAIN_SPEED_MPS = 0.25
 
 
 class Navigator(NavigatorParts):
@@ -155,6 +160,7 @@ class Navigator(NavigatorParts):
         # planned through shrunk echoes: check it against them too, or it is blocked at once
         self._shrink_m = SHRINK_M if result.stats.get("fallback") == 1 else 0.0
         self.status = "moving"
+        self.arrival = None
         self.replanning.braking = ""
         if self.controller is not None and v0 == 0.0:
             self.controller.reset(self._last.pose if self._last else start)
@@ -273,6 +279,8 @@ class Navigator(NavigatorParts):
         if obs.t_s < self._hold_until:
             self._zone = "wait"
             return DriveCommand()
+        if self.arrival is not None:
+            return self._arrive(obs, estimate, dt)
         if self.follower.tracker is not None:
             self.follower.tracker.update(obs.pose.x, obs.pose.y)
         self.replanning.trail.record(obs.pose)
@@ -280,14 +288,42 @@ class Navigator(NavigatorParts):
         if replanned is not None:
             return replanned
         splice = self.replanning.splice
+        cap = UNCERTAIN_SPEED_MPS if estimate.status == "uncertain" else math.inf
         cmd, zone, rate = self.follower.command(
             obs, sonar, self.controller, self.avoidance, self.mode == "goal",
-            splice.t_s if splice is not None else None,
+            splice.t_s if splice is not None else None, cap,
         )  # fmt: skip
         self._zone = zone
         self.follower.advance(dt * rate, obs.t_s)
         self._watch_progress(obs)
         return cmd if self.status == "moving" else DriveCommand()
+
+    # -- arrival ----------------------------------------------------------------------
+
+    def _arrive(self, obs: Observation, estimate: PoseEstimate, dt_s: float) -> DriveCommand:
+        """In position: the final turn to the goal's heading, then arrival (or a replan)."""
+        assert self.arrival is not None and self.goal is not None
+        step = self.arrival.step(self.goal, obs, estimate, dt_s)
+        self._zone = "turn" if step.kind == "turning" else "clear"
+        if step.kind == "arrived":
+            self._arrived(obs, step.reason)
+        elif step.kind == "off":
+            self.arrival = None
+            return self._replan(obs, step.reason)
+        elif step.kind == "failed":
+            self.fail(step.reason)
+        return step.command
+
+    def _arrived(self, obs: Observation, reason: str) -> None:
+        """The mission is over at the goal; the event says how far off the estimate stands."""
+        assert self.goal is not None
+        self.status, self.reason = "arrived", reason
+        dist = math.hypot(self.goal.x - obs.pose.x, self.goal.y - obs.pose.y)
+        detail = f"{dist:.3f} m from the goal"
+        if math.isfinite(self.goal.theta):
+            off = abs(self.goal_checker.heading_error_rad(self.goal, obs.pose))
+            detail += f", heading {math.degrees(off):.1f}° off"
+        self._event("arrived", detail + (f"; {reason}" if reason else ""))
 
     # -- replanning -------------------------------------------------------------------
 
@@ -387,13 +423,17 @@ class Navigator(NavigatorParts):
         assert self.goal is not None and self.reference is not None
         dist = math.hypot(self.goal.x - obs.pose.x, self.goal.y - obs.pose.y)
         ended_t = self.follower.ended_t
-        if self.goal_checker.arrived(self.goal, obs, ended_t is not None):
-            self.status, self.reason = "arrived", ""
-            self._event("arrived", f"{dist:.3f} m from the goal")
+        goal = self.mode == "goal"
+        if self.goal_checker.in_position(self.goal, obs, ended_t is not None):
+            if goal:  # the final turn and the wait for the pose source (core.nav.arrival)
+                self.arrival = Arrival(
+                    self.goal_checker, self.turn_law, obs, self.localizer.estimate
+                )
+            else:
+                self._arrived(obs, "")
             return
         tracker = self.follower.tracker
         along = tracker.progress_m if tracker is not None else 0.0
-        goal = self.mode == "goal"
         verdict = self.progress.check(obs, dist, along, ended_t, goal)
         if verdict.kind == "ended" and not goal:
             self.status, self.reason = "arrived", f"trajectory ended {dist:.2f} m from its end"

@@ -23,6 +23,7 @@ from core.geometry import Pose
 from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
+from core.nav.arrival import Arrival, TurnLaw
 from core.nav.avoidance import AvoidanceStrategy, make_avoidance
 from core.nav.checkers import GoalChecker, ProgressChecker
 from core.nav.config import (
@@ -80,6 +81,7 @@ class NavigatorParts:
             rot_accel_radps2=LIMIT_FRACTION * model.rot_accel_radps2,
         )
         self.localizer: Localizer = localizer if localizer is not None else OdometryLocalizer()
+        self.turn_law = TurnLaw.for_robot(model)
         self._pending: ReplanRequest | None = None
         self._events: list[NavEvent] = []
         self._localization: PoseEstimate | None = None
@@ -98,7 +100,8 @@ class NavigatorParts:
         self.follower = PathFollower(self._planning_model, c.speed_limits)
         self.avoidance: AvoidanceStrategy = make_avoidance(c, self.grid, self.layer, self.model)
         self.replanning = ReplanningPolicy(c, self.model, self.grid, self.layer)
-        self.goal_checker = GoalChecker(c.goal_tolerance_m)
+        self.goal_checker = GoalChecker(c.goal_tolerance_m, c.goal_heading_tolerance_rad)
+        self.arrival: Arrival | None = None  # the final turn, once in position
         self.progress = ProgressChecker(c.progress_window_s, c.progress_min_m, c.settle_s)
         self._zone = "clear"
         self._shrink_m = 0.0  # the echoes the current plan was made on were shrunk by this
@@ -170,8 +173,13 @@ class NavigatorParts:
         return ctrl
 
     def plan_request(self, start: Pose, goal: Pose, reason: str = "goal") -> ReplanRequest:
-        """What to plan to reach ``goal`` from ``start`` on the map plus the live echoes."""
+        """What to plan to reach ``goal`` from ``start`` on the map plus the live echoes.
+
+        A goal with a free heading (NaN) is planned to the heading of the straight line from
+        ``start`` (planners need one; the goal checker does not ask for it)."""
         c, avoid = self.config, self.avoidance
+        if not math.isfinite(goal.theta):
+            goal = Pose(goal.x, goal.y, math.atan2(goal.y - start.y, goal.x - start.x))
         grid = avoid.obstacles(c.replan_margin_m)
         fallbacks = (avoid.obstacles(), avoid.obstacles(-SHRINK_M))
         options = planner_options(c)

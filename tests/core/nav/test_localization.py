@@ -13,7 +13,7 @@ from core.localization.base import (
     PoseSpread,
 )
 from core.messages import DriveCommand, Observation
-from core.nav.navigator import Navigator, NavigatorConfig
+from core.nav.navigator import UNCERTAIN_SPEED_MPS, Navigator, NavigatorConfig
 from core.sim.robot import MapWorld, SimulatedRobot
 from tests.core.test_navigator import room
 
@@ -119,11 +119,27 @@ def test_a_lost_robot_stops_waits_without_failing_and_resumes_when_localized() -
     assert math.hypot(robot.true_pose.x - GOAL.x, robot.true_pose.y - GOAL.y) <= 0.15
 
 
-def test_an_uncertain_estimate_drives_on() -> None:
-    nav, robot = setup(ScriptedLocalizer(uncertain_calls=range(30, 60)))
-    commands = drive(nav, robot, 60)
-    assert min(cmd.v_mps for cmd in commands[30:]) > 0.2
-    assert nav.state().zone != "lost"
+def test_an_uncertain_estimate_drives_on_at_the_capped_speed() -> None:
+    # uncertain for 8 s from 4 s, when the robot cruises at the mission's 0.5 m/s
+    nav, robot = setup(ScriptedLocalizer(uncertain_calls=range(40, 120)))
+    commands, obs = [], robot.step(DriveCommand())
+    speeds = []
+    for _ in range(160):
+        commands.append(nav.step(obs))
+        obs = robot.step(commands[-1])
+        speeds.append(obs.v_mps)
+    assert min(speeds[30:40]) > 0.45  # at cruise speed when the spell begins
+    # down to the cap at the planning deceleration (0.24 m/s², about 1.1 s), not all at once
+    ramp = [cmd.v_mps for cmd in commands[40:52]]
+    assert ramp[0] > 0.4 and all(v <= UNCERTAIN_SPEED_MPS + 1e-9 for v in ramp[-2:])
+    spell = [cmd.v_mps for cmd in commands[52:120]]
+    assert max(spell) <= UNCERTAIN_SPEED_MPS + 1e-9
+    # it drives on, never stops or backs up (the controller dips to about 0.14 m/s as it
+    # settles behind the slowing reference)
+    assert min(cmd.v_mps for cmd in commands[40:120]) > 0.1
+    assert abs(speeds[119] - UNCERTAIN_SPEED_MPS) < 0.01
+    assert min(speeds[140:160]) > 0.45  # back to speed once localized
+    assert nav.state().zone != "lost" and nav.status == "moving"
 
 
 def test_a_set_pose_replans_from_it_and_the_controller_does_not_chase_the_jump() -> None:
