@@ -29,6 +29,11 @@ log = logging.getLogger("carga.runtime.runs")
 ROWS_PER_BATCH = 10
 
 
+def new_run_id() -> str:
+    """A run's id: when it started (local time, sortable by eye) and a random suffix."""
+    return time.strftime("%Y%m%d-%H%M%S-") + uuid.uuid4().hex[:6]
+
+
 class RunRecorder:
     """Logs the current mission's ticks through a writer thread.
 
@@ -54,7 +59,7 @@ class RunRecorder:
         """Start the run of a new mission (the previous one must be closed); returns its id."""
         self._loop = asyncio.get_running_loop()
         info = RunInfo(
-            id=time.strftime("%Y%m%d-%H%M%S-") + uuid.uuid4().hex[:6],
+            id=new_run_id(),
             kind=kind,
             started_at=time.time(),
             planner=str(config["planner"]),
