@@ -140,7 +140,8 @@ def main_mode(
         raise ValueError(f"the mode radius must be > 0 m; got {radius_m}")
     xy = particles[:, :2]
     cells = np.floor(xy / radius_m).astype(np.int64)
-    cell_of = np.unique(cells, axis=0, return_inverse=True)[1].ravel()
+    cells -= cells.min(axis=0)
+    cell_of = cells[:, 0] * (int(cells[:, 1].max()) + 1) + cells[:, 1]
     near = cell_of == int(np.argmax(np.bincount(cell_of, weights=weights)))
     for _ in range(shifts + 1):
         w = weights[near]

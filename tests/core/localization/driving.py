@@ -14,6 +14,7 @@ from core.geometry import Pose, angle_diff
 from core.localization.base import Localizer, PoseEstimate
 from core.maps import load_map, load_world
 from core.maps.grid import OccupancyGrid
+from core.maps.world import Obstacle, World
 from core.messages import DriveCommand
 from core.robot import P3DX
 from core.sim.plant import PlantOptions
@@ -28,6 +29,14 @@ WAREHOUSE_START = Pose(1.1, 1.2, 0.0)
 #: A loop of the courtyard passing beside the three unmapped obstacles.
 COURTYARD_LOOP = ((7.9, 3.7), (7.9, 0.6), (0.4, 0.6), (0.4, 3.7))
 COURTYARD_START = Pose(0.4, 3.7, 0.0)
+#: Unmapped boxes 0.75 m beside the warehouse loop (as a shift leaves them about the aisles):
+#: their echoes are short of every mapped surface, and they stand near look-alike aisles.
+WAREHOUSE_BOXES = (
+    (5.0, 0.45), (12.0, 0.45), (18.0, 0.45),  # south aisle, against the wall
+    (22.75, 5.0), (22.75, 10.5),  # east aisle
+    (16.0, 15.85), (8.0, 15.85),  # north aisle
+    (0.35, 10.0), (0.35, 5.0),  # west aisle
+)  # fmt: skip
 #: Encoder and slip noise of the plant (1 % per cycle each, the issue's drifting robot).
 NOISY_PLANT = PlantOptions(odom_noise_frac=0.01, slip_noise_frac=0.01)
 
@@ -51,6 +60,17 @@ def load(name: str, with_world: bool) -> tuple[OccupancyGrid, MapWorld]:
     grid = load_map(MAPS_DIR / f"{name}.yaml")
     world = load_world(MAPS_DIR / f"{name}.world.yaml") if with_world else None
     return grid, MapWorld(grid, world)
+
+
+def warehouse_with_boxes() -> tuple[OccupancyGrid, MapWorld]:
+    """The warehouse map and a true world: its world file plus :data:`WAREHOUSE_BOXES`."""
+    grid, base = load("warehouse", with_world=True)
+    assert base.world is not None
+    boxes = tuple(
+        Obstacle(f"box_{k}", "box", x, y, height_m=0.5, size_m=(0.4, 0.4))
+        for k, (x, y) in enumerate(WAREHOUSE_BOXES)
+    )
+    return grid, MapWorld(grid, World(base.world.obstacles + boxes, name="warehouse-boxes"))
 
 
 def drive(

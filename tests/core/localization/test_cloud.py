@@ -6,11 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core.localization.cloud import (
     FreeCellSampler,
     effective_sample_size,
     low_variance_indices,
+    main_mode,
     weighted_covariance,
     weighted_mean,
 )
@@ -53,3 +56,47 @@ def test_free_cell_sampler_keeps_clear_of_walls() -> None:
     cells = [grid.world_to_cell(x, y) for x, y, _ in poses]
     assert min(dist[iy, ix] for ix, iy in cells) >= 0.25
     assert np.abs(poses[:, 2]).max() <= math.pi
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x=st.floats(0.0, 30.0),
+    y=st.floats(0.0, 20.0),
+    sigma_m=st.floats(0.01, 0.1),
+    outliers=st.integers(1, 25),
+    seed=st.integers(0, 2**16),
+)
+def test_main_mode_is_the_cluster_whatever_far_outliers_hold(
+    x: float, y: float, sigma_m: float, outliers: int, seed: int
+) -> None:
+    """Up to 5 % of the weight 10–20 m away (injected particles) neither joins the mode nor
+    cuts it: the cluster's mean stays where the cluster is."""
+    rng = np.random.default_rng(seed)
+    n = 500
+    cloud = np.column_stack(
+        [rng.normal(x, sigma_m, n), rng.normal(y, sigma_m, n), rng.normal(0.0, 0.02, n)]
+    )
+    far = rng.uniform(10.0, 20.0, outliers)
+    angle = rng.uniform(-math.pi, math.pi, outliers)
+    cloud[:outliers, 0] = x + far * np.cos(angle)
+    cloud[:outliers, 1] = y + far * np.sin(angle)
+    weights = np.full(n, 1.0 / n)
+    mode = main_mode(cloud, weights, radius_m=0.5)
+    assert not mode[:outliers].any()
+    assert mode[outliers:].all()
+    centre = weighted_mean(cloud[mode], weights[mode] / weights[mode].sum())
+    assert math.hypot(centre.x - x, centre.y - y) <= 4 * sigma_m / math.sqrt(n - outliers)
+
+
+def test_main_mode_takes_the_heavier_of_two_clusters() -> None:
+    rng = np.random.default_rng(4)
+    cloud = np.zeros((400, 3))
+    cloud[:, :2] = rng.normal(0.0, 0.05, (400, 2))
+    cloud[300:, 0] += (
+        6.0  # a look-alike 6 m away: fewer particles, each heavier, less weight in all
+    )
+    weights = np.where(np.arange(400) < 300, 0.6 / 300, 0.4 / 100)
+    mode = main_mode(cloud, weights, radius_m=0.5)
+    assert mode[:300].all() and not mode[300:].any()
+    with pytest.raises(ValueError, match="radius"):
+        main_mode(cloud, weights, radius_m=0.0)
