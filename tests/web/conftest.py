@@ -31,6 +31,20 @@ def panels(console: TestClient) -> list[Any]:
     return [by_id[k] for k in sorted(by_id)]
 
 
+def with_panel(
+    probes: Callable[..., ViserProbe], console: TestClient, token: str | None = None
+) -> ViserProbe:
+    """A scene client (with ``token``) once its panel is built: a press that came before a
+    button's callback was attached would be lost (no user is that fast, a test is)."""
+    count = len(panels(console))
+    probe = probes(scene_port(console), f"?token={token}" if token else "")
+    probe.wait_for(lambda: len(panels(console)) > count, why="the client's panel")
+    gui = panels(console)[-1].client.gui  # the newest client's (viser counts ids up)
+    built = len(gui._gui_input_handle_from_uuid)  # the panel is complete on the server
+    probe.wait_for(lambda: len(probe.input_ids()) == built, why="the whole panel to arrive")
+    return probe
+
+
 def count_requests(console: TestClient) -> list[Any]:
     """From now on, every request submitted to the console's runtime is appended here."""
     runtime = console.app.state.runtime  # type: ignore[attr-defined]

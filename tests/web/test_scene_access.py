@@ -14,7 +14,14 @@ from fastapi.testclient import TestClient
 from core.catalogue import DEFAULT_PLANNER
 from server.runtime import SetPose
 from server.settings import Settings
-from tests.web.conftest import TOKEN_SPEC, TOKENS, count_requests, panels, scene_port
+from tests.web.conftest import (
+    TOKEN_SPEC,
+    TOKENS,
+    count_requests,
+    panels,
+    scene_port,
+    with_panel,
+)
 from tests.web.viser_probe import DISPLAY_ONLY, ViserProbe
 
 GOAL = (4.6, 4.5)  # free space in the courtyard, north of the home station
@@ -25,11 +32,7 @@ DRIVER_INPUTS = {"Go", "Mission", "Set pose", "Pick goal on map", "goal x (m)", 
 
 def signed_in(probes: Callable[..., ViserProbe], console: TestClient, role: str) -> ViserProbe:
     """A client that connected with ``role``'s token, once its panel is built."""
-    count = len(panels(console))
-    probe = probes(scene_port(console), f"?token={TOKENS[role]}")
-    probe.wait_for(lambda: len(panels(console)) > count, why="the client's panel")
-    probe.find("Jobs")  # the last folder every panel has
-    return probe
+    return with_panel(probes, console, TOKENS[role])
 
 
 def inputs(probe: ViserProbe) -> dict[str, dict[str, Any]]:

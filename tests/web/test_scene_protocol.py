@@ -19,7 +19,7 @@ from core.catalogue import (
 )
 from core.maps import load_map
 from server.settings import Settings
-from tests.web.conftest import TOKEN_SPEC, TOKENS, panels, scene_port
+from tests.web.conftest import TOKEN_SPEC, TOKENS, panels, scene_port, with_panel
 from tests.web.viser_probe import ViserProbe
 
 MAP = load_map(Settings().map_path)
@@ -64,7 +64,7 @@ def test_click_sets_goal_and_go_plans_and_drives(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
     console = make_console()
-    probe = probes(scene_port(console))
+    probe = with_panel(probes, console)
     pick_goal(probe, GOAL, (GOAL[0] + 1.0, GOAL[1] + 1.0))  # facing north-east
     assert probe.value("goal y (m)") == GOAL[1]
     assert math.isclose(probe.value("goal θ (°)"), 45.0)
@@ -106,8 +106,7 @@ def test_estop_reset_and_events_reach_every_client(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
     console = make_console()
-    port = scene_port(console)
-    actor, watcher = probes(port), probes(port)
+    actor, watcher = with_panel(probes, console), with_panel(probes, console)
     runtime = console.app.state.runtime  # type: ignore[attr-defined]
     actor.press("E-STOP")
     actor.wait_for(lambda: runtime.estopped, why="the e-stop")
@@ -127,7 +126,7 @@ def _says(probe: ViserProbe, text: str) -> bool:
 def test_the_algorithm_dropdowns_are_the_catalogue_with_its_defaults_and_bounds(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
-    probe = probes(scene_port(make_console()))
+    probe = with_panel(probes, make_console())
     planner = probe.gui[probe.find("planner")]
     assert tuple(planner["options"]) == planner_names()
     assert planner["value"] == DEFAULT_PLANNER
@@ -142,7 +141,7 @@ def test_choosing_an_algorithm_shows_its_parameters(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
     console = make_console()
-    probe = probes(scene_port(console))
+    probe = with_panel(probes, console)
     probe.find("turning_radius_m")  # hybrid A* is the default planner
     probe.set("planner", "astar")
     probe.find("connect")
@@ -161,7 +160,7 @@ def test_trajectory_form_runs_a_shape_and_draws_its_curve(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
     console = make_console()
-    probe = probes(scene_port(console))
+    probe = with_panel(probes, console)
     probe.set("shape", "circle")
     probe.set("radius (m)", 0.5)
     probe.set("duration (s)", 20.0)
@@ -189,7 +188,7 @@ def test_a_viewer_watches_and_an_operator_drives(
     console = make_console(auth="tokens", tokens=TOKEN_SPEC)
     port = scene_port(console)
     runtime = console.app.state.runtime  # type: ignore[attr-defined]
-    viewer = probes(port, f"?token={TOKENS['viewer']}")
+    viewer = with_panel(probes, console, TOKENS["viewer"])
     viewer.find("Sign out")
     viewer.wait_for(lambda: viewer.nodes.get("/map"))
     # a read-only status: the only inputs are E-STOP and signing out
@@ -216,7 +215,7 @@ def test_map_upload_switches_the_map(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
     console = make_console()
-    probe = probes(scene_port(console))
+    probe = with_panel(probes, console)
     first = dict(probe.wait_for(lambda: probe.nodes.get("/map")))
     content = (Settings().map_path.parent / "courtyard.map").read_bytes()
     probe.upload("Upload map (.map or image)", "yard-copy.map", content)

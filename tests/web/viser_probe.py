@@ -183,6 +183,10 @@ class ViserProbe:
                 if "label" in e and not (inputs_only and e.get("type") in DISPLAY_ONLY)
             }
 
+    def input_ids(self) -> set[str]:
+        """The uuids of the GUI elements one can change (called under the state lock)."""
+        return {k for k, e in self.gui.items() if e.get("type") not in DISPLAY_ONLY}
+
     def titles(self) -> list[str]:
         """The titles of the notifications received so far."""
         with self._cv:
