@@ -111,6 +111,8 @@ class Runtime:
         self._wake = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
         self._watchdog: asyncio.Task[None] | None = None
+        self._reader: asyncio.Task[None] | None = None
+        self._report: Observation | RobotLinkError | None = None  # the newest, not yet ticked
         self._obs: Observation | None = None
         recorder = RunRecorder(self.runs, self._run_log_failed)
         planner = PlanWorker(self.options.planning)
@@ -147,11 +149,12 @@ class Runtime:
         await self.robot.connect()
         self.link_ok, self.link_detail = True, ""
         self._task = asyncio.create_task(self._loop(), name="carga-runtime")
+        self._reader = asyncio.create_task(self._pump(), name="carga-robot-reports")
         self._watchdog = asyncio.create_task(self.watchdog.run(), name="carga-watchdog")
 
     async def stop(self) -> None:
         """Stop the robot, the loop and the watchdog, and close the robot."""
-        for task in (self._watchdog, self._task):
+        for task in (self._watchdog, self._reader, self._task):
             if task is not None:
                 task.cancel()
                 with contextlib.suppress(asyncio.CancelledError, Exception):
@@ -216,14 +219,19 @@ class Runtime:
     # -- the loop ---------------------------------------------------------------------
 
     async def _loop(self) -> None:
+        """Wake for each request, finished plan and robot report; handle requests first."""
         while True:
-            try:
-                obs = await self._next_report()
-            except RobotLinkError as err:
-                await self._link_lost(str(err))
+            await self._wake.wait()
+            self._wake.clear()
+            self._serve()
+            report, self._report = self._report, None
+            if report is None:
                 continue
             try:
-                await self._tick(obs)
+                if isinstance(report, RobotLinkError):
+                    raise report
+                await self._tick(report)
+                self._serve()  # requests that waited for the first report
             except RobotLinkError as err:
                 await self._link_lost(str(err))
             except Exception as err:  # a bug must not take the robot's only driver down
@@ -232,23 +240,20 @@ class Runtime:
                 with contextlib.suppress(Exception):
                     await self.robot.stop()
 
-    async def _next_report(self) -> Observation:
-        """The robot's next report; requests and finished plans that arrive meanwhile are
-        handled as they come."""
-        report = asyncio.ensure_future(self.robot.next_observation(self.options.link_timeout_s))
-        try:
-            while True:
-                self._wake.clear()
-                self._serve()
-                if report.done():
-                    return report.result()
-                wake = asyncio.ensure_future(self._wake.wait())
-                try:
-                    await asyncio.wait((report, wake), return_when=asyncio.FIRST_COMPLETED)
-                finally:
-                    wake.cancel()
-        finally:
-            report.cancel()
+    async def _pump(self) -> None:
+        """Ask the robot for one report after another and leave the newest for the loop (or
+        why none came). It asks again at once, so no report is missed while the loop works."""
+        while True:
+            try:
+                self._report = await self.robot.next_observation(self.options.link_timeout_s)
+            except RobotLinkError as err:
+                self._report = err
+            except Exception as err:  # a backend bug: as good as a lost link, and logged
+                log.exception("reading the robot failed")
+                self._report = RobotLinkError(f"the robot backend failed: {err}")
+            self._wake.set()
+            if isinstance(self._report, RobotLinkError):
+                await asyncio.sleep(LINK_RETRY_S)
 
     async def _tick(self, obs: Observation) -> None:
         if not self.link_ok:
@@ -320,9 +325,6 @@ class Runtime:
             self.missions.link_lost(why)
         with contextlib.suppress(Exception):
             await self.robot.stop()
-        with contextlib.suppress(TimeoutError):  # a request cuts the wait short
-            async with asyncio.timeout(LINK_RETRY_S):
-                await self._wake.wait()
 
     # -- telemetry and logs -----------------------------------------------------------
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -19,7 +20,7 @@ from tests.server.api.conftest import TOKENS
 def settings(tmp_path: Path, **kw: object) -> Settings:
     return Settings(
         data_dir=tmp_path,
-        tokens=f"viewer:{TOKENS['viewer']},operator:{TOKENS['operator']}",
+        tokens=f"viewer:{TOKENS['viewer']},operator:{TOKENS['operator']},admin:{TOKENS['admin']}",
         sim_speed=10.0,
         scene=False,
         planning="thread",
@@ -141,3 +142,69 @@ def test_a_message_is_encoded_once_for_every_client() -> None:
     assert encoded(tick) is first  # the second client gets the same text, not a new encoding
     twin = dict(tick)  # equal content, another message: encoded on its own
     assert encoded(twin) == first and encoded(twin) is not first
+
+
+def big_map_png(side_px: int) -> bytes:
+    """A ``side_px`` square PNG map with a wall every 50 px (compresses to a few kB)."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    shade = np.full((side_px, side_px), 254, dtype=np.uint8)
+    shade[::50, :] = 0
+    buf = io.BytesIO()
+    Image.fromarray(shade).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="POST /maps loads the upload on the event loop (server/api/routes/maps.py calls "
+    "MapStore.add directly; it must go through asyncio.to_thread): asked of the API's owner",
+)
+async def test_the_loop_and_the_watchdog_keep_their_period_during_a_map_upload(
+    tmp_path: Path,
+) -> None:
+    import httpx
+
+    from tests.server.api.conftest import auth
+    from tests.server.api.test_runtime_rate import ticks_per_s
+
+    app = create_app(settings(tmp_path, max_map_upload_bytes=64 * 1024 * 1024))
+    async with app.router.lifespan_context(app):
+        runtime = app.state.runtime
+        transport = httpx.ASGITransport(app=app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://localhost") as client:
+            await runtime.robot.next_observation(5.0)
+            events: list[str] = []
+
+            async def listen() -> None:
+                async for m in runtime.subscribe():
+                    if m["type"] == "event":
+                        events.append(m["kind"])
+
+            listener = asyncio.create_task(listen())
+            png = big_map_png(5000)  # 25 M cells: the largest map carga loads
+            await asyncio.sleep(0.5)
+            idle_rate = await ticks_per_s(runtime, 1.0)
+            checks_before = runtime.watchdog.checks
+            files = {"files": ("big.png", png, "image/png")}
+            t_start = time.monotonic()
+            r = await client.post(
+                "/api/v1/maps", files=files, data={"resolution_m": "0.05"}, headers=auth("admin")
+            )
+            t_end = time.monotonic()
+            await asyncio.sleep(0.1)  # a loop that was blocked ticks only now
+            listener.cancel()
+            assert r.status_code == 201, r.text
+            walls = [t_start, *(w for w in runtime.tick_wall_s if w >= t_start)]
+            after = next(k for k, w in enumerate(walls) if w > t_end)
+            gaps = [b - a for a, b in zip(walls[:after], walls[1 : after + 1], strict=True)]
+            during = after - 1  # ticks between the request and its answer
+            # the loop ticks every 10 ms here: a gap of half the watchdog's limit is a block,
+            # and so is a rate under half the idle one (a blocked loop made 6 of 50 ticks)
+            assert max(gaps) < runtime.options.stall_s / 2, max(gaps)
+            assert during >= 0.5 * idle_rate * (t_end - t_start), (during, idle_rate)
+            assert "watchdog" not in events
+            assert runtime.watchdog.checks > checks_before
