@@ -149,7 +149,8 @@ async def _timeout_handler(request: Request, err: Exception) -> JSONResponse:
         503,
         "Timeout",
         "the console did not answer this request in time (its navigation loop may be busy "
-        "or stalled); nothing was changed by it, retry",
+        "or stalled); it may still be carried out: check its state (e.g. GET /navigation) "
+        "before retrying",
     )
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from fastapi import APIRouter, File, Form, HTTPException, Request, UploadFile, status
 from fastapi.responses import Response
 from PIL import Image
+from pydantic import WithJsonSchema
 
 from core.maps import OccupancyGrid
 from core.maps.grid import FREE, OCCUPIED
@@ -21,6 +22,15 @@ from server.runtime import SetMap
 router = APIRouter(prefix="/maps", tags=["maps"])
 
 _NO_MAP = "no map with this id (GET /maps lists them)"
+#: A form field is absent or a number: a form has no null, so the schema offers none.
+_RESOLUTION_SCHEMA = WithJsonSchema(
+    {
+        "type": "number",
+        "exclusiveMinimum": 0,
+        "exclusiveMaximum": 100,
+        "description": "metres per pixel of an image sent without its YAML (needed then)",
+    }
+)
 
 
 def _store(request: Request) -> MapStore:
@@ -81,7 +91,7 @@ async def upload_map(
         list[UploadFile],
         File(min_length=1, description="a .map, a .yaml + image, or an image"),
     ],
-    resolution_m: Annotated[float | None, Form(gt=0, lt=100)] = None,
+    resolution_m: Annotated[float | None, Form(gt=0, lt=100), _RESOLUTION_SCHEMA] = None,
 ) -> MapPublic:
     """Upload a map; it is loaded (and so validated) before it is kept."""
     limit = settings.max_map_upload_bytes

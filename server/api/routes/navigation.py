@@ -10,6 +10,7 @@ from fastapi import APIRouter
 from core.control.registry import make_controller
 from core.errors import InvalidOption, OutOfMap
 from core.planning import planner_spec
+from core.planning.params import MAX_TIME_LIMIT_S
 from core.trajectory import make_shape
 from server.api.deps import Driver, Reader, RuntimeDep
 from server.api.problems import ROBOT_UNAVAILABLE, problems
@@ -17,6 +18,10 @@ from server.api.schemas import GoalRequest, NavigationPublic, TrajectoryRequest
 from server.runtime import Cancel, Follow, GoTo, Runtime
 
 router = APIRouter(prefix="/navigation", tags=["navigation"])
+
+#: How long a goal's caller waits for its plan: the planner's longest budget and that of the
+#: planner a mission falls back to, plus a margin (the runtime's default wait is shorter).
+GOAL_ANSWER_S = 2 * MAX_TIME_LIMIT_S + 5.0
 
 
 def _check_controller(runtime: Runtime, name: str, params: dict[str, Any]) -> None:
@@ -73,7 +78,7 @@ async def navigate_to_goal(body: GoalRequest, runtime: RuntimeDep, _: Driver) ->
     overrides = _overrides(body)
     _check_controller(runtime, body.controller, overrides["controller_params"])
     start = body.start.to_pose() if body.start else None
-    state = await runtime.submit(GoTo(body.goal.to_pose(), start, overrides))
+    state = await runtime.submit(GoTo(body.goal.to_pose(), start, overrides), GOAL_ANSWER_S)
     return NavigationPublic.of(state)
 
 

@@ -64,6 +64,30 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def open_room(directory: Path, side_m: float = 6.0, resolution_m: float = 0.05) -> Path:
+    """A walled square room with nothing inside (ROS map_server image + YAML), the robot's home
+    in its middle: every goal in it is reachable or refused at once (off the map, in the wall),
+    so no fuzzed goal costs a planner its whole budget searching for a path that is not there."""
+    import numpy as np
+    from PIL import Image
+
+    cells = round(side_m / resolution_m)
+    shade = np.full((cells, cells), 254, dtype=np.uint8)
+    shade[:3, :], shade[-3:, :], shade[:, :3], shade[:, -3:] = 0, 0, 0, 0
+    Image.fromarray(shade).save(directory / "room.png")
+    (directory / "room.yaml").write_text(
+        f"image: room.png\nresolution: {resolution_m}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    home = side_m / 2
+    (directory / "room.stations.yaml").write_text(
+        f"stations:\n  home: {{x: {home}, y: {home}, theta: 0.0, kind: home}}\n"
+        f"  a: {{x: 1.5, y: 1.5, theta: 0.0, kind: pickup}}\n"
+        f"  b: {{x: 4.5, y: 4.5, theta: 0.0, kind: dropoff}}\n"
+    )
+    return directory / "room.yaml"
+
+
 @pytest.fixture(scope="module")
 def console_url() -> Iterator[str]:
     data = Path(tempfile.mkdtemp(prefix="carga-fuzz-"))
@@ -73,7 +97,9 @@ def console_url() -> Iterator[str]:
             tokens="admin:admin-secret-fuzz",
             sim_speed=25.0,
             scene=False,
-            planning="thread",
+            map_path=open_room(data),
+            world_path=None,
+            planning="process",  # plans off the loop, as served: the loop keeps its rate
         )
     )
     port = _free_port()
