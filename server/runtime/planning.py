@@ -72,6 +72,13 @@ class PlanWorker:
         """A plan is being made."""
         return self._task is not None and not self._task.done()
 
+    @property
+    def worker_pids(self) -> tuple[int, ...]:
+        """Process ids of the planning worker (empty in thread mode or before it spawned)."""
+        if self._pool is None:
+            return ()
+        return tuple((self._pool._processes or {}).keys())
+
     async def start(self) -> None:
         """Start the worker and load the planners in it before a goal comes."""
         if self.mode == "process":
