@@ -13,7 +13,7 @@ from core.geometry import Pose
 from core.localization.base import OdometryLocalizer, PoseSpread
 from server.arcos.sim_world import build_simulated_robot, empty_room
 from server.robots import SimFirmware, SimRobot
-from server.runtime import GoTo, Runtime, RuntimeOptions
+from server.runtime import EventMessage, GoTo, Runtime, RuntimeOptions, from_wire
 from tests.core.nav.test_localization import ScriptedLocalizer
 
 
@@ -93,8 +93,24 @@ async def test_a_lost_robot_is_stopped_by_the_runtime_and_keeps_its_mission(
     started: Runtime,
 ) -> None:
     here = started.localization().pose
+    events: list[EventMessage] = []
+
+    async def listen() -> None:
+        async for wire in started.subscribe():
+            message = from_wire(wire)
+            if isinstance(message, EventMessage):
+                events.append(message)
+
+    listener = asyncio.ensure_future(listen())
     await started.submit(GoTo(Pose(here.x + 3.0, here.y, 0.0)))
     await ticks(started, 40)
+    listener.cancel()
     state = started.state()
-    assert state.status == "moving" and state.zone == "lost"
+    assert state.status == "moving" and state.zone == "lost"  # the mission (and job) waits
     assert state.localization is not None and state.localization.status == "lost"
+    (lost,) = [e for e in events if e.kind == "lost"]
+    assert "localization lost" in lost.detail and "robot stopped" in lost.detail
+    tick = started.last_tick
+    assert tick is not None and tick.localization is not None
+    assert tick.localization.status == "lost" and tick.zone == "lost"
+    assert (tick.cmd.v_mps, tick.cmd.omega_radps) == (0.0, 0.0)
