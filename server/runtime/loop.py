@@ -1,9 +1,10 @@
 """The live navigation loop: one asyncio task owns the navigator and the robot.
 
-Every outside input (REST, WebSocket, GUI, VDA 5050) becomes a request on one queue. The loop
-task waits for the robot's next report and, meanwhile, handles each request and each finished
-plan as soon as it arrives (a goal starts planning at once, a plan is taken at once, so the
-first command goes out with the next report). At each report it steps
+Every outside input (REST, WebSocket, GUI, VDA 5050) becomes a request on one queue. A reader
+task asks the robot for one report after another and leaves the newest for the loop task, which
+wakes for each report, request and finished plan alike and handles requests first, as soon as
+they arrive (a goal starts planning at once and its plan is taken at once, so the first command
+goes out with the next report). At each report the loop steps
 :class:`core.nav.navigator.Navigator` (whose localizer moves the odometric report onto the
 map), sends the command, logs the tick and publishes telemetry. Planning runs in a worker
 (:mod:`server.runtime.planning`), run logs in a writer thread (:mod:`server.runtime.runs`) and
