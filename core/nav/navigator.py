@@ -5,13 +5,16 @@ missions, benchmarks, tests) and live (the server's runtime), composed of parts 
 seams (Nav2's ``nav2_core`` roles, without a plugin framework):
 
 * the pose source, a :class:`~core.localization.base.Localizer` (odometric reports in, map
-  poses out; a lost robot stops and waits, and resumes with a replan);
+  poses out; a lost robot stops and waits, and resumes with a replan; an uncertain one drives
+  on under ``UNCERTAIN_SPEED_MPS``);
 * the tracking controller (:mod:`core.control`);
 * the avoidance strategy (:mod:`core.nav.avoidance`: costmap, impedance or none);
 * the governed reference clock (:mod:`core.nav.clock`): on a planned path it advances only
   as fast as the collision monitor lets the robot go and waits while the robot lags behind;
   a formula trajectory (the thesis' shapes) keeps its own clock;
-* the goal and progress checkers (:mod:`core.nav.checkers`);
+* the goal and progress checkers (:mod:`core.nav.checkers`), and the arrival
+  (:mod:`core.nav.arrival`): in position, the robot turns on the spot to the goal's heading and
+  arrives once its pose source has settled;
 * the replanning policy (:mod:`core.nav.replanning`): a path blocked within
   ``block_lookahead_m`` is replanned from a *junction* a stopping distance ahead and spliced
   on, timed from the robot's speed; a block too near brakes the robot and replans from rest.
@@ -313,17 +316,6 @@ class Navigator(NavigatorParts):
         elif step.kind == "failed":
             self.fail(step.reason)
         return step.command
-
-    def _arrived(self, obs: Observation, reason: str) -> None:
-        """The mission is over at the goal; the event says how far off the estimate stands."""
-        assert self.goal is not None
-        self.status, self.reason = "arrived", reason
-        dist = math.hypot(self.goal.x - obs.pose.x, self.goal.y - obs.pose.y)
-        detail = f"{dist:.3f} m from the goal"
-        if math.isfinite(self.goal.theta):
-            off = abs(self.goal_checker.heading_error_rad(self.goal, obs.pose))
-            detail += f", heading {math.degrees(off):.1f}° off"
-        self._event("arrived", detail + (f"; {reason}" if reason else ""))
 
     # -- replanning -------------------------------------------------------------------
 

@@ -199,6 +199,17 @@ class NavigatorParts:
         self.status, self.reason, self._pending = "failed", reason, None
         self._event("failed", reason)
 
+    def _arrived(self, obs: Observation, reason: str) -> None:
+        """The mission is over at the goal; the event says how far off the estimate stands."""
+        assert self.goal is not None
+        self.status, self.reason = "arrived", reason
+        dist = math.hypot(self.goal.x - obs.pose.x, self.goal.y - obs.pose.y)
+        detail = f"{dist:.3f} m from the goal"
+        if math.isfinite(self.goal.theta):
+            off = abs(self.goal_checker.heading_error_rad(self.goal, obs.pose))
+            detail += f", heading {math.degrees(off):.1f}° off"
+        self._event("arrived", detail + (f"; {reason}" if reason else ""))
+
     def stopping_distance_m(self, v_mps: float) -> float:
         """How far the robot runs at ``v_mps`` before it can stand still."""
         return stopping_distance_m(v_mps, self.model.accel_mps2)
