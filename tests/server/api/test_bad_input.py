@@ -61,3 +61,19 @@ async def test_the_console_still_works_after_bad_input(console) -> None:
     assert r.status_code == 200
     state = await wait_for_status(client, {"arrived", "failed"})
     assert state["status"] == "arrived" and math.isfinite(state["error_m"])
+
+
+async def test_a_validation_error_names_each_bad_field_and_its_limit(console) -> None:
+    _, client = console
+    body = {"v_mps": 5.0, "omega_radps": -9.0, "hold_s": 0}
+    r = await client.post("/api/v1/robot/teleop", json=body, headers=auth("operator"))
+    assert r.status_code == 422 and r.headers["content-type"] == "application/problem+json"
+    problem = r.json()
+    assert (problem["kind"], problem["status"], problem["instance"]) == (
+        "ValidationError", 422, "/api/v1/robot/teleop")  # fmt: skip
+    limits = {e["field"]: e["limit"] for e in problem["errors"]}
+    assert limits == {"body.v_mps": "<= 1.2", "body.omega_radps": ">= -5.3", "body.hold_s": "> 0.0"}
+    assert "body.v_mps" in problem["detail"] and "<= 1.2" in problem["detail"]
+    headers = {**auth("operator"), "Content-Type": "application/json"}
+    nan = await client.post("/api/v1/navigation/goal", content=NAN_BODY, headers=headers)
+    assert [(e["field"], e["limit"]) for e in nan.json()["errors"]] == [("body.goal.x", "finite")]
