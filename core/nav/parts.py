@@ -137,7 +137,8 @@ class NavigatorParts:
     @property
     def zone(self) -> str:
         """Where the latest command left the robot: ``clear``, ``slow``, ``stop``, ``deflect``
-        (impedance), ``wait`` (after a failed replan) or ``lost`` (localization)."""
+        (impedance), ``wait`` (after a failed replan), ``turn`` (the final turn to the goal's
+        heading) or ``lost`` (localization)."""
         return self._zone
 
     @property
