@@ -28,7 +28,9 @@ async def test_the_console_reaches_a_goal_through_the_arcos_sim_server(tmp_path:
         app = create_app(settings, robot=ArcosRobot(f"tcp://127.0.0.1:{port}"))
         async with app.router.lifespan_context(app):
             transport = httpx.ASGITransport(app=app)
-            async with httpx.AsyncClient(transport=transport, base_url="http://localhost") as client:
+            async with httpx.AsyncClient(
+                transport=transport, base_url="http://localhost"
+            ) as client:
                 robot = (await client.get("/api/v1/robot")).json()
                 assert robot["connected"] and math.isclose(
                     robot["pose"]["x"], start.x, abs_tol=0.01
