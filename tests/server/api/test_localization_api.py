@@ -14,9 +14,7 @@ from tests.server.api.conftest import auth
 
 
 async def _localization(client: httpx.AsyncClient, particles: int = 0) -> dict[str, Any]:
-    reply = await client.get(
-        f"/api/v1/localization?particles={particles}", headers=auth("viewer")
-    )
+    reply = await client.get(f"/api/v1/localization?particles={particles}", headers=auth("viewer"))
     assert reply.status_code == 200, reply.text
     return dict(reply.json())
 
