@@ -6,13 +6,9 @@ depend on the SIP rate). Once the robot has moved ``update_min_d_m`` or turned
 ``update_min_a_rad`` (AMCL's ``update_min_d`` / ``update_min_a``; updating while standing
 still would reuse one measurement until the cloud locks on), the sonars weigh the particles,
 a low-variance resample follows when the effective sample size falls below a fraction of N,
-and, once the verdict is no longer ``localized``, random particles over the free cells are
-injected when the short-term average weight drops below the long-term one (w_fast / w_slow,
-Thrun et al. *Probabilistic Robotics* §8.3.5) so that a robot carried away can relocalize. A
-``localized`` filter injects none: a kidnap shows first in the score (the sonars stop agreeing
-with the map), while beside unmapped pallets the average weight dips by 10–20 % and random
-particles that landed in a look-alike aisle grew into a second mode that took 40 % of the
-weight from a right cloud (shift seed 1, 531 s), a spurious ``lost``. While the verdict is
+and random particles over the free cells are injected when the short-term average weight
+drops below the long-term one (w_fast / w_slow, Thrun et al. *Probabilistic Robotics* §8.3.5)
+so that a robot carried away can relocalize, or at least notice. While the verdict is
 suspect (see :mod:`core.localization.status`) a small share of the cloud is always random, so
 a cloud on a look-alike pose keeps meeting the right one.
 
@@ -79,7 +75,7 @@ class MCLOptions:
         alpha_slow: rate of the long-term average weight (AMCL ``recovery_alpha_slow``).
         alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
         max_inject_frac: at most this fraction of the cloud is replaced by random particles
-            per update (none while the verdict is ``localized``).
+            per update.
         suspect_inject_frac: at least this fraction is, while the verdict is suspect.
         inject_candidates: while the verdict is suspect, each injected particle is the best
             of this many random poses scored against the update's readings (1: uniform). A
@@ -354,12 +350,9 @@ class MonteCarloLocalizer:
             scores = self._field.score(cloud, beams)
             log_w = (o.beam_exponent / sets**o.readings_exponent) * scores.log_likelihood
             log_w = log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
-            # the average judged beam's likelihood: short (unmapped-obstacle) echoes left out,
-            # or every pallet beside the route would inject look-alikes into a placed cloud
-            w_avg = float(np.dot(weights, scores.judged_beam_likelihood()))
+            # the average beam's likelihood (geometric mean): comparable however many echoed
+            w_avg = float(np.dot(weights, np.exp(scores.log_likelihood / scores.beam_count)))
             inject = self._recovery(w_avg)
-            if self._tracker.status == "localized":
-                inject = 0.0
             if self._tracker.suspect:
                 inject = max(inject, o.suspect_inject_frac)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)
@@ -397,12 +390,14 @@ class MonteCarloLocalizer:
         w = weights[near] / mass if mass > 0.0 else np.full(int(near.sum()), 1.0 / near.sum())
         self._mean_ref = weighted_mean(cloud[near], w)
         mode_cov = weighted_covariance(cloud[near], w, self._mean_ref)
-        whole_cov = weighted_covariance(cloud, weights, weighted_mean(cloud, weights))
+        whole_mean = weighted_mean(cloud, weights)
+        whole_cov = weighted_covariance(cloud, weights, whole_mean)
         stands = mass >= self.options.status.relocalize_mode_mass
         self._cov = mode_cov if stands else whole_cov
         mode_xy, mode_th = _spread(mode_cov)
         std_xy, std_th = _spread(whole_cov)
-        return std_xy, std_th, ModeSpread(mass, mode_xy, mode_th)
+        offset_m = math.hypot(whole_mean.x - self._mean_ref.x, whole_mean.y - self._mean_ref.y)
+        return std_xy, std_th, ModeSpread(mass, mode_xy, mode_th, offset_m)
 
     def _guided_poses(self, count: int, beams: NDArray[np.float64] | None) -> NDArray[np.float64]:
         """``count`` random free poses, each the best of ``inject_candidates`` by the beams."""

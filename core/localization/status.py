@@ -46,6 +46,9 @@ class StatusOptions:
         relocalize_mean_score: the streak's scores average at least this.
         relocalize_travel_m: the robot drove at least this far during the streak (odometry).
         relocalize_mode_mass: the cloud's main mode holds at least this share of the weight.
+        relocalize_offset_m: and the whole cloud's mean is at most this far from the mode's
+            (the rest of the weight sits nowhere far: a look-alike that holds 90 % of a cloud
+            whose other 10 % is 7 m away is not a relocalization).
     """
 
     enter_std_xy_m: float = 0.15
@@ -64,6 +67,7 @@ class StatusOptions:
     relocalize_mean_score: float = 0.9
     relocalize_travel_m: float = 6.0
     relocalize_mode_mass: float = 0.9
+    relocalize_offset_m: float = 0.25
 
     def __post_init__(self) -> None:
         if not self.enter_std_xy_m <= self.exit_std_xy_m <= self.lost_std_xy_m:
@@ -98,11 +102,13 @@ class StatusOptions:
 
 @dataclass(frozen=True, slots=True)
 class ModeSpread:
-    """The cloud's main mode: its share of the weight and its spread (m, rad)."""
+    """The cloud's main mode: its share of the weight, its spread (m, rad), and how far the
+    whole cloud's mean lies from the mode's (m)."""
 
     mass: float
     std_xy_m: float
     std_theta_rad: float
+    offset_m: float = 0.0
 
 
 class StatusTracker:
@@ -167,6 +173,7 @@ class StatusTracker:
         loose = std_xy_m > o.exit_std_xy_m or std_theta_rad > o.exit_std_theta_rad
         compact = (
             m.mass >= o.relocalize_mode_mass
+            and m.offset_m <= o.relocalize_offset_m
             and m.std_xy_m <= o.enter_std_xy_m
             and m.std_theta_rad <= o.enter_std_theta_rad
         )
