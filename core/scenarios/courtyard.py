@@ -16,11 +16,13 @@ from typing import Any
 from core.catalogue import DEFAULT_CONTROLLER as NAVIGATOR_CONTROLLER
 from core.catalogue import planner_names
 from core.geometry import Pose
+from core.localization.registry import LocalizerName, make_localizer
 from core.maps import load_map, load_world
 from core.nav.navigator import Avoidance, NavigatorConfig
 from core.planning.astar import SPEC as ASTAR
 from core.planning.hybrid_astar import SPEC as HYBRID_ASTAR
 from core.planning.rrt import RRT_SPEC, RRTSTAR_SPEC
+from core.robot import P3DX
 from core.scenarios.mission import MissionResult, run_mission
 from core.sim.plant import PlantOptions
 
@@ -65,11 +67,13 @@ def run_courtyard(
     controller: str | None = None,
     seed: int = 1,
     plant: PlantOptions | None = None,
+    localization: LocalizerName = "mcl",
 ) -> list[CourtyardRun]:
     """Every planner with every avoidance method, home → goal, on one seed.
 
-    ``plant`` ``None`` is the ideal plant; the CLI passes the ``uncalibrated`` profile. Each
-    run is judged on the true pose (:func:`core.scenarios.mission.run_mission`).
+    ``plant`` ``None`` is the ideal plant; the CLI passes the ``uncalibrated`` profile. The
+    navigator localizes with ``localization`` (sonar Monte Carlo by default). Each run is
+    judged on the true pose (:func:`core.scenarios.mission.run_mission`).
     """
     root = Path(maps_dir)
     grid = load_map(root / "courtyard.yaml")
@@ -83,6 +87,9 @@ def run_courtyard(
             config = NavigatorConfig(
                 planner=planner, planner_options=options, controller=ctrl, avoid=avoid
             )
-            result = run_mission(grid, start, goal, config, world=world, plant=plant, seed=seed)
+            localizer = make_localizer(localization, grid, P3DX, start, seed)
+            result = run_mission(
+                grid, start, goal, config, world=world, plant=plant, seed=seed, localizer=localizer
+            )
             runs.append(CourtyardRun(planner, avoid, ctrl, result))
     return runs

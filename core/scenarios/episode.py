@@ -201,10 +201,9 @@ class EpisodeResult:
 
 
 def navigator_goal(goal: Pose) -> Pose:
-    """The goal handed to the navigator: a free heading (NaN) becomes 0 rad, since planners
-    need one (what ``carga mission`` always gave a goal without a heading); the judge still
-    ignores it."""
-    return goal if math.isfinite(goal.theta) else Pose(goal.x, goal.y, 0.0)
+    """The goal handed to the navigator: as given; a free heading (NaN) stays free (the
+    navigator then arrives on position alone, and the judge ignores the heading too)."""
+    return goal
 
 
 def default_time_limit_s(reference_duration_s: float | None) -> float:

@@ -15,7 +15,7 @@ from core.sim.plant import PLANT_PROFILES, PlantOptions, plant_profile
 DEFAULT_PLANT = "uncalibrated"
 
 
-def add_scenario_flags(p: argparse.ArgumentParser, localization: str = "odometry") -> None:
+def add_scenario_flags(p: argparse.ArgumentParser, localization: str = "mcl") -> None:
     """Add ``--plant`` and ``--localization``."""
     p.add_argument("--plant", default=DEFAULT_PLANT, choices=sorted(PLANT_PROFILES),
                    help=f"simulated drive plant (default {DEFAULT_PLANT}: drifting odometry; "

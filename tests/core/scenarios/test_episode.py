@@ -17,9 +17,11 @@ from core.scenarios.missions import random_mission
 ROOT = Path(__file__).resolve().parents[3]
 
 #: What core/mission.py's and core/barn.py's own loops gave before the episode loop, measured
-#: at commit 338e798: (time_s, path_m, replans, end x, y) and BARN (time_s, end x, y).
-BEFORE_COURTYARD_ASTAR = (44.0, 9.30329, 4, 7.877437444557793, 2.97601868363045)
-BEFORE_MISSION_3 = (30.0, 9.83485, 0, 9.177350558695338, 2.074204339870567)
+#: at commit 338e798: (time_s, path_m, replans, end x, y) and BARN (time_s, end x, y). The two
+#: missions were re-measured at d368f67, when the navigator learnt to turn to the goal's
+#: heading before it arrives (a few seconds more, the end a few millimetres over).
+BEFORE_COURTYARD_ASTAR = (46.3, 9.3067, 4, 7.8742402568693315, 2.9748429218197994)
+BEFORE_MISSION_3 = (32.8, 9.83774, 0, 9.174563839137072, 2.0734779543691952)
 BEFORE_BARN = {12: (28.5, -2.0199086555328254, 12.054671753632322),
                0: (50.5, -2.224399848757758, 12.00575238625339)}  # fmt: skip
 
