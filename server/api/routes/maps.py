@@ -1,7 +1,12 @@
-"""Maps: list, upload (validated, size-limited), inspect, image, and choose the active one."""
+"""Maps: list, upload (validated, size-limited), inspect, image, and choose the active one.
+
+Loading, validating and encoding maps runs in a thread (``asyncio.to_thread``): the event loop
+also runs the control loop and its watchdog, which must keep their period meanwhile.
+"""
 
 from __future__ import annotations
 
+import asyncio
 import io
 from typing import Annotated
 
@@ -53,11 +58,12 @@ def _public(entry: MapEntry, grid: OccupancyGrid, active_id: str) -> MapPublic:
     )
 
 
-def _entry(store: MapStore, map_id: str) -> MapEntry:
+async def _entry(store: MapStore, map_id: str) -> MapEntry:
+    """The map ``map_id`` (its folder is listed in a thread); 404 naming the known ones."""
     try:
-        return store.get(map_id)
+        return await asyncio.to_thread(store.get, map_id)
     except KeyError:
-        known = ", ".join(e.id for e in store.entries())
+        known = ", ".join(e.id for e in await asyncio.to_thread(store.entries))
         raise HTTPException(
             status.HTTP_404_NOT_FOUND, f"no map {map_id!r}; known: {known}"
         ) from None
@@ -68,7 +74,11 @@ async def list_maps(request: Request, _: Reader) -> list[MapPublic]:
     """Every built-in and uploaded map."""
     store = _store(request)
     active = request.app.state.active_map
-    return [_public(e, store.grid(e.id), active) for e in store.entries()]
+
+    def listing() -> list[MapPublic]:
+        return [_public(e, store.grid(e.id), active) for e in store.entries()]
+
+    return await asyncio.to_thread(listing)
 
 
 @router.post(
@@ -105,8 +115,9 @@ async def upload_map(
             )
         data[f.filename or "map"] = content
     store = _store(request)
-    entry = store.add(data, resolution_m)
-    return _public(entry, store.grid(entry.id), request.app.state.active_map)
+    entry = await asyncio.to_thread(store.add, data, resolution_m)
+    grid = await asyncio.to_thread(store.grid, entry.id)
+    return _public(entry, grid, request.app.state.active_map)
 
 
 @router.put(
@@ -120,8 +131,8 @@ async def set_active_map(
 ) -> MapPublic:
     """Navigate on another map (the current mission is cancelled)."""
     store = _store(request)
-    entry = _entry(store, body.id)
-    grid = store.grid(entry.id)
+    entry = await _entry(store, body.id)
+    grid = await asyncio.to_thread(store.grid, entry.id)
     await runtime.submit(SetMap(grid))
     request.app.state.active_map = entry.id
     return _public(entry, grid, entry.id)
@@ -136,8 +147,9 @@ async def set_active_map(
 async def get_map(map_id: str, request: Request, _: Reader) -> MapPublic:
     """One map's metadata and stations."""
     store = _store(request)
-    entry = _entry(store, map_id)
-    return _public(entry, store.grid(entry.id), request.app.state.active_map)
+    entry = await _entry(store, map_id)
+    grid = await asyncio.to_thread(store.grid, entry.id)
+    return _public(entry, grid, request.app.state.active_map)
 
 
 @router.get(
@@ -155,8 +167,9 @@ async def get_map(map_id: str, request: Request, _: Reader) -> MapPublic:
 async def get_map_image(map_id: str, request: Request, _: Reader) -> Response:
     """The map as a PNG, north up (row 0 of the image is the highest y)."""
     store = _store(request)
-    grid = store.grid(_entry(store, map_id).id)
-    return Response(content=map_png(grid), media_type="image/png")
+    entry = await _entry(store, map_id)
+    png = await asyncio.to_thread(lambda: map_png(store.grid(entry.id)))
+    return Response(content=png, media_type="image/png")
 
 
 def map_png(grid: OccupancyGrid) -> bytes:
