@@ -48,7 +48,7 @@ def test_every_variable_keeps_its_name(tmp_path: Path) -> None:
         "CARGA_JOBS_AUTO_CONFIRM": "0",
         "CARGA_MAX_BODY_BYTES": "1024",
         "CARGA_LOCALIZATION": "odometry",
-        "CARGA_PLANT_PROFILE": "p3dx-lab",
+        "CARGA_PLANT_PROFILE": "ideal",
         "CARGA_RUNS_KEEP": "5",
         "CARGA_VDA5050_BROKER": "mqtt://broker:1883",  # another settings object's variable
     }
@@ -62,7 +62,7 @@ def test_every_variable_keeps_its_name(tmp_path: Path) -> None:
     assert (s.max_body_bytes, s.localization, s.plant_profile, s.runs_keep) == (
         1024,
         "odometry",
-        "p3dx-lab",
+        "ideal",
         5,
     )
 

@@ -158,11 +158,6 @@ def big_map_png(side_px: int) -> bytes:
     return buf.getvalue()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="POST /maps loads the upload on the event loop (server/api/routes/maps.py calls "
-    "MapStore.add directly; it must go through asyncio.to_thread): asked of the API's owner",
-)
 async def test_the_loop_and_the_watchdog_keep_their_period_during_a_map_upload(
     tmp_path: Path,
 ) -> None:

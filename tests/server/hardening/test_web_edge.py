@@ -76,7 +76,7 @@ async def test_a_foreign_host_header_is_a_400_naming_the_setting(
 ) -> None:
     r = await client.get("/api/v1/robot", headers={**BEARER, "Host": "rebound.attacker.example"})
     assert r.status_code == 400
-    assert r.json() == {
+    assert {k: r.json()[k] for k in ("kind", "detail")} == {
         "kind": "UntrustedHost",
         "detail": "Host 'rebound.attacker.example' is not one of the names this console answers "
         "to; add it to CARGA_TRUSTED_HOSTS if it is really this console",

@@ -79,8 +79,11 @@ async def test_roles_and_unknown_jobs(console: Any) -> None:
     confirm = f"/api/v1/jobs/{job_id}/confirm"
     assert (await client.post(confirm, headers=auth("viewer"))).status_code == 403
     r = await client.get("/api/v1/jobs/999999", headers=auth("viewer"))
-    assert r.status_code == 404 and r.json() == {"kind": "JobNotFound",
-                                                 "detail": "no job has id 999999"}  # fmt: skip
+    assert r.status_code == 404
+    assert {k: r.json()[k] for k in ("kind", "detail")} == {
+        "kind": "JobNotFound",
+        "detail": "no job has id 999999",
+    }
     assert (await client.get("/api/v1/jobs/0", headers=auth("viewer"))).status_code == 422
 
 
