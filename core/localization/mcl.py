@@ -6,11 +6,13 @@ depend on the SIP rate). Once the robot has moved ``update_min_d_m`` or turned
 ``update_min_a_rad`` (AMCL's ``update_min_d`` / ``update_min_a``; updating while standing
 still would reuse one measurement until the cloud locks on), the sonars weigh the particles,
 a low-variance resample follows when the effective sample size falls below a fraction of N,
-and random particles over the free cells are injected when the short-term average weight
-drops below the long-term one (w_fast / w_slow, Thrun et al. *Probabilistic Robotics* §8.3.5)
-so that a robot carried away can relocalize, or at least notice. While the verdict is
-suspect (see :mod:`core.localization.status`) a small share of the cloud is always random, so
-a cloud on a look-alike pose keeps meeting the right one.
+and, once the verdict is no longer ``localized``, random particles over the free cells are
+injected when the short-term average weight drops below the long-term one (w_fast / w_slow,
+Thrun et al. *Probabilistic Robotics* §8.3.5) so that a robot carried away can relocalize. A
+``localized`` filter injects none (beside unmapped pallets random particles in a look-alike
+aisle took 20–40 % of a right cloud's weight: a spurious ``lost``); a kidnap ends ``localized``
+through the strict score (see :mod:`core.localization.status`). While suspect, a small share
+of the cloud is always random, so a cloud on a look-alike pose keeps meeting the right one.
 
 Each update weighs the cloud with the readings of the last few SIPs, each placed where the
 odometry says the robot stood then (16 sonars a SIP, several SIPs per 0.2 m of travel: more
@@ -75,7 +77,7 @@ class MCLOptions:
         alpha_slow: rate of the long-term average weight (AMCL ``recovery_alpha_slow``).
         alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
         max_inject_frac: at most this fraction of the cloud is replaced by random particles
-            per update.
+            per update (none while the verdict is ``localized``).
         suspect_inject_frac: at least this fraction is, while the verdict is suspect.
         inject_candidates: while the verdict is suspect, each injected particle is the best
             of this many random poses scored against the update's readings (1: uniform). A
@@ -350,9 +352,12 @@ class MonteCarloLocalizer:
             scores = self._field.score(cloud, beams)
             log_w = (o.beam_exponent / sets**o.readings_exponent) * scores.log_likelihood
             log_w = log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
-            # the average beam's likelihood (geometric mean): comparable however many echoed
-            w_avg = float(np.dot(weights, np.exp(scores.log_likelihood / scores.beam_count)))
+            # the average judged beam's likelihood: short (unmapped-obstacle) echoes left out,
+            # or every pallet beside the route would look like a kidnap to the recovery
+            w_avg = float(np.dot(weights, scores.judged_beam_likelihood()))
             inject = self._recovery(w_avg)
+            if self._tracker.status == "localized":
+                inject = 0.0  # a kidnap shows in the strict score (see status), not here
             if self._tracker.suspect:
                 inject = max(inject, o.suspect_inject_frac)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)

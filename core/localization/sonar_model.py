@@ -114,8 +114,8 @@ class SonarModelOptions:
 
 @dataclass(frozen=True, slots=True)
 class BeamScores:
-    """Per particle: Σ log p over the beams, echoes explained by the map, short echoes, centre
-    in a wall.
+    """Per particle: Σ log p over the beams (and over the short ones alone), echoes explained by
+    the map, short echoes, centre in a wall.
 
     An echo is explained when it ends within ``explained_m`` of a mapped surface; the score
     counts echoes only (after SONARNL's score, the fraction of sonar points on map lines):
@@ -125,6 +125,7 @@ class BeamScores:
     """
 
     log_likelihood: NDArray[np.float64]
+    short_log_likelihood: NDArray[np.float64]
     explained: NDArray[np.int64]
     short: NDArray[np.int64]
     inside_obstacle: NDArray[np.bool_]
@@ -140,6 +141,22 @@ class BeamScores:
         share = np.where(judged > 0, self.explained / np.maximum(judged, 1), 0.0)
         w = np.where(judged > 0, weights, 0.0)
         return float(np.dot(w, share) / w.sum()) if w.sum() > 0 else math.nan
+
+    def judged_beam_likelihood(self) -> NDArray[np.float64]:
+        """Per particle, the geometric mean of the likelihoods of the beams that are not short
+        (those the map can judge); of all beams where every one is short.
+
+        Comparable however many beams echoed, and blind to unmapped obstacles: the recovery's
+        average weight must not fall because the robot drives past a pallet.
+        """
+        judged = self.beam_count - self.short
+        some = judged > 0
+        per_beam = np.where(
+            some,
+            (self.log_likelihood - self.short_log_likelihood) / np.maximum(judged, 1),
+            self.log_likelihood / max(self.beam_count, 1),
+        )
+        return np.asarray(np.exp(per_beam), dtype=np.float64)
 
 
 @njit(cache=True, inline="always")
@@ -198,11 +215,12 @@ def _score_beams(
     ray_dirs: NDArray[np.float64],
     p: NDArray[np.float64],
     log_lik: NDArray[np.float64],
+    short_log_lik: NDArray[np.float64],
     explained: NDArray[np.int64],
     short: NDArray[np.int64],
     inside: NDArray[np.bool_],
 ) -> None:
-    """Fill the three per-particle outputs; ``ray_dirs[b, k]`` is ray k of beam b's unit
+    """Fill the per-particle outputs; ``ray_dirs[b, k]`` is ray k of beam b's unit
     direction in the robot frame (rotated per particle: no trigonometry in the loop)."""
     max_range, sigma, z_hit, z_short, z_rand, z_miss = p[0], p[1], p[2], p[3], p[4], p[5]
     ramp, short_margin, max_dist, explained_m, tan_half = p[6], p[7], p[8], p[9], p[10]
@@ -214,6 +232,7 @@ def _score_beams(
         c, s = math.cos(particles[i, 2]), math.sin(particles[i, 2])
         inside[i] = _clearance(dist, ox, oy, res, px, py) < 0.5 * res  # in a wall or off the map
         total = 0.0
+        short_total = 0.0
         count = 0
         shorts = 0
         for b in range(beams.shape[0]):
@@ -238,6 +257,7 @@ def _score_beams(
                     if _cone_run(dist, ox, oy, res, sx, sy, axc, axs, tan_half, reach) >= reach:
                         lik += z_short
                         shorts += 1
+                        short_total += math.log(lik)
             else:
                 nearest = _cone_run(dist, ox, oy, res, sx, sy, axc, axs, tan_half, max_range)
                 fade = 1.0 if ramp <= 0.0 else (nearest - (max_range - ramp)) / ramp
@@ -245,6 +265,7 @@ def _score_beams(
                 lik = z_miss + (1.0 - z_miss) * fade
             total += math.log(lik)
         log_lik[i] = total
+        short_log_lik[i] = short_total
         explained[i] = count
         short[i] = shorts
 
@@ -283,6 +304,7 @@ class SonarLikelihoodField:
             raise ValueError("sonar ranges must be numbers (inf for no echo), not NaN")
         n = parts.shape[0]
         log_lik = np.zeros(n)
+        short_log_lik = np.zeros(n)
         explained = np.zeros(n, dtype=np.int64)
         short = np.zeros(n, dtype=np.int64)
         inside = np.zeros(n, dtype=np.bool_)
@@ -297,12 +319,15 @@ class SonarLikelihoodField:
             self._ray_dirs(bm),
             self._params,
             log_lik,
+            short_log_lik,
             explained,
             short,
             inside,
         )
         echoes = int(np.count_nonzero(bm[:, 3] < self.options.max_range_m))
-        return BeamScores(log_lik, explained, short, inside, int(bm.shape[0]), echoes)
+        return BeamScores(
+            log_lik, short_log_lik, explained, short, inside, int(bm.shape[0]), echoes
+        )
 
     def _ray_dirs(self, beams: NDArray[np.float64]) -> NDArray[np.float64]:
         """(B, K, 2) unit directions of each beam's rays in the robot frame."""

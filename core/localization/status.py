@@ -49,6 +49,14 @@ class StatusOptions:
         relocalize_offset_m: and the whole cloud's mean is at most this far from the mode's
             (the rest of the weight sits nowhere far: a look-alike that holds 90 % of a cloud
             whose other 10 % is 7 m away is not a relocalization).
+        kidnap_strict_score: a ``localized`` update whose strict score (short echoes counted
+            against the pose) is below this is a doubtful one.
+        kidnap_after_updates: this many doubtful updates in a row make a ``localized`` robot
+            ``uncertain`` and suspect (a kidnap: the lenient score stays high, since a pose
+            metres off still explains the echoes it does not find too short). Measured in
+            20-leg warehouse shifts (seeds 1, 2): beside unmapped boxes the strict score fell
+            below 0.55 for at most one update in a row; after a 3 m kidnap it stayed at
+            0.40–0.57, and 0.25–0.50 on the test loop.
     """
 
     enter_std_xy_m: float = 0.15
@@ -68,6 +76,8 @@ class StatusOptions:
     relocalize_travel_m: float = 6.0
     relocalize_mode_mass: float = 0.9
     relocalize_offset_m: float = 0.25
+    kidnap_strict_score: float = 0.55
+    kidnap_after_updates: int = 6
 
     def __post_init__(self) -> None:
         if not self.enter_std_xy_m <= self.exit_std_xy_m <= self.lost_std_xy_m:
@@ -86,6 +96,14 @@ class StatusOptions:
             raise InvalidParameter(f"lost_after_updates must be ≥ 1; got {self.lost_after_updates}")
         if not 0.0 < self.score_smoothing <= 1.0:
             raise InvalidParameter(f"score_smoothing must be in (0, 1]; got {self.score_smoothing}")
+        if not 0.0 <= self.kidnap_strict_score <= 1.0:
+            raise InvalidParameter(
+                f"kidnap_strict_score must be in [0, 1]; got {self.kidnap_strict_score}"
+            )
+        if self.kidnap_after_updates < 1:
+            raise InvalidParameter(
+                f"kidnap_after_updates must be ≥ 1; got {self.kidnap_after_updates}"
+            )
         if self.relocalize_updates < 1:
             raise InvalidParameter(f"relocalize_updates must be ≥ 1; got {self.relocalize_updates}")
         if not 0.0 <= self.relocalize_min_score <= self.relocalize_mean_score <= 1.0:
@@ -130,6 +148,8 @@ class StatusTracker:
         self.status: LocalizationStatus = status
         self.smoothed_score = math.nan
         self.poor_updates = 0
+        #: localized updates in a row whose strict score was doubtful
+        self.doubtful_updates = 0
         #: the filter may sit on a wrong pose: ``localized`` needs the streak
         self.suspect = False
         self._streak_updates = 0
@@ -178,6 +198,8 @@ class StatusTracker:
             and m.std_theta_rad <= o.enter_std_theta_rad
         )
         strict = score if strict_score is None else strict_score
+        doubtful = self.status == "localized" and strict < o.kidnap_strict_score
+        self.doubtful_updates = self.doubtful_updates + 1 if doubtful else 0
         self._extend_streak(compact and strict >= o.relocalize_min_score, strict, travel_m)
         if self.suspect:
             may_enter = self._streak_held() and s >= o.enter_score
@@ -189,8 +211,9 @@ class StatusTracker:
             if std_xy_m <= o.recover_std_xy_m and s >= o.exit_score:
                 self.status = "localized" if may_enter else "uncertain"
         elif self.status == "localized":
-            if s < o.exit_score:
+            if s < o.exit_score or self.doubtful_updates >= o.kidnap_after_updates:
                 self.status, self.suspect = "uncertain", True
+                self.doubtful_updates = 0
             elif loose:
                 self.status = "uncertain"
         elif may_enter:

@@ -1,7 +1,8 @@
 """A long drive among unmapped boxes: the filter stays right and never calls itself lost.
 
-Before the estimate and the verdict took the cloud's heaviest cluster, a few injected particles
-far away pulled the mean off the cloud and made a right robot ``lost`` (a shift beside pallets).
+Before the main mode was the heaviest cluster and a ``localized`` filter stopped injecting
+random particles, shifts beside unmapped pallets reported ``lost`` while the estimate was
+0.05 m right (a few injected particles pulled the mean, or grew into a look-alike mode).
 """
 
 from __future__ import annotations
@@ -50,9 +51,9 @@ def test_five_minutes_among_unmapped_boxes_never_lost_while_right() -> None:
 
 def test_a_crowd_around_a_localized_robot_does_not_move_it_to_a_look_alike_aisle() -> None:
     """Echoes short of every mapped surface (people all around for 3 s) lower the average
-    weight and bring random particles. Before, the mean they pulled carried this robot 3.1 m
-    north to the next aisle, which looks the same; now its estimate stays with it, and while
-    it is ``localized`` its cloud holds together."""
+    weight. Before, random particles and a mean they pulled carried this robot 3.1 m north to
+    the next aisle, which looks the same; now its estimate stays with it, and while it is
+    ``localized`` its cloud holds together."""
     grid, world = load("warehouse", with_world=False)
     robot = SimulatedRobot(
         world, WAREHOUSE_START, P3DX, NOISY_PLANT, SonarOptions(poses=P3DX.sonar_poses), seed=2
