@@ -56,7 +56,11 @@ class StatusOptions:
             metres off still explains the echoes it does not find too short). Measured in
             20-leg warehouse shifts (seeds 1, 2): beside unmapped boxes the strict score fell
             below 0.55 for at most one update in a row; after a 3 m kidnap it stayed at
-            0.40–0.57, and 0.25–0.50 on the test loop.
+            0.40–0.57, and 0.25–0.50 on the test loop. But the randomized missions' clutter
+            (``bench missions --n 40``) holds it lower for longer: 0.55 / 6 caught a shift
+            kidnap in 5.6 s and failed 7 of 40 missions (false kidnaps, then a wrong
+            recovery); 0.5 / 6: 7.5 s and 5 of 40; 0.45 / 8: 27 s and none. Transport comes
+            first, so 0.45 / 8.
     """
 
     enter_std_xy_m: float = 0.15
@@ -76,8 +80,8 @@ class StatusOptions:
     relocalize_travel_m: float = 6.0
     relocalize_mode_mass: float = 0.9
     relocalize_offset_m: float = 0.25
-    kidnap_strict_score: float = 0.55
-    kidnap_after_updates: int = 6
+    kidnap_strict_score: float = 0.45
+    kidnap_after_updates: int = 8
 
     def __post_init__(self) -> None:
         if not self.enter_std_xy_m <= self.exit_std_xy_m <= self.lost_std_xy_m:
