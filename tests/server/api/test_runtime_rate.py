@@ -1,8 +1,11 @@
 import asyncio
 import time
+from typing import Any
 
+import httpx
 import pytest
 
+from server.runtime import Runtime
 from tests.server.api.conftest import auth
 
 
@@ -18,13 +21,16 @@ def sim_speed() -> float:
     return 5.0
 
 
-async def ticks_per_s(runtime, seconds: float) -> float:  # type: ignore[no-untyped-def]
+async def ticks_per_s(runtime: Runtime, seconds: float) -> float:
+    """The loop's ticks per wall second over the next ``seconds``."""
     t0, n0 = time.monotonic(), runtime.ticks
     await asyncio.sleep(seconds)
     return (runtime.ticks - n0) / (time.monotonic() - t0)
 
 
-async def test_the_loop_keeps_its_rate_while_a_slow_plan_runs(console) -> None:
+async def test_the_loop_keeps_its_rate_while_a_slow_plan_runs(
+    console: tuple[Any, httpx.AsyncClient],
+) -> None:
     """RRT* in pure Python for 1.5 s: the loop must tick as fast as it does with no plan.
 
     The rate is compared with the rate just before on the same machine, so the test says

@@ -63,7 +63,7 @@ async def test_the_runtime_keeps_the_runs_its_options_say(tmp_path: Path) -> Non
         for k in range(4):
             await runtime.submit(GoTo(GOAL, None, {"planner": "astar"}), timeout_s=20.0)
             robot.report(3)
-            await until(lambda k=k: runtime.ticks == 4 + 3 * k, "three ticks")  # type: ignore[misc]
+            await until(lambda k=k: runtime.ticks == 4 + 3 * k, "three ticks")
             await runtime.submit(Cancel())
     finally:
         await runtime.stop()  # waits for the writer thread
