@@ -158,7 +158,9 @@ def create_app(
             backend,
             grid,
             settings.data_dir,
-            options=RuntimeOptions(loop_hz=settings.loop_hz, planning=settings.planning),
+            options=RuntimeOptions(
+                loop_hz=settings.loop_hz, planning=settings.planning, runs_keep=settings.runs_keep
+            ),
             initial_pose=initial,
             localizer=localizer_for(grid, initial),
             localizer_factory=localizer_for,

@@ -47,7 +47,7 @@ async def console(
         tokens=",".join(f"{r}:{s}" for r, s in TOKENS.items()),
         sim_speed=sim_speed,
         scene=False,
-        planning=planning,  # type: ignore[arg-type]
+        planning=planning,
     )
     app = create_app(settings)
     async with app.router.lifespan_context(app):

@@ -83,7 +83,10 @@ def test_map(tmp_path: Path) -> Path:
 
 def job_settings(data_dir: Path, map_path: Path, **overrides: Any) -> Settings:
     """A console for job tests: fast legs (A*, no sonar avoidance in an empty world), short
-    dwell and retry delay, quick polling."""
+    dwell and retry delay, quick polling. These tests are about the queue, so the robot
+    drives the ideal plant on dead reckoning (at 1000× real time a particle filter per
+    console would be most of their cost); localization is tested on its own and in the
+    console's API tests with its defaults (MCL on the drifting plant)."""
     values: dict[str, Any] = {
         "data_dir": data_dir,
         "tokens": ",".join(f"{r}:{s}" for r, s in TOKENS.items()),
@@ -98,6 +101,8 @@ def job_settings(data_dir: Path, map_path: Path, **overrides: Any) -> Settings:
         "jobs_planner": "astar",
         "jobs_avoid": "none",
         "jobs_poll_s": 0.1,
+        "localization": "odometry",
+        "plant_profile": "ideal",
     }
     values.update(overrides)
     return Settings(**values)
