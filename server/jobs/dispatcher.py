@@ -41,7 +41,7 @@ from server.jobs.events import JobEvents
 from server.jobs.lease import HEARTBEAT_S, LEASE_S, LeaseKeeper
 from server.jobs.models import Job, JobState, iso
 from server.jobs.store import JobStore
-from server.jobs.tasks import start_task
+from server.jobs.tasks import cancel_and_wait, start_task
 from server.runtime import Cancel, GoTo, Runtime
 
 log = logging.getLogger("carga.jobs")
@@ -143,10 +143,8 @@ class Dispatcher:
         """Stop dispatching; a job in progress stays in its state, released to be resumed by
         this console id at once (by others when its lease expires)."""
         if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-            self._task = None
+            task, self._task = self._task, None
+            await cancel_and_wait(task)
         await self._keeper.stop()
 
     def wake(self) -> None:

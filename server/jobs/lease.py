@@ -8,7 +8,6 @@ another console may have taken the jobs over by then.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import logging
 import time
 from collections.abc import Awaitable, Callable
@@ -16,7 +15,7 @@ from collections.abc import Awaitable, Callable
 from server.jobs.errors import JobStoreUnavailable
 from server.jobs.models import Lease
 from server.jobs.store import JobStore
-from server.jobs.tasks import start_task
+from server.jobs.tasks import cancel_and_wait, start_task
 
 log = logging.getLogger("carga.jobs")
 
@@ -70,10 +69,8 @@ class LeaseKeeper:
         id resumes them at once after a restart; other consoles wait for the expiry."""
         if self._task is None:
             return
-        self._task.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await self._task
-        self._task = None
+        task, self._task = self._task, None
+        await cancel_and_wait(task)
         if release:
             try:
                 await asyncio.to_thread(self.store.release, self.lease)

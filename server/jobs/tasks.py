@@ -30,3 +30,20 @@ def _log_failure(task: asyncio.Task[Any]) -> None:
     if err is not None:
         log.error("background task %s stopped: %s: %s", task.get_name(), type(err).__name__,
                   err, exc_info=err)  # fmt: skip
+
+
+#: How long :func:`cancel_and_wait` waits for a cancelled task before cancelling it again.
+RECANCEL_S = 0.5
+
+
+async def cancel_and_wait(task: asyncio.Task[Any]) -> None:
+    """Cancel ``task`` and wait until it has ended, cancelling again while it runs on.
+
+    On Python 3.11 a cancel that arrives as an ``asyncio.timeout`` block reaches its own
+    deadline is turned into a ``TimeoutError`` and lost, and a loop that polls with short
+    timeouts (the dispatcher waiting for a confirmation) carries on; one cancel would then
+    leave ``stop`` waiting for ever.
+    """
+    while not task.done():
+        task.cancel()
+        await asyncio.wait({task}, timeout=RECANCEL_S)
