@@ -207,10 +207,13 @@ async def test_an_api_body_without_a_valid_token_is_refused_before_it_is_read(
 
 
 def test_tokens_are_masked_in_the_access_log(
-    tmp_path: Path, caplog: pytest.LogCaptureFixture
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     create_app(_settings(tmp_path))
-    with caplog.at_level(logging.INFO):
+    # a uvicorn started by an earlier test configures its access logger not to propagate
+    monkeypatch.setattr(logging.getLogger("uvicorn.access"), "propagate", True)
+    monkeypatch.setattr(logging.getLogger("uvicorn.access"), "disabled", False)
+    with caplog.at_level(logging.INFO), caplog.at_level(logging.INFO, logger="uvicorn.access"):
         logging.getLogger("uvicorn.access").info(
             '%s - "%s %s HTTP/%s" %d', "127.0.0.1", "GET",
             f"/api/v1/telemetry?token={OPERATOR}&x=1", "1.1", 101,
