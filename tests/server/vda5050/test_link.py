@@ -84,7 +84,9 @@ async def test_an_order_update_extends_the_base_at_the_decision_point(rig: Rig) 
     assert [(n["nodeId"], n["released"]) for n in waiting["nodeStates"]] == [("goal", False)]
     assert waiting["newBaseRequest"] is True
     await asyncio.sleep(0.5)  # 15 robot seconds: it must wait at the decision point
-    assert distance_m(m.states[-1], MID) <= 0.15
+    # where the robot is now (the last state message may predate its stop by a few cycles)
+    here = rig.runtime.state().pose
+    assert here is not None and math.hypot(here.x - MID.x_m, here.y - MID.y_m) <= 0.15
     update = order_message(m.headers, "o2", [MID, GOAL], MAP, update_id=1, first_sequence_id=2)
     await m.send_order(update)
     await m.send_order(update)  # a re-sent update is ignored, not an error
