@@ -17,9 +17,7 @@ import viser
 
 from core.errors import InvalidParameter, OutOfMap
 from core.geometry import Pose
-from core.maps.grid import OccupancyGrid
 from core.params import ParamSpec, ParamValue, changed_params
-from core.planning.base import check_free, to_pose
 
 
 def checked_choice(value: str, options: Sequence[str], what: str) -> str:
@@ -51,13 +49,6 @@ def pose_of(
             raise OutOfMap(f"{what} {name} must be a finite number; got {handle.value}")
     heading_deg = checked_number(deg, f"{what} θ (°)")
     return Pose(float(x.value), float(y.value), math.radians(heading_deg))
-
-
-def checked_on_map(grid: OccupancyGrid, pose: Pose, what: str) -> None:
-    """Raise if ``pose`` is not finite, lies off ``grid`` (OutOfMap, saying where the map is)
-    or in one of its occupied cells (saying where the nearest free one is): the planners'
-    own checks, on the map as drawn (the planner adds its inflation when it plans)."""
-    check_free(grid, grid, to_pose(pose, what), what, 0.0)
 
 
 class ParamBox:

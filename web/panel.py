@@ -27,10 +27,11 @@ from core.geometry import Pose
 from core.localization.base import PoseEstimate
 from core.maps.grid import OccupancyGrid
 from core.navigator import Avoidance
+from core.planning.base import check_pose_on_map
 from core.requests import GoalRequest, TrajectoryRequest
 from core.trajectory import SHAPES
 from web.access import Access
-from web.inputs import ParamBox, checked_choice, checked_number, checked_on_map, pose_of
+from web.inputs import ParamBox, checked_choice, checked_number, pose_of
 from web.live import LiveState, LiveView
 from web.params import controller_params, planner_params
 from web.picking import ClientMarkers, pick_pose
@@ -235,11 +236,11 @@ class ClientPanel:
         CargaError that names the value and what it must be)."""
         grid = self.ctx.grid()
         goal = pose_of(self.goal_x, self.goal_y, self.goal_deg, "goal")
-        checked_on_map(grid, goal, "goal")
+        check_pose_on_map(grid, goal, "goal")
         start = None
         if not self.from_robot.value:
             start = pose_of(self.start_x, self.start_y, self.start_deg, "start")
-            checked_on_map(grid, start, "start")
+            check_pose_on_map(grid, start, "start")
         planner = checked_choice(self.planner.value, tuple(PLANNERS), "planner")
         controller = checked_choice(self.controller.value, tuple(CONTROLLERS), "controller")
         return GoalRequest(
@@ -332,7 +333,7 @@ class ClientPanel:
 
         def submit(pose: Pose) -> None:
             def call() -> PoseEstimate:
-                checked_on_map(self.ctx.grid(), pose, "pose")
+                check_pose_on_map(self.ctx.grid(), pose, "pose")
                 return set_pose(pose)
 
             estimate = self._ask("Set pose", call)

@@ -168,22 +168,38 @@ def to_pose(value: Pose | Sequence[float], what: str) -> Pose:
     return Pose(vals[0], vals[1], vals[2] if len(vals) == 3 else math.nan)
 
 
+def check_on_map(grid: OccupancyGrid, p: Pose, what: str) -> None:
+    """Raise OutOfMap, saying what the map spans, when ``p`` is not on ``grid``."""
+    if not grid.contains(p.x, p.y):
+        x0, y0 = grid.origin_xy
+        raise OutOfMap(
+            f"{what} ({p.x:.2f}, {p.y:.2f}) m lies outside the map, which spans "
+            f"x {x0:.2f}..{x0 + grid.width_m:.2f} m and y {y0:.2f}..{y0 + grid.height_m:.2f} m"
+        )
+
+
+def check_pose_on_map(grid: OccupancyGrid, pose: Pose | Sequence[float], what: str) -> Pose:
+    """The pose, checked: finite, on ``grid`` and in none of its occupied cells as drawn
+    (the planners add their inflation when they plan). Raises OutOfMap, StartOccupied or
+    GoalOccupied saying what to change (where the map is, where the nearest free cell is)."""
+    checked = to_pose(pose, what)
+    check_free(grid, grid, checked, what, 0.0)
+    return checked
+
+
 def check_free(
     raw: OccupancyGrid, grid: OccupancyGrid, p: Pose, what: str, inflate_m: float
 ) -> None:
-    """Raise OutOfMap / StartOccupied / GoalOccupied with what to change."""
+    """Raise OutOfMap / StartOccupied / GoalOccupied with what to change (``what`` is
+    ``start``, ``goal`` or ``pose``; a pose given to the localizer is where the next plan
+    starts, so it is refused as a start)."""
+    check_on_map(grid, p, what)
     xy = f"({p.x:.2f}, {p.y:.2f}) m"
     ix, iy = grid.world_to_cell(p.x, p.y)
-    if not grid.in_bounds(ix, iy):
-        x0, y0 = grid.origin_xy
-        raise OutOfMap(
-            f"{what} {xy} lies outside the map, which spans x {x0:.2f}..{x0 + grid.width_m:.2f} m "
-            f"and y {y0:.2f}..{y0 + grid.height_m:.2f} m"
-        )
     blocked = grid.occupied()
     if not blocked[iy, ix]:
         return
-    error = StartOccupied if what == "start" else GoalOccupied
+    error = GoalOccupied if what == "goal" else StartOccupied
     free = ~blocked
     if not free.any():
         raise error(f"{what} {xy}: no cell of the map is free (inflate_m={inflate_m:g} m)")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic.types import FiniteFloat
@@ -11,6 +11,15 @@ from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER, ControllerName, 
 from core.geometry import Pose
 from core.navigator import NavState
 from core.params import ParamSpec
+
+#: ``[x_m, y_m, theta_rad]``. A fixed-length list rather than a tuple: a tuple becomes
+#: ``prefixItems``, which some OpenAPI tools still rewrite to draft-4 ``items: [...]`` and then
+#: reject under OpenAPI 3.1 (schemathesis 4.32 did, on every answer of POST /plan).
+PoseTriple = Annotated[list[float], Field(min_length=3, max_length=3)]
+#: ``[x_m, y_m]`` of the map's lower-left corner (same reason).
+XYPair = Annotated[list[float], Field(min_length=2, max_length=2)]
+#: ``[rows, columns]`` of the grid (same reason).
+CellPair = Annotated[list[int], Field(min_length=2, max_length=2)]
 
 NavStatus = Literal["idle", "planning", "moving", "arrived", "failed", "cancelled"]
 
@@ -97,7 +106,7 @@ class PlanPublic(BaseModel):
     planner: str
     length_m: float
     time_s: float
-    poses: list[tuple[float, float, float]]
+    poses: list[PoseTriple] = Field(description="[x_m, y_m, theta_rad] along the path")
     stats: dict[str, Any]
 
 
@@ -231,8 +240,8 @@ class MapPublic(BaseModel):
     width_m: float
     height_m: float
     resolution_m: float
-    origin: tuple[float, float]
-    cells: tuple[int, int]
+    origin: XYPair = Field(description="[x_m, y_m] of the grid's lower-left corner")
+    cells: CellPair = Field(description="[rows, columns] of the grid")
     stations: dict[str, PoseOut]
     source: Literal["builtin", "uploaded"]
     active: bool

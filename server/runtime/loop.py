@@ -33,6 +33,7 @@ from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate, P
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.nav.navigator import Navigator, NavigatorConfig, NavState
+from core.planning.base import check_pose_on_map
 from core.robot import P3DX, RobotModel
 from server.broadcast import Broadcast
 from server.robots import Robot
@@ -208,7 +209,11 @@ class Runtime:
 
     async def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> PoseEstimate:
         """Tell the localizer where the robot is (through the loop, like every input); a goal
-        under way replans from there. Returns the estimate after it."""
+        under way replans from there. Returns the estimate after it.
+
+        Raises OutOfMap or StartOccupied (saying where the nearest free cell is) when the pose
+        is off the map or inside a mapped obstacle: the robot cannot stand there."""
+        check_pose_on_map(self.grid, pose, "pose")
         result: PoseEstimate = await self.submit(SetPose(pose, spread))
         return result
 

@@ -16,6 +16,7 @@ import logging
 import math
 from typing import Any
 
+from core.errors import CargaError
 from core.geometry import Pose, angle_diff
 from server.runtime import Runtime
 from server.vda5050.actions import ActionBoard, ActionRun, Scope
@@ -198,9 +199,12 @@ class Vehicle:
         map_id = p.get("mapId", self.runtime.grid.name)
         if map_id != self.runtime.grid.name:
             return "FAILED", f"mapId {map_id!r} is not the active map {self.runtime.grid.name!r}"
-        result = set_pose(pose)
-        if inspect.isawaitable(result):
-            await result
+        try:
+            result = set_pose(pose)
+            if inspect.isawaitable(result):
+                await result
+        except CargaError as err:  # off the map or inside a wall: the master is told why
+            return "FAILED", str(err)
         return "FINISHED", f"pose set to ({pose.x:.3f}, {pose.y:.3f}, {pose.theta:.3f})"
 
     # -- progress ---------------------------------------------------------------------

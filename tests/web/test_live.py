@@ -11,11 +11,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from core.errors import GoalOccupied, InvalidParameter, OutOfMap
+from core.errors import InvalidParameter, OutOfMap
 from core.geometry import Pose
-from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
 from core.navigator import NavState
-from web.inputs import checked_choice, checked_number, checked_on_map, pose_of
+from web.inputs import checked_choice, checked_number, pose_of
 from web.live import PLOT_EVERY_S, LiveState, LiveView, jobs_table, status_text
 from web.picking import arrow_segments
 
@@ -115,19 +114,6 @@ def test_choices_and_numbers_are_checked_against_the_catalogue_and_their_bounds(
     x, y, deg = _Handle(value=math.nan), _Handle(value=0.0), _Handle(value=0.0, min=-1, max=1)
     with pytest.raises(OutOfMap, match="goal x"):
         pose_of(x, y, deg, "goal")  # type: ignore[arg-type]
-
-
-def test_a_pose_must_lie_on_a_free_cell_of_the_map() -> None:
-    cells = np.full((20, 40), FREE, dtype=np.uint8)
-    cells[:, 20:] = OCCUPIED  # x from 1.0 m on is a wall
-    grid = OccupancyGrid(cells, 0.1, (-1.0, -0.5))
-    checked_on_map(grid, Pose(0.95, 1.45, 0.0), "goal")  # the last free cell
-    with pytest.raises(OutOfMap, match=r"x -1.00..3.00 m and y -0.50..1.50 m"):
-        checked_on_map(grid, Pose(3.05, 0.0, 0.0), "goal")
-    with pytest.raises(GoalOccupied, match=r"nearest free cell centre is \(0.95, 0.05\)"):
-        checked_on_map(grid, Pose(1.23, 0.0, 0.0), "pose")
-    with pytest.raises(OutOfMap, match="non-finite"):
-        checked_on_map(grid, Pose(0.0, math.nan, 0.0), "start")
 
 
 def test_the_pick_arrow_points_along_x_with_a_symmetric_head() -> None:

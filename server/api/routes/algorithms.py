@@ -142,6 +142,6 @@ async def plan_path(body: PlanRequest, runtime: RuntimeDep, _: Reader) -> PlanPu
         planner=result.planner,
         length_m=result.length_m,
         time_s=result.time_s,
-        poses=[(float(x), float(y), float(t)) for x, y, t in result.poses],
+        poses=[[float(x), float(y), float(t)] for x, y, t in result.poses],
         stats={k: v for k, v in result.stats.items() if isinstance(v, (int, float, str, bool))},
     )

@@ -8,8 +8,9 @@ from typing import Any
 from fastapi import APIRouter
 
 from core.control.registry import make_controller
-from core.errors import InvalidOption, OutOfMap
+from core.errors import InvalidOption
 from core.planning import planner_spec
+from core.planning.base import check_on_map
 from core.planning.params import MAX_TIME_LIMIT_S
 from core.trajectory import make_shape
 from server.api.deps import Driver, Reader, RuntimeDep
@@ -68,13 +69,7 @@ async def navigate_to_goal(body: GoalRequest, runtime: RuntimeDep, _: Driver) ->
     A goal in an obstacle, off the map or unreachable is answered with 422 or 409 and a
     message saying what to change; the robot does not move.
     """
-    grid = runtime.grid
-    if not grid.contains(body.goal.x, body.goal.y):
-        x0, y0 = grid.origin_xy
-        raise OutOfMap(
-            f"goal ({body.goal.x:.2f}, {body.goal.y:.2f}) m lies outside the map, which spans "
-            f"x {x0:.2f}..{x0 + grid.width_m:.2f} m and y {y0:.2f}..{y0 + grid.height_m:.2f} m"
-        )
+    check_on_map(runtime.grid, body.goal.to_pose(), "goal")
     overrides = _overrides(body)
     _check_controller(runtime, body.controller, overrides["controller_params"])
     start = body.start.to_pose() if body.start else None

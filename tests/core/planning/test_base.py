@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from core.errors import GoalOccupied, InvalidOption, NoPath, OutOfMap, StartOccupied
-from core.maps.grid import OccupancyGrid
+from core.geometry import Pose
+from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
 from core.planning import PLANNERS, plan
-from core.planning.base import path_length_m
+from core.planning.base import check_pose_on_map, path_length_m
 from tests.core.planning.grids import grid_from_rows
 
 ROOM = grid_from_rows(
@@ -99,3 +100,19 @@ def test_start_equal_to_goal_is_a_single_pose() -> None:
     r = plan(grid, (1.5, 1.5), (1.6, 1.4))
     assert r.length_m == 0.0
     assert len(r.poses) == 1
+
+
+def test_a_pose_must_lie_on_a_free_cell_of_the_map() -> None:
+    cells = np.full((20, 40), FREE, dtype=np.uint8)
+    cells[:, 20:] = OCCUPIED  # x from 1.0 m on is a wall
+    grid = OccupancyGrid(cells, 0.1, (-1.0, -0.5))
+    check_pose_on_map(grid, Pose(0.95, 1.45, 0.0), "goal")  # the last free cell
+    with pytest.raises(OutOfMap, match=r"x -1.00..3.00 m and y -0.50..1.50 m"):
+        check_pose_on_map(grid, Pose(3.05, 0.0, 0.0), "goal")
+    with pytest.raises(GoalOccupied, match=r"nearest free cell centre is \(0.95, 0.05\)"):
+        check_pose_on_map(grid, Pose(1.23, 0.0, 0.0), "goal")
+    # the localizer's pose is where the next plan starts: refused as a start
+    with pytest.raises(StartOccupied, match=r"pose \(1.23, 0.00\) m lies in an occupied cell"):
+        check_pose_on_map(grid, Pose(1.23, 0.0, 0.0), "pose")
+    with pytest.raises(OutOfMap, match="non-finite"):
+        check_pose_on_map(grid, Pose(0.0, math.nan, 0.0), "start")

@@ -70,3 +70,24 @@ async def test_a_pose_off_any_floor_is_refused_with_the_limit(
     )
     assert reply.status_code == 422
     assert "100000" in reply.text
+
+
+async def test_a_pose_off_the_map_or_inside_a_wall_is_refused_and_the_belief_kept(
+    console: tuple[Any, httpx.AsyncClient],
+) -> None:
+    app, client = console
+    grid = app.state.runtime.grid
+    before = await _localization(client)
+    off = {"x": grid.origin_xy[0] + grid.width_m + 50.0, "y": 0.0, "theta": 0.0}
+    reply = await client.post("/api/v1/robot/pose", json=off, headers=auth("operator"))
+    assert reply.status_code == 422, reply.text
+    assert reply.json()["kind"] == "OutOfMap" and "lies outside the map" in reply.json()["detail"]
+    iy, ix = map(int, np.argwhere(grid.occupied())[0])
+    x_m, y_m = grid.cell_to_world(ix, iy)
+    wall = {"x": x_m, "y": y_m, "theta": 0.0}
+    reply = await client.post("/api/v1/robot/pose", json=wall, headers=auth("operator"))
+    assert reply.status_code == 422, reply.text
+    assert reply.json()["kind"] == "StartOccupied"
+    assert "nearest free cell centre" in reply.json()["detail"]
+    after = await _localization(client)
+    assert math.hypot(after["x"] - before["x"], after["y"] - before["y"]) < 0.05

@@ -128,6 +128,7 @@ def test_every_answer_conforms_to_the_schema(console_url: str) -> None:
             max_examples=40,
             deadline=None,
             database=None,
+            derandomize=True,  # the same requests on every run: a CI failure reproduces
             suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
         )
         def conforms(case: schemathesis.Case) -> None:
@@ -142,3 +143,26 @@ def test_every_answer_conforms_to_the_schema(console_url: str) -> None:
     assert len(checked) >= 34, checked  # every route of the schema was exercised
     assert sum(statuses.values()) >= 10 * len(checked), statuses
     assert any(200 <= code < 300 for code in statuses), statuses  # some requests were valid
+
+
+#: Requests known to succeed on the open room, whose answers the fuzzer rarely reaches (a random
+#: goal is almost never free): each answer is checked against the document all the same.
+KNOWN_GOOD: tuple[tuple[str, str, dict[str, object] | None, int], ...] = (
+    ("/api/v1/plan", "POST", {"goal": {"x": 4.5, "y": 4.5, "theta": 0.0}, "planner": "astar"}, 200),
+    ("/api/v1/maps", "GET", None, 200),
+    ("/api/v1/localization", "GET", None, 200),
+    ("/api/v1/navigation", "GET", None, 200),
+)
+
+
+@pytest.mark.parametrize(("path", "method", "body", "status"), KNOWN_GOOD)
+def test_successful_answers_conform_to_the_schema(
+    console_url: str, path: str, method: str, body: dict[str, object] | None, status: int
+) -> None:
+    schema = schemathesis.openapi.from_url(f"{console_url}/openapi.json")
+    operation = schema[path][method]
+    case = operation.Case(body=body, media_type="application/json") if body else operation.Case()
+    response = case.call_and_validate(
+        base_url=console_url, headers=ADMIN, checks=ALL_CHECKS, timeout=30
+    )
+    assert response.status_code == status, response.text

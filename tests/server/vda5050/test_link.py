@@ -240,6 +240,26 @@ async def test_instant_actions_are_answered(rig: Rig, monkeypatch: pytest.Monkey
     check_all_valid(m)
 
 
+async def test_an_init_position_off_the_map_fails_saying_where_the_map_is(rig: Rig) -> None:
+    m = rig.master
+    before = rig.runtime.localization().pose
+    off = action("initPosition", "HARD", x=500.0, y=3.0, theta=0.0, mapId=MAP)
+    await m.instant(off)
+    s = await m.wait_for(
+        "state",
+        lambda s: any(
+            a["actionId"] == off["actionId"] and a["actionStatus"] == "FAILED"
+            for a in s["actionStates"]
+        ),
+        5.0,
+    )
+    entry = next(a for a in s["actionStates"] if a["actionId"] == off["actionId"])
+    assert "lies outside the map, which spans" in entry["resultDescription"]
+    after = rig.runtime.localization().pose
+    assert math.hypot(after.x - before.x, after.y - before.y) < 0.05  # the belief is kept
+    check_all_valid(m)
+
+
 async def test_an_emergency_stop_is_reported_in_the_safety_state(rig: Rig) -> None:
     m = rig.master
     await rig.runtime.submit(EStop())
