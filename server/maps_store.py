@@ -11,9 +11,10 @@ from pathlib import Path
 
 from core.errors import MapFormatError
 from core.maps import OccupancyGrid, load_map, save_map
+from server.data import data_dir
 
 #: The project's own maps (courtyard, warehouse), beside the packages.
-BUILTIN_DIR = Path(__file__).resolve().parents[1] / "maps"
+BUILTIN_DIR = data_dir("maps")
 #: Files a map may be made of.
 MAP_SUFFIXES = (".yaml", ".yml", ".map", ".png", ".pgm", ".bmp")
 IMAGE_SUFFIXES = (".png", ".pgm", ".bmp")

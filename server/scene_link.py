@@ -30,7 +30,7 @@ from core.geometry import Pose
 from core.localization.base import PoseEstimate, PoseSpread
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
-from core.navigator import NavState
+from core.nav.navigator import NavState
 from core.requests import GoalRequest, TrajectoryRequest
 from server.api.auth import ROLE_PERMISSIONS
 from server.runtime import (

@@ -28,11 +28,12 @@ from pydantic_settings import (
 from core.catalogue import DEFAULT_PLANNER, PlannerName
 from core.sim.plant import PLANT_PROFILES
 from server.api.auth import parse_tokens
+from server.data import data_dir
 
 AuthMode = Literal["tokens", "open"]
 #: A list read from one variable: comma-separated, or a JSON array.
 EnvList = Annotated[list[str], NoDecode]
-_MAPS = Path(__file__).resolve().parents[1] / "maps"
+_MAPS = data_dir("maps")
 #: The environment :meth:`Settings.from_env` reads instead of ``os.environ`` (per call).
 _ENV: ContextVar[Mapping[str, str] | None] = ContextVar("carga_settings_env", default=None)
 

@@ -18,7 +18,7 @@ import viser
 import viser.uplot
 from numpy.typing import NDArray
 
-from core.navigator import NavState
+from core.nav.navigator import NavState
 from web.series import RollingSeries
 
 #: The plots are resent at most this often (wall seconds): 4 Hz reads as live.

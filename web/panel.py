@@ -26,7 +26,7 @@ from core.catalogue import CONTROLLERS, DEFAULT_CONTROLLER, DEFAULT_PLANNER, PLA
 from core.geometry import Pose
 from core.localization.base import PoseEstimate
 from core.maps.grid import OccupancyGrid
-from core.navigator import Avoidance
+from core.nav.navigator import Avoidance
 from core.planning.base import check_pose_on_map
 from core.requests import GoalRequest, TrajectoryRequest
 from core.trajectory import SHAPES

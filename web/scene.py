@@ -26,7 +26,7 @@ from core.geometry import Pose
 from core.localization.base import PoseEstimate
 from core.maps.grid import FREE, OccupancyGrid
 from core.messages import Observation
-from core.navigator import NavState
+from core.nav.navigator import NavState
 from core.robot import P3DX, RobotModel
 from web.access import Access, Authorize
 from web.draw import (

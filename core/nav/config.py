@@ -146,7 +146,7 @@ class ReplanRequest:
     """A plan the navigator needs, to be computed off the control loop.
 
     ``clearance_m`` is the extra inflation tried first and ``fallback_grids`` the last resorts,
-    in order (the echoes not grown, then shrunk; see :func:`core.navigator.compute_plan`).
+    in order (the echoes not grown, then shrunk; see :func:`core.nav.navigator.compute_plan`).
     """
 
     grid: OccupancyGrid

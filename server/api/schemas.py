@@ -9,7 +9,7 @@ from pydantic.types import FiniteFloat
 
 from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER, ControllerName, PlannerName
 from core.geometry import Pose
-from core.navigator import NavState
+from core.nav.navigator import NavState
 from core.params import ParamSpec
 
 #: ``[x_m, y_m, theta_rad]``. A fixed-length list rather than a tuple: a tuple becomes

@@ -12,9 +12,10 @@ from core.scenarios.shift import ShiftResult, run_shift
 from core.sim.plant import plant_profile
 from server.commands._io import add_json_flag, emit_json, log
 from server.commands._scenario import add_scenario_flags
+from server.data import builtin_map
 
 #: The warehouse map shipped with the project (its stations are the shift's).
-WAREHOUSE_MAP = Path(__file__).resolve().parents[2] / "maps" / "warehouse.yaml"
+WAREHOUSE_MAP = builtin_map("warehouse.yaml")
 
 
 def register_shift(bench: argparse._SubParsersAction) -> None:

@@ -28,9 +28,10 @@ from core.sim.plant import plant_profile
 from server.commands._io import add_json_flag, emit_json, log
 from server.commands._scenario import add_scenario_flags, scenario_localizer
 from server.commands._shift import register_shift
+from server.data import data_dir
 
 #: The BARN data shipped with the project (see its README).
-BARN_DATA = Path(__file__).resolve().parents[2] / "bench" / "data" / "barn"
+BARN_DATA = data_dir("bench/data") / "barn"
 
 T = TypeVar("T")
 R = TypeVar("R")

@@ -24,6 +24,7 @@ from core.sim.plant import PLANT_PROFILES, with_profile
 from server.commands._io import add_json_flag, emit_json, log
 from server.commands._plant import add_plant_flags, plant_options
 from server.commands._scenario import DEFAULT_PLANT
+from server.data import data_dir
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -120,7 +121,7 @@ def run_courtyard_suite(args: argparse.Namespace) -> int:
         raise InvalidParameter("--test selects thesis tracking tests; courtyard has none")
     if args.controller and len(args.controller) > 1:
         raise InvalidParameter("courtyard runs one controller for both methods; give one")
-    maps = Path(__file__).resolve().parents[2] / "maps"
+    maps = data_dir("maps")
     plant = with_profile(plant_options(args), args.plant or DEFAULT_PLANT)
     controller = args.controller[0] if args.controller else None
     runs = run_courtyard(maps, controller=controller, plant=plant)

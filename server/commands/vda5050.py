@@ -16,8 +16,9 @@ from typing import Any
 
 from core.errors import CargaError
 from server.commands._io import add_json_flag, emit_json, log
+from server.data import data_dir
 
-_MAPS = Path(__file__).resolve().parents[2] / "maps"
+_MAPS = data_dir("maps")
 
 
 class MasterError(CargaError, ValueError):

@@ -13,7 +13,7 @@ import pytest
 
 from core.errors import InvalidParameter, OutOfMap
 from core.geometry import Pose
-from core.navigator import NavState
+from core.nav.navigator import NavState
 from web.inputs import checked_choice, checked_number, pose_of
 from web.live import PLOT_EVERY_S, LiveState, LiveView, jobs_table, status_text
 from web.picking import arrow_segments
