@@ -11,24 +11,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from core.errors import CargaError
-from server.commands._io import emit_json
-
-#: Sub-command modules; each defines ``register(subparsers)`` and sets ``run=`` on its parser.
-COMMANDS: tuple[str, ...] = (
-    "plan",
-    "sim_server",
-    "robot_check",
-    "track",
-    "experiment",
-    "ident",
-    "design",
-    "serve",
-    "mission",
-    "bench",
-    "calibrate",
-    "vda5050",
-)
-
+from server.commands import COMMANDS
 
 #: A comma-separated list of numbers that starts with a minus (``-2.0,-0.5``, ``-1e3,2,0.5``).
 #: argparse takes it for an option; one lone negative number it already reads as a value.
@@ -69,19 +52,32 @@ class CargaParser(argparse.ArgumentParser):
         return super().parse_known_args(join_negative_values(argv), namespace)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command registered."""
+def chosen_command(argv: Sequence[str]) -> str | None:
+    """The sub-command named on the command line (the first token that is one), if any."""
+    return next((token for token in argv if token in COMMANDS), None)
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser: every sub-command registered in full, or, given the command line,
+    only the one it names (the others listed by name and help, their modules not imported:
+    ``carga --help`` and ``carga plan`` start without numba, scipy and matplotlib of the
+    commands that do not run)."""
     parser = CargaParser(prog="carga", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages to stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"server.commands.{name}").register(sub)
+    chosen = None if argv is None else chosen_command(argv)
+    for name, (module, summary) in COMMANDS.items():
+        if argv is None or name == chosen:
+            importlib.import_module(f"server.commands.{module}").register(sub)
+        else:
+            sub.add_parser(name, help=summary)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; exit status 2 with one line on stderr for a user error."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
@@ -93,6 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CargaError as err:
         print(f"carga {args.command}: {err}", file=sys.stderr)
         if getattr(args, "json", False):
+            from server.commands._io import emit_json  # numpy: only on this path
+
             emit_json({"ok": False, "kind": err.kind, "error": str(err)})
         return 2
 

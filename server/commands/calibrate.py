@@ -17,6 +17,7 @@ from core.calibration.umbmark import (
 )
 from core.robot import P3DX
 from core.sim.plant import PLANT_PROFILES, DiffDrivePlant, plant_profile
+from server.commands import summary
 from server.commands._io import add_json_flag, emit_json, log
 from server.commands._plant import add_plant_flags, plant_options
 
@@ -25,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``calibrate`` sub-command and its ``umbmark`` procedure."""
     p = sub.add_parser(
         "calibrate",
-        help="calibrate odometry (UMBmark)",
+        help=summary("calibrate"),
         description="Odometry calibration procedures.",
     )
     procs = p.add_subparsers(dest="procedure", required=True, metavar="PROCEDURE")

@@ -15,6 +15,7 @@ from core.control.design import (
     thesis_two_dof,
 )
 from core.errors import InvalidParameter
+from server.commands import summary
 from server.commands._io import add_json_flag, emit_json
 
 #: What the thesis printed (eq. 66, 80-84), to print beside the reproduction.
@@ -28,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``design`` sub-command."""
     p = sub.add_parser(
         "design",
-        help="design PID / 2-DOF PID gains by pole placement",
+        help=summary("design"),
         description="Pole placement for a process model (ζ and 2 % settling time give the "
         "dominant pair; a third pole for third-order loops). '--model thesis' replays the "
         "thesis' own arithmetic on its model 48.82/(τs+1).",

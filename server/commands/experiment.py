@@ -21,6 +21,7 @@ from core.scenarios.thesis import (
     run_test,
 )
 from core.sim.plant import PLANT_PROFILES, with_profile
+from server.commands import summary
 from server.commands._io import add_json_flag, emit_json, log
 from server.commands._plant import add_plant_flags, plant_options
 from server.commands._scenario import DEFAULT_PLANT
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``experiment`` sub-command."""
     p = sub.add_parser(
         "experiment",
-        help="run the thesis' experiments on the simulator",
+        help=summary("experiment"),
         description="thesis: the 9 tracking tests (digest §8) for every registered controller "
         "on the simulated P3-DX, beside the thesis' errors (odometric; 'steady' is 5 s ≤ t ≤ T). "
         "courtyard: the planning scenario (digest §9), every planner with costmap and with "

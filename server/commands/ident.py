@@ -11,6 +11,7 @@ import numpy as np
 from core.control.design import MODEL_KINDS
 from core.control.ident import fit_model
 from core.errors import InvalidParameter
+from server.commands import summary
 from server.commands._io import add_json_flag, emit_json
 
 
@@ -18,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``ident`` sub-command."""
     p = sub.add_parser(
         "ident",
-        help="identify process models from an input/output log",
+        help=summary("ident"),
         description="Fit process models (lag, integrator_lag, second_order, each with a dead "
         "time) to one input and one output column of a CSV with a header row, sampled "
         "uniformly; a 't_s' column gives the sample time. The CSV of 'carga track' is valid "

@@ -11,6 +11,7 @@ from core.geometry import Pose
 from core.maps import OccupancyGrid, load_map, load_world
 from core.nav.navigator import NavigatorConfig
 from core.scenarios.mission import run_mission
+from server.commands import summary
 from server.commands._io import (
     add_json_flag,
     emit_json,
@@ -33,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``mission`` sub-command."""
     p = sub.add_parser(
         "mission",
-        help="drive the simulated robot to a goal (plan, track, avoid, replan)",
+        help=summary("mission"),
         description="Plan on the map, track with a controller and avoid what the map lacks "
         "(sonar only) on the simulated P3-DX in the true world: map + --world obstacles. "
         "Reached only if the TRUE pose ends within 0.15 m and 10° of the goal (position only "

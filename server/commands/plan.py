@@ -10,6 +10,7 @@ from typing import Any
 from core.maps import OccupancyGrid, load_map
 from core.planning import PLANNERS, PlanResult, plan
 from core.robot import P3DX
+from server.commands import summary
 from server.commands._io import (
     add_json_flag,
     emit_json,
@@ -30,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``plan`` sub-command."""
     p = sub.add_parser(
         "plan",
-        help="plan a path on a map",
+        help=summary("plan"),
         description="Plan a collision-free path on a map file (ROS YAML, image, MobileSim or "
         "Moving AI .map). The map is inflated by --inflate (default: the P3-DX radius).",
     )

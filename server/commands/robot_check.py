@@ -7,6 +7,7 @@ import asyncio
 from typing import Any
 
 from server.arcos.link import parse_robot_url
+from server.commands import summary
 from server.commands._io import add_json_flag, emit_json, log
 from server.robots import ArcosRobot, drive_distance
 
@@ -18,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``robot-check`` sub-command."""
     p = sub.add_parser(
         "robot-check",
-        help="connect to a robot, drive 0.2 m forward and back, report odometry",
+        help=summary("robot-check"),
         description=(
             "Connect over ARCOS, print the robot's name/type/subtype, battery and sonar count, "
             "drive 0.2 m forward at 0.1 m/s and back (position-controlled stops), report the "

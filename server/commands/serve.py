@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from core.errors import CargaError
+from server.commands import summary
 from server.commands._io import log
 
 
@@ -21,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``serve`` sub-command."""
     p = sub.add_parser(
         "serve",
-        help="run the operator console: REST + WebSocket API and the 3-D scene",
+        help=summary("serve"),
         description=(
             "Serve the console on HOST:PORT with a robot: the in-process simulated P3-DX "
             "(default), an ARCOS simulator (tcp://host:port) or a real robot "

@@ -12,6 +12,7 @@ from server.arcos.packets import Identity
 from server.arcos.params import P3DX_PARAMS, P3DX_SH_PARAMS
 from server.arcos.sim_server import SimServer, SimServerOptions
 from server.arcos.sim_world import build_simulated_robot
+from server.commands import summary
 from server.commands._io import log
 
 
@@ -19,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``sim-server`` sub-command."""
     p = sub.add_parser(
         "sim-server",
-        help="serve a simulated P3-DX over ARCOS/TCP (ARIA programs and robot-check drive it)",
+        help=summary("sim-server"),
         description=(
             "Serve the robot side of ARCOS like MobileSim: SYNC/OPEN/CLOSE, SIPs every 100 ms "
             "of simulated time, VEL/RVEL/VEL2/MOVE/HEAD, CONFIG, SIM_SET_POSE/SIM_RESET. "

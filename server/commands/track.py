@@ -15,6 +15,7 @@ from core.scenarios.thesis import plant_description
 from core.scenarios.tracking import COLUMNS, TrackingRun, run_tracking
 from core.sim.plant import DiffDrivePlant
 from core.trajectory import SHAPES, Reference, make_shape
+from server.commands import summary
 from server.commands._io import add_json_flag, emit_json, log, parse_floats
 from server.commands._plant import add_plant_flags, plant_options, split_pairs
 
@@ -23,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``track`` sub-command."""
     p = sub.add_parser(
         "track",
-        help="track a formula trajectory on the simulator",
+        help=summary("track"),
         description="Track a line, circle, snail (limaçon) or rose on the simulated P3-DX "
         f"and report the tracking error. CSV columns: {', '.join(COLUMNS)}.",
     )

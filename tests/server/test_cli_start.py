@@ -1,0 +1,54 @@
+"""The ``carga`` command imports only what the command that runs needs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from server.cli import build_parser, chosen_command
+from server.commands import COMMANDS
+
+HEAVY = ("numba", "scipy", "matplotlib", "fastapi", "viser")
+
+
+def _imported_after(code: str) -> set[str]:
+    probe = (
+        "import sys, contextlib, io\n"
+        "from server.cli import main\n"
+        f"with contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    try:\n        {code}\n    except SystemExit:\n        pass\n"
+        "print(' '.join(sorted(m for m in sys.modules if '.' not in m)))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], check=True, capture_output=True, text=True, timeout=120
+    )
+    return set(out.stdout.split())
+
+
+def test_help_lists_every_command_without_importing_any_heavy_library() -> None:
+    loaded = _imported_after("main(['--help'])")
+    assert not loaded & set(HEAVY), loaded & set(HEAVY)
+
+
+def test_a_command_imports_its_own_libraries_and_not_the_console() -> None:
+    loaded = _imported_after("main(['plan', '--help'])")
+    assert "numba" in loaded  # the planners
+    assert not loaded & {"matplotlib", "fastapi", "viser"}, loaded
+
+
+def test_the_full_parser_knows_every_command_and_the_lazy_one_names_them_all() -> None:
+    full = build_parser()
+    lazy = build_parser(["plan", "--help"])
+    for parser in (full, lazy):
+        sub = next(a for a in parser._actions if a.dest == "command")
+        assert set(sub.choices) == set(COMMANDS)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("argv", "command"),
+    [(["-v", "bench", "shift"], "bench"), (["--help"], None), (["plan", "--map", "x"], "plan")],
+)
+def test_the_command_is_the_first_token_that_names_one(argv: list[str], command: str) -> None:
+    assert chosen_command(argv) == command
