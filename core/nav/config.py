@@ -21,6 +21,7 @@ from core.catalogue import DEFAULT_CONTROLLER, DEFAULT_PLANNER
 from core.geometry import Pose
 from core.localization.base import PoseEstimate
 from core.maps.grid import OccupancyGrid
+from core.nav.lost import LOST_TURN_RATE_RADPS
 from core.robot import P3DX
 from core.trajectory import ReferenceSample
 
@@ -67,6 +68,10 @@ class NavigatorConfig:
         off_path_m: a robot this far from its path (costmap avoidance) replans from where it is.
         settle_s: time allowed after the reference ends to come within the goal tolerance.
         replan: ``inline`` (plan inside ``step``) or ``deferred`` (leave a request).
+        lost_turn_rad: a robot the localizer loses during a mission turns this far on the spot
+            (once per lost spell) so its sonars show the filter more of the map, then waits
+            (:mod:`core.nav.lost`); 0 stands still at once.
+        lost_turn_rate_radps: the lost turn's rate cap.
         impedance_lead_m: in impedance mode the reference runs on its own clock (as in the
             thesis) but waits once it leads the robot by this much path; ``inf`` never waits.
         impedance_guard: in impedance mode the collision monitor still caps the speed (ours;
@@ -103,6 +108,8 @@ class NavigatorConfig:
     off_path_m: float = 0.5
     settle_s: float = 10.0
     replan: Literal["inline", "deferred"] = "inline"
+    lost_turn_rad: float = 2.0 * math.pi
+    lost_turn_rate_radps: float = LOST_TURN_RATE_RADPS
     impedance_lead_m: float = 0.5
     impedance_guard: bool = True
     impedance_unmapped: bool = True
@@ -128,6 +135,14 @@ class NavigatorConfig:
         for name in ("lag_hold_m", "block_lookahead_m", "impedance_lead_m"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be ≥ 0; got {getattr(self, name)}")
+        if not (math.isfinite(self.lost_turn_rad) and 0 <= self.lost_turn_rad <= 4 * math.pi):
+            raise ValueError(
+                f"lost_turn_rad must be in [0, 4π] (2π: one full turn); got {self.lost_turn_rad}"
+            )
+        if not (math.isfinite(self.lost_turn_rate_radps) and self.lost_turn_rate_radps > 0):
+            raise ValueError(
+                f"lost_turn_rate_radps must be a finite number > 0; got {self.lost_turn_rate_radps}"
+            )
         if self.max_speed_mps == 0:
             raise ValueError("max_speed_mps must be > 0")
 

@@ -5,8 +5,9 @@ missions, benchmarks, tests) and live (the server's runtime), composed of parts 
 seams (Nav2's ``nav2_core`` roles, without a plugin framework):
 
 * the pose source, a :class:`~core.localization.base.Localizer` (odometric reports in, map
-  poses out; a lost robot stops and waits, and resumes with a replan; an uncertain one drives
-  on under ``UNCERTAIN_SPEED_MPS``);
+  poses out; a lost robot stops, turns once slowly on the spot for its sonars to show the
+  filter more of the map (:mod:`core.nav.lost`), then waits, and resumes with a replan; an
+  uncertain one drives on under ``UNCERTAIN_SPEED_MPS``);
 * the tracking controller (:mod:`core.control`);
 * the avoidance strategy (:mod:`core.nav.avoidance`: costmap, impedance or none);
 * the governed reference clock (:mod:`core.nav.clock`): on a planned path it advances only
@@ -48,6 +49,7 @@ from core.nav.config import (
     ReplanRequest,
     Status,
 )
+from core.nav.lost import LostTurn
 from core.nav.parts import ACTIVE, SHRINK_M, NavigatorParts
 from core.nav.paths import round_corners
 from core.nav.planning import carve, compute_plan
@@ -240,15 +242,48 @@ class Navigator(NavigatorParts):
             result = err
         self.accept_plan(result, pose)
 
-    def _lost(self, estimate: PoseEstimate) -> None:
-        """The localizer lost the robot: note when (the clock and progress checks wait)."""
-        if self._lost_since is None:
-            self._lost_since = estimate.t_s
-            self._event("lost", f"localization lost (score {estimate.score:.2f}): robot stopped")
+    def _lost(self, estimate: PoseEstimate, odom: Observation) -> None:
+        """The localizer lost the robot: note when (the clock and progress checks wait) and,
+        during a mission, begin the turn on the spot (:mod:`core.nav.lost`)."""
+        if self._lost_since is not None:
+            return
+        self._lost_since = estimate.t_s
+        detail = f"localization lost (score {estimate.score:.2f}): robot stopped"
+        c = self.config
+        if self.status in ACTIVE and c.lost_turn_rad > 0:
+            self.lost_turn = LostTurn(
+                self.model, odom, c.speed_limits, c.lost_turn_rad, c.lost_turn_rate_radps
+            )
+            detail += (
+                f"; turning on the spot ({math.degrees(c.lost_turn_rad):.0f}° at "
+                f"{math.degrees(self.lost_turn.law.max_rate_radps):.0f}°/s) for the sonars "
+                "to see more of the map"
+            )
+        self._event("lost", detail)
+
+    def _search(self, odom: Observation, obs: Observation, dt_s: float) -> DriveCommand:
+        """A lost robot's command: its turn on the spot while it lasts, then rest."""
+        turn = self.lost_turn
+        if turn is None or self.status not in ACTIVE:  # no turn, or the mission has ended
+            self.lost_turn = None
+            return DriveCommand()
+        sonar = self.sonar_poses(len(odom.sonar_ranges_m))
+        step = turn.step(odom, sonar, dt_s)
+        if step.kind == "done":
+            self.lost_turn = None
+            self._event(
+                "lost",
+                f"still lost after turning {math.degrees(turn.turned_rad):.0f}° on the spot: "
+                "the robot waits for the localizer or an operator's set pose",
+            )
+            return DriveCommand()
+        cmd, _ = self.avoidance.filter(step.command, obs, obs.sonar_ranges_m, sonar)
+        return cmd
 
     def _found(self, estimate: PoseEstimate, how: str) -> None:
         """The robot is localized again: resume (a goal mission replans from the estimate)."""
         since, self._lost_since = self._lost_since, None
+        self.lost_turn = None
         waited = estimate.t_s - since if since is not None else 0.0
         self._event("relocalized", f"{how} after {waited:.1f} s lost")
         if self.follower.ended_t is not None:
@@ -263,15 +298,15 @@ class Navigator(NavigatorParts):
 
     def step(self, obs: Observation) -> DriveCommand:
         """The command for this cycle, given the robot's latest (odometric) report."""
-        obs = self.localizer.locate(obs)
+        odom, obs = obs, self.localizer.locate(obs)
         estimate = self.localizer.estimate
         self._localization = estimate
         dt = self.cycle_s if self._last is None else max(0.0, obs.t_s - self._last.t_s)
         self._last = obs
         if estimate.status == "lost":
-            self._lost(estimate)
+            self._lost(estimate, odom)
             self._zone = "lost"
-            return DriveCommand()
+            return self._search(odom, obs, dt)
         if self._lost_since is not None:
             self._found(estimate, "localized again")
         sonar = self.sonar_poses(len(obs.sonar_ranges_m))

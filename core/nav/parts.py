@@ -36,6 +36,7 @@ from core.nav.config import (
 )
 from core.nav.follower import PathFollower
 from core.nav.guards import stopping_distance_m
+from core.nav.lost import LostTurn
 from core.nav.planning import planner_options
 from core.nav.replanning import (
     ReplanningPolicy,
@@ -86,6 +87,7 @@ class NavigatorParts:
         self._events: list[NavEvent] = []
         self._localization: PoseEstimate | None = None
         self._lost_since: float | None = None  # robot time the localizer became lost
+        self.lost_turn: LostTurn | None = None  # a lost robot's turn on the spot
         self._reset_mission("idle", "")
 
     # -- mission control -------------------------------------------------------------

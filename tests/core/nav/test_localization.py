@@ -97,8 +97,9 @@ def test_the_navigator_works_on_the_localized_map_pose() -> None:
 
 
 def test_a_lost_robot_stops_waits_without_failing_and_resumes_when_localized() -> None:
-    # lost for 25 s: longer than the progress window (15 s) and the arrival settle time (10 s)
-    nav, robot = setup(ScriptedLocalizer(lost_calls=range(30, 280)))
+    # lost for 25 s: longer than the progress window (15 s) and the arrival settle time (10 s);
+    # the lost turn off (it has its own tests in test_lost.py), so the robot stands still
+    nav, robot = setup(ScriptedLocalizer(lost_calls=range(30, 280)), lost_turn_rad=0.0)
     drive(nav, robot, 30)
     ref_t = nav.ref_t
     nav.drain_events()
