@@ -24,8 +24,9 @@ Authorize = Callable[[str], "tuple[str, frozenset[str]] | None"]
 OnChange = Callable[[viser.ClientHandle], None]
 
 #: Every right of the console's roles (what open mode grants).
-ALL_RIGHTS = frozenset({"read", "drive", "maps", "jobs"})
-_WHAT = {"read": "watch", "drive": "drive the robot", "maps": "change maps", "jobs": "edit jobs"}
+ALL_RIGHTS = frozenset({"read", "drive", "plan", "maps", "jobs"})
+_WHAT = {"read": "watch", "drive": "drive the robot", "plan": "plan paths", "maps": "change maps",
+         "jobs": "edit jobs"}  # fmt: skip
 
 
 def handshake_token(server: viser.ViserServer, client_id: int) -> str | None:

@@ -1,13 +1,18 @@
 """Bearer-token authentication with roles.
 
-Roles and what they may do (every role may read what a viewer reads):
+Roles and their rights (:data:`ROLE_PERMISSIONS`; the README's "Security and safety" table
+says the same):
 
-========  =========================================
-viewer    read state, maps, runs, jobs
-operator  + drive the robot, start and cancel missions
-mes       + create and cancel transport jobs
-admin     everything, including maps and settings
-========  =========================================
+========  =======================  ===================================================
+role      rights                   what they may do
+========  =======================  ===================================================
+viewer    read                     read state, maps, runs, jobs
+operator  read, drive, plan        + drive the robot, start and cancel missions, plan
+                                   dry runs (``POST /plan``)
+mes       read, jobs               + create and cancel transport jobs
+admin     read, drive, plan,       everything, including maps and settings
+          jobs, maps
+========  =======================  ===================================================
 
 Tokens are kept only as SHA-256 digests and compared in constant time, and masked in logs.
 The edge guard (``EdgeGuard``) refuses untrusted hosts, foreign origins, oversized bodies and
@@ -31,13 +36,15 @@ from urllib.parse import urlsplit
 from server.api.problems import PROBLEM_MEDIA_TYPE, problem_body
 
 Role = Literal["viewer", "operator", "mes", "admin"]
-Permission = Literal["read", "drive", "jobs", "maps"]
+Permission = Literal["read", "drive", "plan", "jobs", "maps"]
 
+#: Each role's rights (``plan``: dry-run plans, which take a worker's core and memory for up
+#: to the planner's time limit, so not for every viewer).
 ROLE_PERMISSIONS: dict[Role, frozenset[Permission]] = {
     "viewer": frozenset({"read"}),
-    "operator": frozenset({"read", "drive"}),
+    "operator": frozenset({"read", "drive", "plan"}),
     "mes": frozenset({"read", "jobs"}),
-    "admin": frozenset({"read", "drive", "jobs", "maps"}),
+    "admin": frozenset({"read", "drive", "plan", "jobs", "maps"}),
 }
 
 

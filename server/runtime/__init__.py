@@ -3,7 +3,8 @@
 * :mod:`server.runtime.requests`: what callers may ask (:class:`GoTo`, :class:`Stop`, …);
 * :mod:`server.runtime.loop`: :class:`Runtime`, the loop that applies them, steps the
   navigator once per robot report, and keeps a watchdog;
-* :mod:`server.runtime.planning`: planning in a worker, cancellable, every failure reported;
+* :mod:`server.runtime.planning`: planning in a worker, cancellable, every failure reported
+  (one-off plans, :class:`PlanQuery`, in workers of their own);
 * :mod:`server.runtime.runs`: mission run logs written off the loop;
 * :mod:`server.runtime.telemetry`: the typed telemetry messages and their wire form;
 * :mod:`server.runtime.options`: :class:`RuntimeOptions`.
@@ -11,7 +12,13 @@
 
 from server.runtime.loop import Runtime
 from server.runtime.options import RuntimeOptions
-from server.runtime.planning import PlannerFailed, warm_up_planners
+from server.runtime.planning import (
+    PLAN_SLOTS,
+    PlannerFailed,
+    PlanQuery,
+    PlanSlotsBusy,
+    warm_up_planners,
+)
 from server.runtime.requests import (
     Cancel,
     EStop,
@@ -36,6 +43,7 @@ from server.runtime.telemetry import (
 )
 
 __all__ = [
+    "PLAN_SLOTS",
     "Belief",
     "Cancel",
     "CommandSent",
@@ -44,6 +52,8 @@ __all__ = [
     "Follow",
     "GoTo",
     "LocalizerFactory",
+    "PlanQuery",
+    "PlanSlotsBusy",
     "PlannerFailed",
     "Request",
     "Reset",

@@ -33,6 +33,7 @@ from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate, P
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.nav.navigator import Navigator, NavigatorConfig, NavState
+from core.planning import PlanResult
 from core.planning.base import check_pose_on_map
 from core.robot import P3DX, RobotModel
 from server.broadcast import Broadcast
@@ -40,7 +41,7 @@ from server.robots import Robot
 from server.runlog import RunStore
 from server.runtime.missions import Missions
 from server.runtime.options import RuntimeOptions
-from server.runtime.planning import PlanWorker
+from server.runtime.planning import OneOffPlans, PlanQuery, PlanWorker
 from server.runtime.requests import (
     MOVES_ROBOT,
     LocalizerFactory,
@@ -118,6 +119,8 @@ class Runtime:
         self._obs: Observation | None = None
         recorder = RunRecorder(self.runs, self._run_log_failed)
         planner = PlanWorker(self.options.planning)
+        #: dry-run plans (``POST /plan``), in workers of their own
+        self.one_off = OneOffPlans(self.options.planning)
         self.missions = Missions(
             nav, robot, model, self.defaults, planner, recorder, localizer_factory,
             self._publish_event, self._post,
@@ -163,6 +166,7 @@ class Runtime:
                     await task
         await self.missions.close()
         await self.missions.planner.close()
+        await self.one_off.close()
         with contextlib.suppress(Exception):
             await self.robot.stop()
         self.missions.close_run()
@@ -216,6 +220,15 @@ class Runtime:
         check_pose_on_map(self.grid, pose, "pose")
         result: PoseEstimate = await self.submit(SetPose(pose, spread))
         return result
+
+    async def plan_once(self, query: PlanQuery) -> PlanResult:
+        """Plan ``query`` in a one-off worker, off the loop, without moving the robot.
+
+        At most :data:`~server.runtime.planning.PLAN_SLOTS` at once; cancelling the call (its
+        caller went away) ends the worker's search. Raises InvalidOption (a bound broken,
+        before any work), PlanSlotsBusy, or the planning error (NoPath, StartOccupied…;
+        PlannerFailed for a crash, a dead worker or the deadline)."""
+        return await self.one_off.plan(query)
 
     def subscribe(self) -> AsyncIterator[dict[str, Any]]:
         """Telemetry messages from now on (ticks and events, in their wire form; read them

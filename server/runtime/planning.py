@@ -6,6 +6,10 @@ loop as an error for that plan: a planner's own :class:`~core.errors.PlanningErr
 anything else (a bug, ``MemoryError``, a dead worker) as :class:`PlannerFailed`, so a mission
 never waits for a plan that will not come. Cancelling a plan in a worker process ends that
 process (a new one starts), so the next goal does not queue behind an abandoned search.
+
+One-off plans (``POST /plan``, :class:`OneOffPlans`) run in worker processes of their own,
+at most :data:`PLAN_SLOTS` at once, so a dry run never delays a mission's plan; the same
+rules hold for them (every failure a planning error, a cancelled plan ends its process).
 """
 
 from __future__ import annotations
@@ -14,15 +18,17 @@ import asyncio
 import contextlib
 import logging
 import multiprocessing
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any, Literal
 
 from core.errors import CargaError, PlanningError
 from core.maps.grid import OccupancyGrid
 from core.nav.navigator import ReplanRequest, compute_plan
-from core.planning import PlanResult
+from core.planning import PlanResult, plan, planner_spec
+from core.planning.params import MAX_TIME_LIMIT_S
 
 log = logging.getLogger("carga.runtime.planning")
 
@@ -34,8 +40,42 @@ class PlannerFailed(PlanningError):
     mission fails rather than retrying."""
 
 
+class PlanSlotsBusy(CargaError, RuntimeError):
+    """Every one-off planning slot is taken; retry when a plan has finished."""
+
+
 #: Told the outcome of a plan: the result or the error, and whether planning crashed.
 PlanCallback = Callable[[PlanResult | CargaError, bool], None]
+
+#: One-off plans made at once (one per core of the machine the console is sized for); more
+#: are refused at once instead of queueing processes that each hold a planner's memory.
+PLAN_SLOTS = 2
+#: A one-off plan still running after this long is ended (a planner's own budget stops it at
+#: MAX_TIME_LIMIT_S; the rest is for the worker to start and the map to travel to it).
+ONE_OFF_DEADLINE_S = 2 * MAX_TIME_LIMIT_S
+
+
+def failure_of(err: BaseException, planner: str) -> CargaError:
+    """The planning error that reports ``err``, raised while ``planner`` planned.
+
+    carga's own errors (``NoPath``, ``StartOccupied``…) are kept; anything else (a dead
+    worker, ``MemoryError``, a bug) becomes :class:`PlannerFailed` naming what failed.
+    """
+    if isinstance(err, CargaError):
+        return err
+    if isinstance(err, BrokenProcessPool):
+        return PlannerFailed(
+            f"the planning worker died while {planner!r} planned; no path was made"
+        )
+    if isinstance(err, MemoryError):
+        return PlannerFailed(
+            f"planner {planner!r} ran out of memory (MemoryError: {err}); lower "
+            "options.iterations or options.time_limit_s (GET /planners lists their limits)"
+        )
+    return PlannerFailed(
+        f"planner {planner!r} failed with {type(err).__name__}: {err}; no path was made "
+        "(a fault of carga, not of the request: report it with the request body)"
+    )
 
 
 def warm_up_planners() -> None:
@@ -52,6 +92,17 @@ def warm_up_planners() -> None:
 
 def _new_pool() -> ProcessPoolExecutor:
     return ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+
+
+def _end_pool(pool: ProcessPoolExecutor) -> None:
+    """End a worker pool now, mid-search if need be (its processes are terminated)."""
+    for process in list((pool._processes or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _pids(pool: ProcessPoolExecutor | None) -> tuple[int, ...]:
+    return () if pool is None else tuple((pool._processes or {}).keys())
 
 
 class PlanWorker:
@@ -75,9 +126,7 @@ class PlanWorker:
     @property
     def worker_pids(self) -> tuple[int, ...]:
         """Process ids of the planning worker (empty in thread mode or before it spawned)."""
-        if self._pool is None:
-            return ()
-        return tuple((self._pool._processes or {}).keys())
+        return _pids(self._pool)
 
     async def start(self) -> None:
         """Start the worker and load the planners in it before a goal comes."""
@@ -103,13 +152,12 @@ class PlanWorker:
             result = err
         except CargaError as err:  # a bad option the catalogue let through: this plan's fault
             result = err
-        except BrokenProcessPool:
+        except BrokenProcessPool as err:
             self._pool = _new_pool() if self.mode == "process" else None
-            result, crashed = PlannerFailed("the planning worker died; the plan was not made"), True
+            result, crashed = failure_of(err, request.planner), True
         except Exception as err:
             log.exception("planning failed")
-            result = PlannerFailed(f"planning failed: {type(err).__name__}: {err}")
-            crashed = True
+            result, crashed = failure_of(err, request.planner), True
         done(result, crashed)
 
     async def _compute(self, request: ReplanRequest) -> PlanResult:
@@ -133,9 +181,7 @@ class PlanWorker:
         """End the worker process mid-search and start a fresh one, warmed up off the loop."""
         old, self._pool = self._pool, _new_pool()
         if old is not None:
-            for process in list((old._processes or {}).values()):
-                process.terminate()
-            old.shutdown(wait=False, cancel_futures=True)
+            _end_pool(old)
         pool = self._pool
         loop = asyncio.get_running_loop()
         self._warm = loop.create_task(self._warm_up(pool), name="carga-plan-warm-up")
@@ -157,7 +203,129 @@ class PlanWorker:
                     await task
         self._task = self._warm = None
         if self._pool is not None:
-            for process in list((self._pool._processes or {}).values()):
-                process.terminate()
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            _end_pool(self._pool)
             self._pool = None
+
+
+@dataclass(frozen=True)
+class PlanQuery:
+    """A one-off plan, as :func:`core.planning.plan` takes it.
+
+    Args:
+        grid: the map (inflated by ``options["inflate_m"]`` before planning).
+        start: (x, y) or (x, y, θ) in m and rad; without θ the heading is free.
+        goal: (x, y) or (x, y, θ).
+        planner: a planner of the catalogue.
+        options: the planner's options (checked against its bounds).
+    """
+
+    grid: OccupancyGrid
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    planner: str
+    options: Mapping[str, Any]
+
+
+def plan_query(query: PlanQuery) -> PlanResult:
+    """Plan ``query`` (what a one-off worker runs)."""
+    return plan(query.grid, query.start, query.goal, query.planner, **dict(query.options))
+
+
+class OneOffPlans:
+    """One-off plans, each in a worker of its own, at most ``slots`` at once.
+
+    A request over a bound is refused before a slot is taken; a request beyond the slots is
+    refused at once (:class:`PlanSlotsBusy`). Cancelling a plan (its caller went away) ends
+    its worker process; a new one starts with the next plan. In thread mode a cancelled plan
+    keeps its slot until the thread has finished (a thread cannot be ended).
+
+    Args:
+        mode: ``process`` (worker processes, started with their first plan) or ``thread``.
+        slots: plans made at once.
+        deadline_s: a plan still running after this long is ended and reported as failed.
+    """
+
+    def __init__(
+        self,
+        mode: PlanningMode = "process",
+        slots: int = PLAN_SLOTS,
+        deadline_s: float = ONE_OFF_DEADLINE_S,
+    ) -> None:
+        self.mode, self.slots, self.deadline_s = mode, slots, deadline_s
+        self._lanes: list[ProcessPoolExecutor | None] = [None] * slots
+        self._free: list[int] = list(range(slots))
+        self._threads = 0  # thread-mode plans still running
+
+    @property
+    def running(self) -> int:
+        """Plans being made now (in thread mode, also cancelled ones not yet finished)."""
+        return self.slots - len(self._free) if self.mode == "process" else self._threads
+
+    @property
+    def worker_pids(self) -> tuple[int, ...]:
+        """Process ids of the one-off workers alive now (empty in thread mode)."""
+        return tuple(pid for lane in self._lanes for pid in _pids(lane))
+
+    async def plan(self, query: PlanQuery) -> PlanResult:
+        """Plan ``query`` in a free slot and return the result.
+
+        Raises:
+            InvalidOption: an unknown planner or an option out of its bounds (no slot taken).
+            PlanSlotsBusy: every slot is taken.
+            PlanningError: the planner's own failure (NoPath, StartOccupied…) as it is;
+                anything else, a dead worker or the deadline as :class:`PlannerFailed`.
+        """
+        planner_spec(query.planner).options(query.options)
+        if self.running >= self.slots:
+            raise PlanSlotsBusy(
+                f"{self.slots} plans are being made already; retry when one has finished"
+            )
+        try:
+            async with asyncio.timeout(self.deadline_s):
+                if self.mode == "thread":
+                    return await self._in_thread(query)
+                return await self._in_process(query)
+        except CargaError:
+            raise
+        except TimeoutError as err:
+            raise PlannerFailed(
+                f"planner {query.planner!r} did not finish within {self.deadline_s:g} s and "
+                "was ended; lower options.iterations or options.time_limit_s"
+            ) from err
+        except Exception as err:
+            if not isinstance(err, BrokenProcessPool):
+                log.exception("one-off plan with %r failed", query.planner)
+            raise failure_of(err, query.planner) from err
+
+    async def _in_thread(self, query: PlanQuery) -> PlanResult:
+        self._threads += 1
+        future = asyncio.get_running_loop().run_in_executor(None, plan_query, query)
+
+        def finished(_: object) -> None:
+            self._threads -= 1
+
+        future.add_done_callback(finished)
+        return await asyncio.shield(future)
+
+    async def _in_process(self, query: PlanQuery) -> PlanResult:
+        lane = self._free.pop()
+        pool = self._lanes[lane]
+        if pool is None:
+            pool = self._lanes[lane] = _new_pool()
+        try:
+            return await asyncio.get_running_loop().run_in_executor(pool, plan_query, query)
+        except (asyncio.CancelledError, BrokenProcessPool):
+            # cancelled, past the deadline or crashed: the worker is ended (and replaced with
+            # the next plan), so no abandoned search holds a core or a slot
+            self._lanes[lane] = None
+            _end_pool(pool)
+            raise
+        finally:
+            self._free.append(lane)
+
+    async def close(self) -> None:
+        """End every worker (plans being made are dropped)."""
+        for k, pool in enumerate(self._lanes):
+            if pool is not None:
+                _end_pool(pool)
+            self._lanes[k] = None

@@ -3,18 +3,16 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import dataclasses
-import logging
-import threading
-from typing import Any
+from collections.abc import Awaitable
+from typing import Any, TypeVar
 
-from fastapi import APIRouter, HTTPException, status
+from fastapi import APIRouter, HTTPException, Request, status
 
 from core.catalogue import CONTROLLERS, PLANNERS
-from core.errors import CargaError, PlanningError, RobotLinkError
-from core.maps import OccupancyGrid
-from core.planning import PlanResult, plan
-from server.api.deps import Reader, RuntimeDep
+from core.errors import RobotLinkError
+from server.api.deps import PlanUser, Reader, RuntimeDep
 from server.api.problems import problems
 from server.api.schemas import (
     AlgorithmPublic,
@@ -23,14 +21,10 @@ from server.api.schemas import (
     PlanPublic,
     PlanRequest,
 )
+from server.runtime import PlanQuery, PlanSlotsBusy
 
 router = APIRouter(tags=["planning"])
-log = logging.getLogger("carga.api")
-
-#: Dry-run plans made at once (one per core of the machine the console is sized for); more
-#: are refused with 503 instead of queueing threads that each hold a planner's memory.
-PLAN_SLOTS = 2
-_plan_slots = threading.BoundedSemaphore(PLAN_SLOTS)
+T = TypeVar("T")
 
 
 @router.get("/planners", operation_id="list_planners", response_model=list[AlgorithmPublic])
@@ -61,41 +55,29 @@ async def list_controllers(_: Reader) -> list[AlgorithmPublic]:
     ]
 
 
-def plan_guarded(
-    grid: OccupancyGrid, start: Any, goal: Any, planner: str, options: dict[str, Any]
-) -> PlanResult:
-    """:func:`core.planning.plan` whose every failure is a ``CargaError`` naming what failed.
+async def _unless_gone(request: Request, work: Awaitable[T]) -> T:
+    """``work``'s result; if the HTTP caller goes away first (closed, timed out) ``work`` is
+    cancelled (a plan's worker ends its search) and a 503 is raised that nobody reads."""
+    task = asyncio.ensure_future(work)
 
-    A planner's own errors (``NoPath``, ``StartOccupied``…) pass through; anything else
-    (a ``ValueError`` or ``MemoryError`` from inside a planner, a bug) becomes a
-    ``PlanningError`` saying so, so the request gets a problem answer instead of a traceback.
-    """
+    async def gone() -> None:
+        while (await request.receive())["type"] != "http.disconnect":
+            pass
+
+    watcher = asyncio.ensure_future(gone())
     try:
-        return plan(grid, start, goal, planner, **options)
-    except CargaError:
-        raise
-    except MemoryError as err:
-        raise PlanningError(
-            f"planner {planner!r} ran out of memory; lower options.iterations or "
-            "options.time_limit_s (GET /planners lists their limits)"
-        ) from err
-    except Exception as err:
-        log.exception("planner %r failed", planner)
-        raise PlanningError(
-            f"planner {planner!r} failed with {type(err).__name__}: {err}; no path was made "
-            "(a fault of carga, not of the request: report it with the request body)"
-        ) from err
-
-
-def _plan_in_slot(
-    grid: OccupancyGrid, start: Any, goal: Any, planner: str, options: dict[str, Any]
-) -> PlanResult:
-    """:func:`plan_guarded` in a slot the caller took; freed when the planner returns, even
-    if the request that asked for it has gone."""
-    try:
-        return plan_guarded(grid, start, goal, planner, options)
-    finally:
-        _plan_slots.release()
+        await asyncio.wait({task, watcher}, return_when=asyncio.FIRST_COMPLETED)
+    finally:  # also when this handler itself is cancelled
+        watcher.cancel()
+        if not task.done():
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+    if task.cancelled():
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE, "the caller went away; the plan was cancelled"
+        )
+    return task.result()
 
 
 @router.post(
@@ -107,16 +89,20 @@ def _plan_in_slot(
             409: "no collision-free path joins the start and the goal",
             422: "the start or the goal is off the map or in an obstacle, an option is unknown "
             "or out of its bounds, or the planner's budget ran out",
-            500: "the planner failed in a way carga has no name for (the detail says how)",
+            500: "the planner failed in a way carga has no name for, or its worker died "
+            "(the detail says how)",
             503: "no start given and no robot pose yet, or PLAN_SLOTS plans are being made",
         }
     ),
 )
-async def plan_path(body: PlanRequest, runtime: RuntimeDep, _: Reader) -> PlanPublic:
-    """Plan a path on the active map without moving the robot.
+async def plan_path(
+    body: PlanRequest, runtime: RuntimeDep, request: Request, _: PlanUser
+) -> PlanPublic:
+    """Plan a path on the active map without moving the robot (needs the ``plan`` right).
 
     The start defaults to the robot's pose; obstacles are inflated by the robot's radius plus
-    5 cm unless ``options.inflate_m`` says otherwise.
+    5 cm unless ``options.inflate_m`` says otherwise. The plan is made in a planning worker
+    (at most PLAN_SLOTS at once), never on the control loop; a caller that goes away ends it.
     """
     obs = runtime.observation
     if body.start is not None:
@@ -129,15 +115,11 @@ async def plan_path(body: PlanRequest, runtime: RuntimeDep, _: Reader) -> PlanPu
     goal = body.goal
     goal_t = (goal.x, goal.y) if goal.theta is None else (goal.x, goal.y, goal.theta)
     options = {"inflate_m": runtime.defaults.inflate_m, **body.options}
-    if not _plan_slots.acquire(blocking=False):
-        raise HTTPException(
-            status.HTTP_503_SERVICE_UNAVAILABLE,
-            f"{PLAN_SLOTS} plans are being made already; retry when one has finished",
-        )
-    # the catalogue bounds iterations and time_limit_s, so the thread ends in bounded time
-    result = await asyncio.to_thread(
-        _plan_in_slot, runtime.grid, start, goal_t, body.planner, options
-    )
+    query = PlanQuery(runtime.grid, start, goal_t, body.planner, options)
+    try:
+        result = await _unless_gone(request, runtime.plan_once(query))
+    except PlanSlotsBusy as err:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(err)) from err
     return PlanPublic(
         planner=result.planner,
         length_m=result.length_m,

@@ -62,7 +62,7 @@ async def test_plan_over_a_bound_is_a_422_that_names_the_limit(console) -> None:
     _, client = console
     body = {"start": {"x": 1.5, "y": 4.8}, "goal": {"x": 4.6, "y": 4.5}, "planner": "rrt",
             "options": {"iterations": 300_000_000}}  # fmt: skip
-    r = await client.post("/api/v1/plan", json=body, headers=auth("viewer"))
+    r = await client.post("/api/v1/plan", json=body, headers=auth("operator"))
     assert r.status_code == 422, r.text
     assert r.json()["kind"] == "InvalidOption"
     assert "iterations must be ≥ 1 and ≤ 200000 (its limit); got 300000000" in r.json()["detail"]

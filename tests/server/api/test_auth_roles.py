@@ -13,6 +13,8 @@ MUTATING = [
     ("POST", "/api/v1/robot/teleop", {"v_mps": 0.0, "omega_radps": 0.0},
      {"operator", "admin"}),
     ("PUT", "/api/v1/maps/active", {"id": "courtyard"}, {"admin"}),
+    ("POST", "/api/v1/plan", {"start": {"x": 0.35, "y": 3.05}, "goal": {"x": 1.5, "y": 4.8}},
+     {"operator", "admin"}),
 ]  # fmt: skip
 READS = ["/api/v1/robot", "/api/v1/navigation", "/api/v1/maps", "/api/v1/planners",
          "/api/v1/controllers", "/api/v1/runs"]  # fmt: skip

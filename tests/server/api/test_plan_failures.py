@@ -11,7 +11,8 @@ from typing import Any
 import pytest
 
 from server.api.problems import PROBLEM_MEDIA_TYPE
-from server.api.routes import algorithms
+from server.runtime import PLAN_SLOTS
+from server.runtime import planning as planning_module
 from tests.server.api.conftest import auth
 
 BODY = {"start": {"x": 0.35, "y": 3.05}, "goal": {"x": 1.5, "y": 4.8}, "planner": "astar"}
@@ -23,7 +24,10 @@ STRAIGHT_M = 2.094
     ("error", "says"),
     [
         (ValueError("heading table has 0 bins"), "failed with ValueError: heading table has 0"),
-        (MemoryError(), "ran out of memory; lower options.iterations"),
+        (
+            MemoryError("cannot allocate 9 GB"),
+            "ran out of memory (MemoryError: cannot allocate 9 GB); lower options.iterations",
+        ),
         (ZeroDivisionError("division by zero"), "failed with ZeroDivisionError"),
     ],
 )
@@ -35,17 +39,17 @@ async def test_a_planner_failure_is_a_500_problem_that_names_it(
     def failing_plan(*_: Any, **__: Any) -> Any:
         raise error
 
-    monkeypatch.setattr(algorithms, "plan", failing_plan)
-    r = await client.post("/api/v1/plan", json=BODY, headers=auth("viewer"))
+    monkeypatch.setattr(planning_module, "plan", failing_plan)  # the worker's planner (a thread)
+    r = await client.post("/api/v1/plan", json=BODY, headers=auth("operator"))
     assert r.status_code == 500, r.text
     assert r.headers["content-type"] == PROBLEM_MEDIA_TYPE
     problem = r.json()
     assert (problem["kind"], problem["status"], problem["instance"]) == (
-        "PlanningError", 500, "/api/v1/plan")  # fmt: skip
+        "PlannerFailed", 500, "/api/v1/plan")  # fmt: skip
     assert says in problem["detail"] and "'astar'" in problem["detail"]
     assert "Traceback" not in r.text
     monkeypatch.undo()  # the console plans again after a failure
-    ok = await client.post("/api/v1/plan", json=BODY, headers=auth("viewer"))
+    ok = await client.post("/api/v1/plan", json=BODY, headers=auth("operator"))
     assert ok.status_code == 200, ok.text
     assert STRAIGHT_M <= ok.json()["length_m"] <= 1.2 * STRAIGHT_M
 
@@ -55,24 +59,24 @@ async def test_plans_beyond_the_slots_are_refused_at_once_and_the_slots_come_bac
 ) -> None:
     _, client = console
     release, started = threading.Event(), threading.Semaphore(0)
-    real_plan = algorithms.plan
+    real_plan = planning_module.plan
 
     def held_plan(*args: Any, **kwargs: Any) -> Any:
         started.release()
         release.wait(10.0)
         return real_plan(*args, **kwargs)
 
-    monkeypatch.setattr(algorithms, "plan", held_plan)
+    monkeypatch.setattr(planning_module, "plan", held_plan)
     held = [
-        asyncio.create_task(client.post("/api/v1/plan", json=BODY, headers=auth("viewer")))
-        for _ in range(algorithms.PLAN_SLOTS)
+        asyncio.create_task(client.post("/api/v1/plan", json=BODY, headers=auth("operator")))
+        for _ in range(PLAN_SLOTS)
     ]
-    for _ in range(algorithms.PLAN_SLOTS):
+    for _ in range(PLAN_SLOTS):
         assert await asyncio.to_thread(started.acquire, True, 10.0)
-    refused = await client.post("/api/v1/plan", json=BODY, headers=auth("viewer"))
+    refused = await client.post("/api/v1/plan", json=BODY, headers=auth("operator"))
     assert refused.status_code == 503 and refused.json()["kind"] == "Unavailable"
-    assert f"{algorithms.PLAN_SLOTS} plans are being made" in refused.json()["detail"]
+    assert f"{PLAN_SLOTS} plans are being made" in refused.json()["detail"]
     release.set()
-    assert [(await t).status_code for t in held] == [200] * algorithms.PLAN_SLOTS
-    again = await client.post("/api/v1/plan", json=BODY, headers=auth("viewer"))
+    assert [(await t).status_code for t in held] == [200] * PLAN_SLOTS
+    again = await client.post("/api/v1/plan", json=BODY, headers=auth("operator"))
     assert again.status_code == 200, again.text
