@@ -36,6 +36,7 @@ from server.runtime import Runtime, RuntimeOptions
 from server.scene_link import SceneLink
 from server.settings import Settings, SettingsError
 from server.vda5050 import Vda5050Bridge, Vda5050Settings
+from server.vda5050.work_source import resolve_work_source
 from web import STATIC_DIR, viser_client_html
 
 log = logging.getLogger("carga.app")
@@ -169,6 +170,10 @@ def create_app(
         app.state.runtime = runtime
         app.state.maps = MapStore(settings.data_dir / "maps")
         app.state.active_map = settings.map_path.stem
+        vda = Vda5050Settings.from_env()
+        # one work source at a time: the jobs dispatcher runs only when the jobs queue owns it
+        work_source = resolve_work_source(settings.work_source, vda.broker)
+        app.state.work_source = work_source
         await runtime.start()
         app.state.jobs = await Jobs.start(
             settings,
@@ -176,9 +181,11 @@ def create_app(
             lease_s=settings.jobs_lease_s,
             heartbeat_s=settings.jobs_heartbeat_s,
             statement_timeout_s=settings.database_statement_timeout_s,
+            dispatch=work_source == "jobs",
         )
-        vda = Vda5050Settings.from_env()
-        app.state.vda5050 = Vda5050Bridge(runtime, vda, runtime.model) if vda.enabled else None
+        app.state.vda5050 = (
+            Vda5050Bridge(runtime, vda, runtime.model, work_source) if vda.enabled else None
+        )
         if app.state.vda5050 is not None:
             await app.state.vda5050.start()
         stop_scene = start_scene(app, settings) if settings.scene else None

@@ -31,6 +31,9 @@ from server.api.auth import parse_tokens
 from server.data import data_dir
 
 AuthMode = Literal["tokens", "open"]
+#: ``CARGA_WORK_SOURCE``: ``auto`` is ``vda5050`` when ``CARGA_VDA5050_BROKER`` is set, else
+#: ``jobs`` (resolved by :func:`server.vda5050.work_source.resolve_work_source`).
+WorkSourceChoice = Literal["auto", "jobs", "vda5050"]
 #: A list read from one variable: comma-separated, or a JSON array.
 EnvList = Annotated[list[str], NoDecode]
 _MAPS = data_dir("maps")
@@ -113,6 +116,11 @@ class Settings(BaseSettings):
         database_statement_timeout_s: PostgreSQL statements running longer are cancelled, so
             a stuck lock or a half-open connection cannot block the store
             (``CARGA_DATABASE_STATEMENT_TIMEOUT_S``).
+        work_source: where the robot's work comes from, one source at a time: ``jobs`` (the
+            MES queue; VDA 5050 orders are refused), ``vda5050`` (a master control; the jobs
+            dispatcher does not run and REST goals and jobs are refused with 409) or ``auto``
+            (``vda5050`` when ``CARGA_VDA5050_BROKER`` is set, else ``jobs``)
+            (``CARGA_WORK_SOURCE``).
     """
 
     model_config = SettingsConfigDict(
@@ -158,6 +166,7 @@ class Settings(BaseSettings):
     jobs_lease_s: float = Field(default=15.0, gt=0, le=3600)
     jobs_heartbeat_s: float = Field(default=3.0, gt=0, le=1200)
     database_statement_timeout_s: float = Field(default=10.0, gt=0, le=600)
+    work_source: WorkSourceChoice = "auto"
 
     @field_validator("plant_profile")
     @classmethod

@@ -44,6 +44,7 @@ class Jobs:
         lease_s: float = LEASE_S,
         heartbeat_s: float = HEARTBEAT_S,
         statement_timeout_s: float = STATEMENT_TIMEOUT_S,
+        dispatch: bool = True,
     ) -> Jobs:
         """Open the store the settings name and start the dispatcher and the webhook.
 
@@ -51,6 +52,8 @@ class Jobs:
             lease_s: wall seconds a console holds a job without renewing it.
             heartbeat_s: wall seconds between renewals (at most ``lease_s / 3``).
             statement_timeout_s: longest PostgreSQL statement (or lock wait).
+            dispatch: start the dispatcher; ``False`` when another work source (a VDA 5050
+                master) owns the robot: the jobs can be read, but none runs here.
         """
         store = await asyncio.to_thread(
             open_store, settings.database_url, settings.data_dir, statement_timeout_s
@@ -82,7 +85,8 @@ class Jobs:
         )
         jobs = cls(store, runtime, events, Dispatcher(store, runtime, events, options))
         events.start()
-        jobs.dispatcher.start()
+        if dispatch:
+            jobs.dispatcher.start()
         return jobs
 
     async def stop(self) -> None:

@@ -15,11 +15,19 @@ from typing import Any
 
 from core.robot import P3DX, RobotModel
 from server.runtime import Runtime
-from server.vda5050.messages import Headers, factsheet_message, velocity, visualization_message
+from server.vda5050.messages import (
+    Headers,
+    factsheet_message,
+    topic_base,
+    velocity,
+    visualization_message,
+)
 from server.vda5050.schemas import Topic
 from server.vda5050.settings import Vda5050Settings
+from server.vda5050.snapshot import order_snapshot
 from server.vda5050.transport import MqttLink, connection_state
 from server.vda5050.vehicle import Vehicle
+from server.vda5050.work_source import WorkSource
 
 log = logging.getLogger("carga.vda5050")
 
@@ -34,16 +42,22 @@ class Vda5050Bridge:
         runtime: the running navigation runtime orders are handed to.
         settings: the link's settings (``Vda5050Settings.from_env()``).
         model: the robot model the factsheet describes.
+        work_source: the console's work source; with ``jobs`` every order is refused with an
+            ``orderError`` (the link still reports the robot's state).
     """
 
     def __init__(
-        self, runtime: Runtime, settings: Vda5050Settings, model: RobotModel = P3DX
+        self,
+        runtime: Runtime,
+        settings: Vda5050Settings,
+        model: RobotModel = P3DX,
+        work_source: WorkSource = "vda5050",
     ) -> None:
         self.runtime = runtime
         self.settings = settings
         self.model = model
         self.headers = Headers(settings.manufacturer, settings.serial_number)
-        self.vehicle = Vehicle(runtime, settings, self.headers)
+        self.vehicle = Vehicle(runtime, settings, self.headers, work_source)
         self.link = MqttLink(settings, self.headers, self._on_message, self._on_connect)
         self._tasks: list[asyncio.Task[None]] = []
         self._last_state_s = 0.0
@@ -74,12 +88,16 @@ class Vda5050Bridge:
         return {
             "connection": connection_state(self.link),
             "broker": self.settings.broker,
-            "topics": f"{self.settings.interface_name}/v2/{self.settings.manufacturer}/"
-            f"{self.settings.serial_number}",
+            "topics": topic_base(self.settings),
+            "work_source": v.work_source,
             "order_id": v.order.order_id if v.order else "",
             "order_update_id": v.order.update_id if v.order else 0,
             "last_node_id": v.last_node_id,
         }
+
+    def snapshot(self) -> dict[str, Any]:
+        """What the dashboard draws, as plain data (read-only; see :func:`order_snapshot`)."""
+        return order_snapshot(self.vehicle, connection_state(self.link))
 
     # -- inputs -------------------------------------------------------------------------
 
@@ -107,9 +125,14 @@ class Vda5050Bridge:
         async for message in self.runtime.subscribe():
             if message.get("type") != "tick":
                 continue
+            cmd = message.get("cmd") or {}
             try:
                 async with self._lock:
-                    changed = await self.vehicle.step()
+                    changed = self.vehicle.note_tick(
+                        float(message.get("t_s", 0.0)), str(message.get("status", "")),
+                        float(cmd.get("v_mps", 0.0)), float(cmd.get("omega_radps", 0.0)),
+                    )  # fmt: skip
+                    changed |= await self.vehicle.step()
             except Exception:
                 log.exception("vda5050: vehicle step failed")
                 changed = False

@@ -40,6 +40,11 @@ class Driver:
         self._node_id = ""
         self._turning = False
         self._blocked = ""  # a node whose leg failed: held until :meth:`unblock`
+        self._turn_until_s = -math.inf  # robot time the last turn command holds until
+
+    def turning(self, t_s: float) -> bool:
+        """Whether a turn command of this driver still holds at robot time ``t_s``."""
+        return t_s <= self._turn_until_s
 
     def unblock(self) -> None:
         """Try a failed leg again (the master resumed the vehicle)."""
@@ -131,6 +136,9 @@ class Driver:
             return
         err = angle_diff(p.theta_rad, pose.theta)
         omega = math.copysign(min(_TURN_MAX_RADPS, _TURN_GAIN * abs(err)), err)
+        obs = self.runtime.observation
+        # a little longer than the hold: the runtime measures it from the report it applies at
+        self._turn_until_s = (obs.t_s if obs else 0.0) + 2 * _TURN_HOLD_S
         with contextlib.suppress(CargaError, TimeoutError):
             await self.runtime.submit(Teleop(0.0, omega, _TURN_HOLD_S))
         self._turning = True  # a teleoperation ends the goal mission: the turn goes on from here

@@ -14,7 +14,7 @@ import inspect
 import json
 import logging
 import math
-from typing import Any
+from typing import Any, Literal
 
 from core.errors import CargaError
 from core.geometry import Pose, angle_diff
@@ -32,12 +32,18 @@ from server.vda5050.order import (
     stitch,
 )
 from server.vda5050.settings import Vda5050Settings
+from server.vda5050.work_source import WorkSource, owner_detail
 
 log = logging.getLogger("carga.vda5050")
 
 #: Battery voltages read as empty and full: a P3-DX runs on 12 V sealed lead-acid batteries;
 #: 11.0 V empty and 12.8 V full is an assumption (carga has no discharge curve of them).
 _BATTERY_EMPTY_V, _BATTERY_FULL_V = 11.0, 12.8
+#: Robot seconds an operator's teleoperation is still reported as ``MANUAL`` after the robot
+#: stopped (a dead-man teleoperation stops between commands; the mode must not flicker).
+_MANUAL_HOLD_S = 2.0
+
+OperatingMode = Literal["AUTOMATIC", "MANUAL"]
 
 
 class Vehicle:
@@ -49,10 +55,17 @@ class Vehicle:
         headers: the header counters of outgoing messages.
     """
 
-    def __init__(self, runtime: Runtime, settings: Vda5050Settings, headers: Headers) -> None:
+    def __init__(
+        self,
+        runtime: Runtime,
+        settings: Vda5050Settings,
+        headers: Headers,
+        work_source: WorkSource = "vda5050",
+    ) -> None:
         self.runtime = runtime
         self.settings = settings
         self.headers = headers
+        self.work_source: WorkSource = work_source
         self.board = ActionBoard()
         self.driver = Driver(runtime, settings)
         self.order: Order | None = None
@@ -67,6 +80,8 @@ class Vehicle:
         self.factsheet_due = False
         self._cancel_run: ActionRun | None = None
         self._last_t_s: float | None = None
+        self._manual_until_s = -math.inf
+        self._mode_seen: OperatingMode = "AUTOMATIC"
 
     # -- incoming ---------------------------------------------------------------------
 
@@ -74,6 +89,12 @@ class Vehicle:
         """Take, stitch, ignore or reject an order message (never raises)."""
         try:
             message = _decode(payload, "order")
+            if self.work_source != "vda5050":
+                check_header("order", message)
+                raise MessageRejected(
+                    "orderError", owner_detail(self.work_source, "this order"),
+                    [("orderId", str(message["orderId"]))],
+                )  # fmt: skip
             grid = self.runtime.grid
             order = parse_order(message, grid.name, grid.stations)
             self._accept(order)
@@ -188,6 +209,8 @@ class Vehicle:
         self._cancel_run = self.board.instant(action, "RUNNING")
 
     async def _init_position(self, action: Action) -> tuple[Any, str]:
+        if self.work_source != "vda5050":
+            return "FAILED", owner_detail(self.work_source, "initPosition")
         set_pose = getattr(self.runtime, "set_pose", None)
         if set_pose is None:
             return "FAILED", "this console's runtime cannot set the robot's pose (no set_pose)"
@@ -336,7 +359,7 @@ class Vehicle:
             "newBaseRequest": bool(order and nodes and not nodes[0].released),
             "actionStates": self.board.states(),
             "batteryState": _battery(obs.battery_v if obs else math.nan),
-            "operatingMode": "AUTOMATIC",
+            "operatingMode": self.operating_mode(),
             "errors": self.errors + self._condition_errors(),
             "safetyState": {
                 "eStop": "MANUAL" if rt.estopped else "NONE",
@@ -350,6 +373,26 @@ class Vehicle:
         if obs is not None:
             message["velocity"] = velocity(obs.v_mps, obs.omega_radps)
         return message
+
+    def note_tick(self, t_s: float, status: str, cmd_v_mps: float, cmd_omega_radps: float) -> bool:
+        """Watch a tick's command for an operator's teleoperation; whether the operating mode
+        changed (a state message is due).
+
+        Outside a mission only teleoperation commands motion; the driver's own turns on the
+        spot are teleoperation too and are told apart by their robot time.
+        """
+        moving = abs(cmd_v_mps) > 0.0 or abs(cmd_omega_radps) > 0.0
+        if moving and status not in ("planning", "moving") and not self.driver.turning(t_s):
+            self._manual_until_s = t_s + _MANUAL_HOLD_S
+        mode: OperatingMode = "MANUAL" if t_s <= self._manual_until_s else "AUTOMATIC"
+        changed, self._mode_seen = mode != self._mode_seen, mode
+        return changed
+
+    def operating_mode(self) -> OperatingMode:
+        """``MANUAL`` while an operator teleoperates the robot (and ``_MANUAL_HOLD_S`` after:
+        the master does not control it then), else ``AUTOMATIC``."""
+        obs = self.runtime.observation
+        return "MANUAL" if obs is not None and obs.t_s <= self._manual_until_s else "AUTOMATIC"
 
     def position(self) -> dict[str, Any] | None:
         """``agvPosition`` from the localized map pose (``None`` before the first report)."""

@@ -16,6 +16,7 @@ from server.api.problems import problems
 from server.jobs.models import Job, JobSpec, JobState, job_to_dict
 from server.jobs.service import Jobs
 from server.jobs.store import JobFilter
+from server.vda5050.work_source import refuse_unless_jobs
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -144,6 +145,7 @@ class JobConfirm(BaseModel):
         200: {"model": JobPublic, "description": "the job this external_id created"},
         **problems(
             {
+                409: "a VDA 5050 master owns the robot (CARGA_WORK_SOURCE=vda5050)",
                 422: "an unknown station, pickup = dropoff, or a payload over the robot's rating",
                 503: _STORE_DOWN,
             }
@@ -151,11 +153,13 @@ class JobConfirm(BaseModel):
     },
 )
 async def create_job(
-    body: JobCreate, response: Response, jobs: JobsDep, _: JobsWriter
+    body: JobCreate, request: Request, response: Response, jobs: JobsDep, _: JobsWriter
 ) -> JobPublic:
     """Queue a transport job (201). A request whose ``external_id`` was seen before returns
     that job with 200 and queues nothing. Unknown stations, pickup = dropoff and payloads over
-    the robot's rating are refused with 422 and a message saying what to change."""
+    the robot's rating are refused with 422 and a message saying what to change; every job is
+    refused with 409 while a VDA 5050 master owns the robot (``CARGA_WORK_SOURCE=vda5050``)."""
+    refuse_unless_jobs(request, "a transport job")
     job, created = await jobs.create(body.to_spec())
     if not created:
         response.status_code = status.HTTP_200_OK

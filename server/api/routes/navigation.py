@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from core.control.registry import make_controller
 from core.errors import InvalidOption
@@ -17,6 +17,7 @@ from server.api.deps import Driver, Reader, RuntimeDep
 from server.api.problems import ROBOT_UNAVAILABLE, problems
 from server.api.schemas import GoalRequest, NavigationPublic, TrajectoryRequest
 from server.runtime import Cancel, Follow, GoTo, Runtime
+from server.vda5050.work_source import refuse_unless_jobs
 
 router = APIRouter(prefix="/navigation", tags=["navigation"])
 
@@ -55,7 +56,8 @@ def _overrides(body: GoalRequest) -> dict[str, Any]:
     response_model=NavigationPublic,
     responses=problems(
         {
-            409: "no collision-free path joins the start and the goal",
+            409: "no collision-free path joins the start and the goal, or a VDA 5050 master "
+            "owns the robot (CARGA_WORK_SOURCE=vda5050)",
             422: "the goal (or start) is off the map or in an obstacle, or a planner option or "
             "controller parameter is unknown or out of its bounds",
             500: "planning failed in a way carga has no name for (the detail says how)",
@@ -63,12 +65,16 @@ def _overrides(body: GoalRequest) -> dict[str, Any]:
         }
     ),
 )
-async def navigate_to_goal(body: GoalRequest, runtime: RuntimeDep, _: Driver) -> NavigationPublic:
+async def navigate_to_goal(
+    body: GoalRequest, request: Request, runtime: RuntimeDep, _: Driver
+) -> NavigationPublic:
     """Plan to the goal (in a worker thread) and start driving; answers once the plan is made.
 
     A goal in an obstacle, off the map or unreachable is answered with 422 or 409 and a
-    message saying what to change; the robot does not move.
+    message saying what to change; the robot does not move. While a VDA 5050 master owns the
+    robot (``CARGA_WORK_SOURCE=vda5050``) every goal is refused with 409.
     """
+    refuse_unless_jobs(request, "a navigation goal")
     check_on_map(runtime.grid, body.goal.to_pose(), "goal")
     overrides = _overrides(body)
     _check_controller(runtime, body.controller, overrides["controller_params"])
@@ -83,15 +89,18 @@ async def navigate_to_goal(body: GoalRequest, runtime: RuntimeDep, _: Driver) ->
     response_model=NavigationPublic,
     responses=problems(
         {
+            409: "a VDA 5050 master owns the robot (CARGA_WORK_SOURCE=vda5050)",
             422: "a controller parameter is unknown or out of its bounds, or a line has no length",
             503: ROBOT_UNAVAILABLE,
         }
     ),
 )
 async def run_trajectory(
-    body: TrajectoryRequest, runtime: RuntimeDep, _: Driver
+    body: TrajectoryRequest, request: Request, runtime: RuntimeDep, _: Driver
 ) -> NavigationPublic:
-    """Run a thesis shape (line, circle, snail, rose) starting from the robot's pose."""
+    """Run a thesis shape (line, circle, snail, rose) starting from the robot's pose (409
+    while a VDA 5050 master owns the robot)."""
+    refuse_unless_jobs(request, "a trajectory")
     _check_controller(runtime, body.controller, body.params)
     to = (body.to.x, body.to.y) if body.to else (3.0, 0.0)
     if body.shape == "line" and math.hypot(*to) == 0:
