@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from core.geometry import Pose
@@ -25,6 +26,7 @@ _TWO_PI = 2.0 * math.pi
 _TOL = 1e-10  # rounding slack at the borders where a word just exists (tangent circles)
 
 
+@njit(cache=True)
 def _mod2pi(a: float) -> float:
     """Wrap to [0, 2π), snapping rounding noise just below 2π to 0 (no spurious full loops)."""
     v = a % _TWO_PI
@@ -78,55 +80,60 @@ class DubinsPath:
         return DubinsPath(self.start, self.radius_m, self.word, (cut[0], cut[1], cut[2]))
 
 
-def _word_params(word: Word, d: float, a: float, b: float) -> tuple[float, float, float] | None:
-    """Normalised (t, p, q) of one word, or None where it does not exist."""
+#: curvature sign of each letter of each word of :data:`WORDS` (L = +1, S = 0, R = -1), the
+#: form the numba kernels read (Hybrid A*'s heuristic and analytic expansion)
+WORD_SIGNS = np.array([[{"L": 1, "S": 0, "R": -1}[c] for c in w] for w in WORDS], dtype=np.int64)
+
+
+@njit(cache=True)
+def word_params(word: int, d: float, a: float, b: float) -> tuple[bool, float, float, float]:
+    """Normalised (exists, t, p, q) of word ``WORDS[word]`` (compiled: Hybrid A* calls it per
+    node)."""
     sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
     cab = math.cos(a - b)
-    if word == "LSL":
+    if word == 0:  # LSL
         p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
         if p2 < -_TOL:
-            return None
+            return False, 0.0, 0.0, 0.0
         p2 = max(p2, 0.0)
         tmp = math.atan2(cb - ca, d + sa - sb)
-        return _mod2pi(-a + tmp), math.sqrt(p2), _mod2pi(b - tmp)
-    if word == "RSR":
+        return True, _mod2pi(-a + tmp), math.sqrt(p2), _mod2pi(b - tmp)
+    if word == 1:  # RSR
         p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
         if p2 < -_TOL:
-            return None
+            return False, 0.0, 0.0, 0.0
         p2 = max(p2, 0.0)
         tmp = math.atan2(ca - cb, d - sa + sb)
-        return _mod2pi(a - tmp), math.sqrt(p2), _mod2pi(tmp - b)
-    if word == "LSR":
+        return True, _mod2pi(a - tmp), math.sqrt(p2), _mod2pi(tmp - b)
+    if word == 2:  # LSR
         p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
         if p2 < -_TOL:
-            return None
-        p2 = max(p2, 0.0)
-        p = math.sqrt(p2)
+            return False, 0.0, 0.0, 0.0
+        p = math.sqrt(max(p2, 0.0))
         tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
-        return _mod2pi(tmp - a), p, _mod2pi(tmp - b)
-    if word == "RSL":
+        return True, _mod2pi(tmp - a), p, _mod2pi(tmp - b)
+    if word == 3:  # RSL
         p2 = -2 + d * d + 2 * cab - 2 * d * (sa + sb)
         if p2 < -_TOL:
-            return None
-        p2 = max(p2, 0.0)
-        p = math.sqrt(p2)
+            return False, 0.0, 0.0, 0.0
+        p = math.sqrt(max(p2, 0.0))
         tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
-        return _mod2pi(a - tmp), p, _mod2pi(b - tmp)
-    if word == "RLR":
+        return True, _mod2pi(a - tmp), p, _mod2pi(b - tmp)
+    if word == 4:  # RLR
         c = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
         if abs(c) > 1 + _TOL:
-            return None
+            return False, 0.0, 0.0, 0.0
         c = min(max(c, -1.0), 1.0)
         p = _mod2pi(_TWO_PI - math.acos(c))
         t = _mod2pi(a - math.atan2(ca - cb, d - sa + sb) + p / 2)
-        return t, p, _mod2pi(a - b - t + p)
+        return True, t, p, _mod2pi(a - b - t + p)
     c = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8  # LRL
     if abs(c) > 1 + _TOL:
-        return None
+        return False, 0.0, 0.0, 0.0
     c = min(max(c, -1.0), 1.0)
     p = _mod2pi(_TWO_PI - math.acos(c))
     t = _mod2pi(-a + math.atan2(cb - ca, d + sa - sb) + p / 2)
-    return t, p, _mod2pi(b - a - t + p)
+    return True, t, p, _mod2pi(b - a - t + p)
 
 
 def all_paths(start: Pose, goal: Pose, radius_m: float) -> list[DubinsPath]:
@@ -138,10 +145,10 @@ def all_paths(start: Pose, goal: Pose, radius_m: float) -> list[DubinsPath]:
     phi = math.atan2(dy, dx)
     a, b = _mod2pi(start.theta - phi), _mod2pi(goal.theta - phi)
     out = []
-    for w in WORDS:
-        params = _word_params(w, d, a, b)
-        if params is not None:
-            out.append(DubinsPath(start, radius_m, w, params))
+    for i, w in enumerate(WORDS):
+        ok, t, p, q = word_params(i, d, a, b)
+        if ok:
+            out.append(DubinsPath(start, radius_m, w, (t, p, q)))
     out.sort(key=lambda p: p.length_m)
     return out
 

@@ -18,25 +18,72 @@
 
 from __future__ import annotations
 
-import heapq
+import hashlib
 import math
 import time
+from collections import OrderedDict
+from typing import TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import NoPath, PlanningTimeout
-from core.geometry import Pose, wrap_angle
+from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
-from core.planning import dubins, reeds_shepp
+from core.planning import _hybrid_kernel as kernel
 from core.planning.astar import AStarPlanner, distance_field_cells
 from core.planning.base import PlannerCapabilities, PlannerSpec, PlanResult, path_length_m
 from core.planning.collision import GridChecker
-from core.planning.curves import Segment, collision_pieces, curve_length_m, sample_segments
+from core.planning.curves import Segment, curve_length_m, sample_segments
 from core.planning.params import MAX_TIME_LIMIT_S, HybridAStarParams
 
 _DEFAULT_TIME_LIMIT_S = MAX_TIME_LIMIT_S
+_T = TypeVar("_T", bound=np.generic)
 _STEER_FRACTIONS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 _FREE_START_HEADINGS = 16
+#: expansions between two looks at the wall clock (~10 ms of search)
+_CHUNK = 2_000
+#: the 16-connected grid distance is at most this factor above the straight distance (the
+#: widest angle between two of its directions is atan(1/2); a vector between two directions
+#: α apart is at worst 1/cos(α/2) shorter than the sum of its components)
+_GRID_DISTANCE_RATIO = 1.0 / math.cos(0.5 * math.atan(0.5))
+#: the 2-D heuristics kept (per inflated map and goal cell); one per console map and station
+_HEURISTIC_CACHE_SIZE = 16
+_heuristic_cache: OrderedDict[tuple[bytes, tuple[int, int], float, int], NDArray[np.float64]] = (
+    OrderedDict()
+)
+
+
+def holonomic_heuristic_m(
+    blocked: NDArray[np.uint8], resolution_m: float, goal_cell: int
+) -> tuple[NDArray[np.float64], bool]:
+    """A lower bound (m) of the free-space path length from each cell to the goal's cell, and
+    whether it came from the cache.
+
+    The 16-connected Dijkstra distance between cell centres, divided by
+    :data:`_GRID_DISTANCE_RATIO` and less one cell diagonal (start and goal lie anywhere in
+    their cells), so it stays below the length of any free curve; inf where the goal's region
+    is not reached. Computed once per map and goal cell (Nav2 Smac caches its obstacle
+    heuristic the same way): the key is a digest of the blocked cells, so a changed map or
+    goal cell builds it again.
+    """
+    key = (
+        hashlib.blake2b(blocked.tobytes(), digest_size=16).digest(),
+        blocked.shape,
+        resolution_m,
+        goal_cell,
+    )
+    hit = _heuristic_cache.get(key)
+    if hit is not None:
+        _heuristic_cache.move_to_end(key)
+        return hit, True
+    cells = distance_field_cells(blocked, [goal_cell], connect=2)
+    h = np.maximum(cells / _GRID_DISTANCE_RATIO - math.sqrt(2.0), 0.0) * resolution_m
+    h.setflags(write=False)
+    _heuristic_cache[key] = h
+    if len(_heuristic_cache) > _HEURISTIC_CACHE_SIZE:
+        _heuristic_cache.popitem(last=False)
+    return h, False
 
 
 class HybridAStarPlanner:
@@ -50,173 +97,142 @@ class HybridAStarPlanner:
         return _Search(grid, goal, options).run(start)
 
 
+def _doubled(a: NDArray[_T]) -> NDArray[_T]:
+    return np.concatenate((a, np.empty_like(a)))
+
+
+class _State:
+    """The kernel's state arrays (:mod:`core.planning._hybrid_kernel`), grown on demand."""
+
+    def __init__(self, nodes: int = 4096, table: int = 1 << 14) -> None:
+        self.nf, self.seg = np.empty((nodes, 5)), np.empty((nodes, 2))
+        self.ni = np.empty((nodes, 2), dtype=np.int64)
+        self.hf, self.hg = np.empty(nodes), np.empty(nodes)
+        self.hn, self.pos = np.empty(nodes, dtype=np.int64), np.empty(nodes, dtype=np.int64)
+        self.keys = np.full(table, -1, dtype=np.int64)
+        self.best = np.empty(table, dtype=np.int64)
+        self.closed = np.zeros(table, dtype=np.uint8)
+        self.ctr = np.zeros(6, dtype=np.int64)
+        self.shot = np.zeros((3, 2))
+
+    def grow(self, room: int) -> None:
+        """Double what lacks ``room`` more nodes (the table stays at most half full)."""
+        if 2 * (self.ctr[kernel.ENTRIES] + room) > len(self.keys):
+            self.keys, self.best, self.closed = kernel.rehash(self.keys, self.best, self.closed)
+        if self.ctr[kernel.NODES] + room > len(self.nf):
+            self.nf, self.seg, self.hf, self.hg = (
+                _doubled(self.nf),
+                _doubled(self.seg),
+                _doubled(self.hf),
+                _doubled(self.hg),
+            )
+            self.ni, self.hn, self.pos = _doubled(self.ni), _doubled(self.hn), _doubled(self.pos)
+
+
 class _Search:
+    """One search: the kernel's inputs, its state arrays and the loop under the time limit."""
+
     def __init__(self, grid: OccupancyGrid, goal: Pose, opts: HybridAStarParams) -> None:
         self.t0 = time.perf_counter()
         self.grid, self.goal, self.opts = grid, goal, opts
-        self.checker = GridChecker(grid)
+        self.blocked = GridChecker(grid).blocked
         self.r = opts.turning_radius_m
         self.cell = grid.resolution_m
         self.step = 1.5 * self.cell
-        self.kappa = min(1.0 / self.r, 0.5 * math.pi / self.step)
-        self.bins = opts.heading_bins
-        self.dirs = (1, -1) if opts.reverse else (1,)
+        kappa = min(1.0 / self.r, 0.5 * math.pi / self.step)
         self.deadline = self.t0 + (opts.time_limit_s or _DEFAULT_TIME_LIMIT_S)
-        free_cells = int((~grid.occupied()).sum())
+        free_cells = int(self.blocked.size - np.count_nonzero(self.blocked))
         self.max_expansions = int(opts.iterations or 8 * free_cells)
         gx, gy = grid.world_to_cell(goal.x, goal.y)
-        nx = grid.shape[1]
-        self.h2d = distance_field_cells(self.checker.blocked, [gy * nx + gx], connect=2)
-        self.h2d *= self.cell
-        prims = [(d, f * self.kappa) for d in self.dirs for f in _STEER_FRACTIONS]
-        self.prims = prims
-        self.prim_kappa = np.array([k for _, k in prims])
-        self.analytic_tries = 0
-        self.weight = opts.heuristic_weight
+        self.h2d, self.cached = holonomic_heuristic_m(
+            self.blocked, self.cell, gy * grid.shape[1] + gx
+        )
+        rows = []
+        for d in (1, -1) if opts.reverse else (1,):
+            for frac in _STEER_FRACTIONS:
+                cost = self.step * (1.0 + opts.steer_penalty * abs(frac))
+                rows.append((d, frac * kappa, cost * (opts.reverse_penalty if d < 0 else 1.0)))
+        self.prims = np.array(rows, dtype=np.float64)
+        self.goal_arr = np.array([goal.x, goal.y, goal.theta])
+        self.origin = (float(grid.origin_xy[0]), float(grid.origin_xy[1]))
+        self.scratch = kernel.scratch()
 
-    def _key(self, x: float, y: float, th: float) -> tuple[int, int, int]:
-        ix, iy = self.grid.world_to_cell(x, y)
-        return ix, iy, int(round(wrap_angle(th) / (2 * math.pi) * self.bins)) % self.bins
-
-    def _heuristic(self, p: Pose) -> float:
-        ix, iy = self.grid.world_to_cell(p.x, p.y)
-        h = float(self.h2d[iy, ix])
-        g = self.goal
-        if math.isfinite(g.theta):
-            curve = (reeds_shepp if self.opts.reverse else dubins).shortest_path(p, g, self.r)
-            h = max(h, curve.length_m)
-        else:
-            h = max(h, math.hypot(g.x - p.x, g.y - p.y))
-        return h
-
-    def _analytic(self, p: Pose) -> list[Segment] | None:
-        """Segments of the shortest free obstacle-blind curve to the goal, if one is free."""
-        self.analytic_tries += 1
-        g = self.goal
-        if math.isfinite(g.theta):
-            mod = reeds_shepp if self.opts.reverse else dubins
-            cands = [c.segments for c in mod.all_paths(p, g, self.r)[:3]]
-        else:
-            cands = [dubins.shortest_path_to_point(p, g.x, g.y, self.r, headings=8).segments]
-        for segs in cands:
-            if self.checker.pieces_free(collision_pieces(p, segs)).all():
-                return segs
-        return None
-
-    def run(self, start: Pose) -> PlanResult:
-        # node arrays: pose, g, parent, direction, segment from the parent
-        xs: list[float] = []
-        ys: list[float] = []
-        ths: list[float] = []
-        gs: list[float] = []
-        parent: list[int] = []
-        dirs: list[int] = []
-        segs: list[Segment] = []
-        best: dict[tuple[int, int, int], float] = {}
-
-        def add(x: float, y: float, th: float, g: float, up: int, d: int, seg: Segment) -> None:
-            xs.append(x)
-            ys.append(y)
-            ths.append(th)
-            gs.append(g)
-            parent.append(up)
-            dirs.append(d)
-            segs.append(seg)
-
-        open_: list[tuple[float, int]] = []
+    def _roots(self, start: Pose) -> _State:
         headings = (
             [start.theta]
             if math.isfinite(start.theta)
             else [2 * math.pi * k / _FREE_START_HEADINGS for k in range(_FREE_START_HEADINGS)]
         )
-        for th in headings:
-            add(start.x, start.y, th, 0.0, -1, 0, (0.0, 0.0))
-            heapq.heappush(
-                open_, (self.weight * self._heuristic(Pose(start.x, start.y, th)), len(xs) - 1)
-            )
-        closed: set[tuple[int, int, int]] = set()
-        expansions = 0
-        finish: list[Segment] | None = None
-        end = -1
+        st = _State()
+        ox, oy = self.origin
+        for n, th in enumerate(headings):
+            h = kernel.heuristic(
+                self.h2d, ox, oy, self.cell, start.x, start.y, th, self.goal_arr, self.r,
+                self.opts.reverse, *self.scratch,
+            )  # fmt: skip
+            st.nf[n] = (start.x, start.y, th, 0.0, h)
+            st.ni[n] = (-1, 0)
+            st.hf[n], st.hg[n] = self.opts.heuristic_weight * h, 0.0
+            st.hn[n], st.pos[n] = n, n  # equal g: any order of the roots is a heap
+        st.ctr[kernel.NODES] = st.ctr[kernel.QUEUED] = len(headings)
+        return st
+
+    def _search(self, st: _State) -> int:
+        """Run the kernel to its end, growing its arrays; returns its status."""
+        o, (ox, oy) = self.opts, self.origin
+        while True:
+            status = int(kernel.search(
+                self.blocked, ox, oy, self.cell, self.h2d, self.goal_arr, self.prims, self.step,
+                self.r, o.reverse, o.heading_bins, o.heuristic_weight, o.switch_penalty_m,
+                self.max_expansions, _CHUNK, st.nf, st.ni, st.seg, st.hf, st.hg, st.hn, st.pos,
+                st.keys, st.best, st.closed, st.ctr, st.shot, *self.scratch,
+            ))  # fmt: skip
+            if status == kernel.GROW:
+                st.grow(len(self.prims))
+            elif status != kernel.RUNNING:
+                return status
+            elif time.perf_counter() > self.deadline:
+                return kernel.BUDGET
+
+    def run(self, start: Pose) -> PlanResult:
         o = self.opts
-        while open_:
-            f, i = heapq.heappop(open_)
-            key = self._key(xs[i], ys[i], ths[i])
-            if key in closed:
-                continue
-            closed.add(key)
-            expansions += 1
-            if expansions > self.max_expansions or time.perf_counter() > self.deadline:
-                raise PlanningTimeout(
-                    f"Hybrid A* stopped after {expansions - 1} expansions at its budget; raise "
-                    "time_limit_s or iterations, or lower turning_radius_m"
-                )
-            p = Pose(xs[i], ys[i], ths[i])
-            h_here = (f - gs[i]) / self.weight
-            every = max(1, min(10, int(h_here / (10.0 * self.step))))
-            if expansions % every == 1 or every == 1:
-                finish = self._analytic(p)
-                if finish is not None:
-                    end = i
-                    break
-            rev = np.array([d < 0 for d, _ in self.prims])
-            pieces = np.empty((len(self.prims), 5))
-            pieces[:, 0], pieces[:, 1], pieces[:, 4] = p.x, p.y, self.step
-            pieces[:, 2] = np.where(rev, p.theta + math.pi, p.theta)  # travel direction
-            pieces[:, 3] = np.where(rev, -self.prim_kappa, self.prim_kappa)
-            free = self.checker.pieces_free(pieces)
-            for (d, k), ok in zip(self.prims, free, strict=True):
-                if not ok:
-                    continue
-                th1 = p.theta + k * d * self.step
-                if abs(k) > 1e-12:
-                    x1 = p.x + (math.sin(th1) - math.sin(p.theta)) / k
-                    y1 = p.y - (math.cos(th1) - math.cos(p.theta)) / k
-                else:
-                    x1 = p.x + d * self.step * math.cos(p.theta)
-                    y1 = p.y + d * self.step * math.sin(p.theta)
-                k1 = self._key(x1, y1, th1)
-                if k1 in closed:
-                    continue
-                cost = self.step * (1.0 + o.steer_penalty * abs(k) / self.kappa)
-                if d < 0:
-                    cost *= o.reverse_penalty
-                if dirs[i] != 0 and d != dirs[i]:
-                    cost += o.switch_penalty_m
-                g1 = gs[i] + cost
-                if g1 >= best.get(k1, math.inf):
-                    continue
-                q = Pose(x1, y1, wrap_angle(th1))
-                h = self._heuristic(q)
-                if not math.isfinite(h):
-                    continue
-                best[k1] = g1
-                add(x1, y1, q.theta, g1, i, d, (k, d * self.step))
-                heapq.heappush(open_, (g1 + self.weight * h, len(xs) - 1))
-        if finish is None:
+        st = self._roots(start)
+        status = self._search(st)
+        ctr, ni, nf, seg, shot = st.ctr, st.ni, st.nf, st.seg, st.shot
+        expansions = int(min(ctr[kernel.EXPANSIONS], self.max_expansions))
+        if status == kernel.BUDGET:
+            raise PlanningTimeout(
+                f"Hybrid A* stopped after {expansions} expansions at its budget; raise "
+                "time_limit_s or iterations, or lower turning_radius_m"
+            )
+        if status != kernel.FOUND:
             raise NoPath(
                 f"no drivable path with turning radius {self.r:g} m after {expansions} expansions"
                 + ("" if o.reverse else "; allow reverse or lower turning_radius_m")
             )
-        chain = [end]
-        while parent[chain[-1]] >= 0:
-            chain.append(parent[chain[-1]])
+        chain = [int(ctr[kernel.END])]
+        while ni[chain[-1], 0] >= 0:
+            chain.append(int(ni[chain[-1], 0]))
         chain.reverse()
-        root = Pose(xs[chain[0]], ys[chain[0]], ths[chain[0]])
-        pieces_all = [segs[j] for j in chain[1:]] + list(finish)
-        step_out = min(0.25 * self.r, self.cell)
-        poses = sample_segments(root, pieces_all, step_out)
+        root = Pose(*(float(v) for v in nf[chain[0], :3]))
+        pieces: list[Segment] = [(float(seg[j, 0]), float(seg[j, 1])) for j in chain[1:]]
+        pieces += [(float(a), float(b)) for a, b in shot if b != 0.0]
+        poses = sample_segments(root, pieces, min(0.25 * self.r, self.cell))
+        poses[-1, :2] = self.goal.x, self.goal.y  # the shot ends there up to rounding
+        if math.isfinite(self.goal.theta):
+            poses[-1, 2] = self.goal.theta
         return PlanResult(
             poses=poses,
             length_m=path_length_m(poses),
             planner=HybridAStarPlanner.name,
             stats={
                 "expansions": expansions,
-                "nodes": len(xs),
-                "analytic_tries": self.analytic_tries,
-                "curve_length_m": curve_length_m(pieces_all),
-                "reverse_m": float(sum(-s for _, s in pieces_all if s < 0)),
-                "segments": len(pieces_all),
+                "nodes": int(ctr[kernel.NODES]),
+                "analytic_tries": int(ctr[kernel.TRIES]),
+                "curve_length_m": curve_length_m(pieces),
+                "reverse_m": float(sum(-s for _, s in pieces if s < 0)),
+                "segments": len(pieces),
+                "heuristic_cached": self.cached,
             },
             time_s=time.perf_counter() - self.t0,
             curved=True,

@@ -15,10 +15,10 @@ are signed: a negative value drives that segment backwards.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from core.geometry import Pose
@@ -30,9 +30,10 @@ _ZERO = -1e-10
 Params = tuple[float, float, float]
 
 
+@njit(cache=True)
 def _mod_pi(a: float) -> float:
     """Wrap to [-π, π]."""
-    v = math.fmod(a, 2 * _PI)
+    v = np.fmod(a, 2 * _PI)  # C fmod (numba has no math.fmod)
     if v < -_PI:
         v += 2 * _PI
     elif v > _PI:
@@ -40,7 +41,12 @@ def _mod_pi(a: float) -> float:
     return v
 
 
-def _lp_sp_lp(x: float, y: float, phi: float) -> Params | None:
+#: (exists, t, u, v) of one formula; numba reads tuples, not None
+Found = tuple[bool, float, float, float]
+
+
+@njit(cache=True)
+def _lp_sp_lp(x: float, y: float, phi: float) -> Found:
     u, t = (
         math.hypot(x - math.sin(phi), y - 1 + math.cos(phi)),
         math.atan2(y - 1 + math.cos(phi), x - math.sin(phi)),
@@ -48,34 +54,84 @@ def _lp_sp_lp(x: float, y: float, phi: float) -> Params | None:
     if t >= _ZERO:
         v = _mod_pi(phi - t)
         if v >= _ZERO:
-            return t, u, v
-    return None
+            return True, t, u, v
+    return False, 0.0, 0.0, 0.0
 
 
-def _lp_sp_rp(x: float, y: float, phi: float) -> Params | None:
+@njit(cache=True)
+def _lp_sp_rp(x: float, y: float, phi: float) -> Found:
     xx, yy = x + math.sin(phi), y - 1 - math.cos(phi)
     u1 = xx * xx + yy * yy
     if u1 < 4 - 1e-10:
-        return None
+        return False, 0.0, 0.0, 0.0
     u = math.sqrt(max(u1 - 4, 0.0))
     t = _mod_pi(math.atan2(yy, xx) + math.atan2(2.0, u))
     v = _mod_pi(t - phi)
     if t >= _ZERO and v >= _ZERO:
-        return t, u, v
-    return None
+        return True, t, u, v
+    return False, 0.0, 0.0, 0.0
 
 
-def _lp_rm_l(x: float, y: float, phi: float) -> Params | None:
+@njit(cache=True)
+def _lp_rm_l(x: float, y: float, phi: float) -> Found:
     xi, eta = x - math.sin(phi), y - 1 + math.cos(phi)
     u1 = math.hypot(xi, eta)
     if u1 > 4 + 1e-10:
-        return None
+        return False, 0.0, 0.0, 0.0
     u = -2 * math.asin(min(u1 / 4, 1.0))
     t = _mod_pi(math.atan2(eta, xi) + 0.5 * u + _PI)
     v = _mod_pi(phi - t + u)
     if t >= _ZERO and u <= -_ZERO:
-        return t, u, v
-    return None
+        return True, t, u, v
+    return False, 0.0, 0.0, 0.0
+
+
+#: letters of the formulas' words as curvature signs (L = +1, S = 0, R = -1): LSL, LSR, LRL
+_FORMULA_SIGNS = ((1, 0, 1), (1, 0, -1), (1, -1, 1))
+#: the most words :func:`csc_ccc_words` writes: 4 formulas (CCC twice) × 4 symmetries
+MAX_WORDS = 16
+
+
+@njit(cache=True)
+def csc_ccc_words(
+    x: float,
+    y: float,
+    phi: float,
+    signs: NDArray[np.int64],
+    params: NDArray[np.float64],
+    at: int,
+) -> int:
+    """Every CSC and CCC word to the goal at (x, y, phi) in the start's normalised frame: rows
+    of curvature signs and signed normalised lengths written into ``signs`` and ``params``
+    (:data:`MAX_WORDS` rows from row ``at`` on at most); returns the next free row (compiled:
+    Hybrid A* calls it per node)."""
+    n = at
+    xb = x * math.cos(phi) + y * math.sin(phi)
+    yb = x * math.sin(phi) - y * math.cos(phi)
+    for f in range(4):
+        backwards = f == 3
+        for tf in (False, True):
+            for rf in (False, True):
+                bx, by = (xb, yb) if backwards else (x, y)
+                xx, yy, pp = (-bx if tf else bx), (-by if rf else by), (-phi if tf != rf else phi)
+                if f == 0:
+                    ok, t, u, v = _lp_sp_lp(xx, yy, pp)
+                elif f == 1:
+                    ok, t, u, v = _lp_sp_rp(xx, yy, pp)
+                else:
+                    ok, t, u, v = _lp_rm_l(xx, yy, pp)
+                if not ok:
+                    continue
+                if tf:
+                    t, u, v = -t, -u, -v
+                if backwards:
+                    t, v = v, t
+                word = _FORMULA_SIGNS[min(f, 2)]
+                for k in range(3):
+                    signs[n, k] = -word[k] if rf else word[k]
+                params[n, 0], params[n, 1], params[n, 2] = t, u, v
+                n += 1
+    return n
 
 
 @dataclass(frozen=True)
@@ -115,27 +171,6 @@ class ReedsSheppPath:
         return sample_segments(self.start, self.segments, step_m)
 
 
-_Formula = Callable[[float, float, float], Params | None]
-
-
-def _variants(
-    formula: _Formula, word: str, x: float, y: float, phi: float, backwards: bool = False
-) -> list[tuple[str, Params]]:
-    """The formula under time-flip and reflection (and read backwards for CCC)."""
-    flip = str.maketrans("LR", "RL")
-    out: list[tuple[str, Params]] = []
-    for tf in (False, True):
-        for rf in (False, True):
-            xx, yy, pp = (-x if tf else x), (-y if rf else y), (-phi if tf != rf else phi)
-            p = formula(xx, yy, pp)
-            if p is None:
-                continue
-            t, u, v = (-p[0], -p[1], -p[2]) if tf else p
-            params = (v, u, t) if backwards else (t, u, v)
-            out.append((word.translate(flip) if rf else word, params))
-    return out
-
-
 def all_paths(start: Pose, goal: Pose, radius_m: float) -> list[ReedsSheppPath]:
     """Every CSC and CCC word between the poses, shortest first."""
     if not (radius_m > 0 and math.isfinite(radius_m)):
@@ -144,12 +179,19 @@ def all_paths(start: Pose, goal: Pose, radius_m: float) -> list[ReedsSheppPath]:
     c, s = math.cos(start.theta), math.sin(start.theta)
     x, y = (c * dx + s * dy) / radius_m, (-s * dx + c * dy) / radius_m
     phi = _mod_pi(goal.theta - start.theta)
-    cands = _variants(_lp_sp_lp, "LSL", x, y, phi) + _variants(_lp_sp_rp, "LSR", x, y, phi)
-    cands += _variants(_lp_rm_l, "LRL", x, y, phi)
-    xb = x * math.cos(phi) + y * math.sin(phi)
-    yb = x * math.sin(phi) - y * math.cos(phi)
-    cands += _variants(_lp_rm_l, "LRL", xb, yb, phi, backwards=True)
-    paths = [ReedsSheppPath(start, radius_m, w, p) for w, p in cands]
+    signs = np.empty((MAX_WORDS, 3), dtype=np.int64)
+    params = np.empty((MAX_WORDS, 3))
+    n = csc_ccc_words(x, y, phi, signs, params, 0)
+    letter = {1: "L", 0: "S", -1: "R"}
+    paths = [
+        ReedsSheppPath(
+            start,
+            radius_m,
+            "".join(letter[int(c)] for c in signs[i]),
+            (float(params[i, 0]), float(params[i, 1]), float(params[i, 2])),
+        )
+        for i in range(n)
+    ]
     # forward-only Dubins words are Reeds–Shepp paths too and always exist
     paths += [
         ReedsSheppPath(start, radius_m, d.word, d.params)
