@@ -41,12 +41,12 @@ from web.live import LiveState
 from web.localization_view import BeliefLayer
 from web.panel import ClientPanel, PanelContext, SceneActions
 from web.picking import ARROW_HEAD_M, ARROW_LENGTH_M, Z_MARKER_M, arrow_segments
-from web.trail import ChunkedTrail
+from web.trail import ChunkedTrail, TrailView
 
 __all__ = ["Scene", "SceneActions", "SceneOptions", "ScenePortBusy"]
 
 Colour = Literal["blue", "green", "red", "yellow", "gray"]
-Z_OBSTACLES, Z_PATH, Z_TRAIL, Z_SONAR = 0.01, 0.03, 0.02, 0.12
+Z_OBSTACLES, Z_PATH, Z_SONAR = 0.01, 0.03, 0.12
 #: Event kind → notification colour (others are blue).
 _COLOURS: dict[str, Colour] = {
     "arrived": "green", "failed": "red", "estop": "red", "link": "yellow",
@@ -86,8 +86,9 @@ class SceneOptions:
 class Scene:
     """The viser server with the console's scene, and one control panel per client.
 
-    The scene (map, robot, path, belief) is shared by every client; each client's GUI and
-    its picked markers are its own, built for its rights when it connects or signs in.
+    The scene (map, robot, path, belief) is shared by every client; each client's GUI, its
+    picked markers and its travelled trail are its own (the GUI built for its rights when it
+    connects or signs in; the trail from what was travelled before it came).
     """
 
     def __init__(
@@ -116,8 +117,11 @@ class Scene:
         )
         self.server.gui.main_panel.dock_right()  # beside the map, so it hides no part of it
         self.grid = grid
+        #: the trail since the map was shown: where a new client's own trail starts from
         self.trail = ChunkedTrail()
-        self._trail_handles: dict[int, viser.LineSegmentsHandle] = {}
+        #: each connected client's own trail, by viser client id
+        self.trails: dict[int, TrailView] = {}
+        self._trails_lock = threading.Lock()  # guards ``trail`` and ``trails``
         self._path_drawn: NDArray[np.float64] | None = None  # held, so `is` cannot mistake
         self._last_obstacles: NDArray[np.bool_] | None = None
         self._last_notes: dict[str, float] = {}
@@ -131,6 +135,8 @@ class Scene:
         self._panels_lock = threading.Lock()  # guards ``panels`` (ticks read it)
         self._rebuild_lock = threading.Lock()  # one rebuild at a time
         self._actions = actions
+        self.server.on_client_connect(self._trail_for)
+        self.server.on_client_disconnect(self._trail_gone)
         self.access = Access(self.server, o.authorize, self._rights_changed)
 
     def _rights_changed(self, client: viser.ClientHandle) -> None:
@@ -147,7 +153,7 @@ class Scene:
             if not connected or not self.access.rights(client.client_id):
                 return
             ctx = PanelContext(self._actions, self.access, self.live, lambda: self.grid,
-                               self.clear_trail)  # fmt: skip
+                               lambda: self.clear_trail(client.client_id))  # fmt: skip
             panel = ClientPanel(client, ctx)
             with self._panels_lock:
                 if client.client_id in self.server.get_clients():
@@ -287,12 +293,28 @@ class Scene:
         self._target.wxyz = yaw_wxyz(pose.theta)
         self._target.visible = True
 
-    def clear_trail(self) -> None:
-        """Forget the travelled trail."""
-        for handle in self._trail_handles.values():
-            handle.remove()
-        self._trail_handles = {}
-        self.trail.clear()
+    def _trail_for(self, client: viser.ClientHandle) -> None:
+        """A connecting client's own trail, starting with what was travelled so far (drawn
+        outside the lock the ticks take)."""
+        with self._trails_lock:
+            view = self.trails[client.client_id] = TrailView(client.scene, self.trail)
+        view.draw()
+
+    def _trail_gone(self, client: viser.ClientHandle) -> None:
+        with self._trails_lock:
+            self.trails.pop(client.client_id, None)  # its scene went with it
+
+    def clear_trail(self, client_id: int | None = None) -> None:
+        """Forget the travelled trail on one client's screen (``client_id``), or on every
+        screen and for clients still to come (None: a new map)."""
+        with self._trails_lock:
+            if client_id is None:
+                self.trail.clear()
+                views = list(self.trails.values())
+            else:
+                views = [v for k, v in self.trails.items() if k == client_id]
+        for view in views:
+            view.clear()
 
     # -- live state ---------------------------------------------------------------------
 
@@ -326,8 +348,7 @@ class Scene:
             if pose is not None:
                 self._robot.position = (pose.x, pose.y, 0.0)
                 self._robot.wxyz = yaw_wxyz(pose.theta)
-                if self.trail.append(pose.x, pose.y):
-                    self._draw_trail()
+                self._extend_trails(pose)
             if obs is not None:
                 cones, hits = sonar_cones(
                     obs.pose,
@@ -348,22 +369,12 @@ class Scene:
         self.live.tick(state, t_s, wheels, estopped, link_ok, v)
         self._refresh_panels()
 
-    def _draw_trail(self) -> None:
-        index = self.trail.open_index
-        pts = self.trail.points(index)
-        if len(pts) < 2:
-            return
-        segs = segments(pts, Z_TRAIL)
-        handle = self._trail_handles.get(index)
-        if handle is None:
-            handle = self.server.scene.add_line_segments(
-                f"/trail/{index}", segs, (47, 158, 68), thickness=0.025
-            )
-            self._trail_handles[index] = handle
-        else:
-            handle.points = segs
-        for old in [i for i in self._trail_handles if i < self.trail.first_index]:
-            self._trail_handles.pop(old).remove()
+    def _extend_trails(self, pose: Pose) -> None:
+        with self._trails_lock:
+            self.trail.append(pose.x, pose.y)
+            views = list(self.trails.values())
+        for view in views:
+            view.append(pose.x, pose.y)
 
     def _draw_mission(self, state: NavState, reference_xy: NDArray[np.float64] | None) -> None:
         path = state.path
