@@ -27,11 +27,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from scipy import ndimage
 
 from core.geometry import Pose
 from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
+from core.planning._jit import KERNEL
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,108 @@ class CostmapOptions:
             raise ValueError("forget_after_s, occupied_logodds and occ_logodds must be > 0")
 
 
+# -- compiled passes of one update (they allocate nothing; see core.planning._jit) -----------
+# Each does per cell exactly the arithmetic of the numpy expression it replaced, in the same
+# order, so a layer's log-odds do not depend on which implementation folded them in.
+
+
+@njit(**KERNEL)
+def _fade(
+    logodds: NDArray[np.float64],
+    pinned_until: NDArray[np.float64],
+    factor: float,
+    t_s: float,
+    occupied_logodds: float,
+    marked: NDArray[np.bool_],
+) -> None:
+    """Scale every cell's evidence by ``factor`` and refresh ``marked`` (all flat arrays)."""
+    for i in range(logodds.shape[0]):
+        v = logodds[i]
+        if v != 0.0:  # 0 × factor is 0: the cells never seen stay as they are
+            v *= factor
+            logodds[i] = v
+        marked[i] = v >= occupied_logodds or pinned_until[i] > t_s
+
+
+@njit(**KERNEL)
+def _see(
+    ox: NDArray[np.float64],
+    oy: NDArray[np.float64],
+    cos_ray: NDArray[np.float64],
+    sin_ray: NDArray[np.float64],
+    dist_m: NDArray[np.float64],
+    clear_to_m: NDArray[np.float64],
+    grid: NDArray[np.float64],
+    seen: NDArray[np.bool_],
+    seen_cells: NDArray[np.intp],
+) -> int:
+    """Set ``seen`` at the in-map cells under each sonar's rays (``cos_ray``, ``sin_ray``:
+    (n, rays)) sampled at ``dist_m`` (increasing) up to its ``clear_to_m``; the newly seen
+    flat indices go to ``seen_cells``, their count is returned. ``grid``: origin x, origin y,
+    resolution, columns, rows."""
+    x0, y0, res = grid[0], grid[1], grid[2]
+    nx, ny = int(grid[3]), int(grid[4])
+    count = 0
+    for k in range(ox.shape[0]):
+        for r in range(cos_ray.shape[1]):
+            c, s = cos_ray[k, r], sin_ray[k, r]
+            for j in range(dist_m.shape[0]):
+                d = dist_m[j]
+                if d > clear_to_m[k]:
+                    break
+                ix = int(math.floor((ox[k] + c * d - x0) / res))
+                iy = int(math.floor((oy[k] + s * d - y0) / res))
+                if 0 <= ix < nx and 0 <= iy < ny:
+                    i = iy * nx + ix
+                    if not seen[i]:
+                        seen[i] = True
+                        seen_cells[count] = i
+                        count += 1
+    return count
+
+
+@njit(**KERNEL)
+def _fold(
+    logodds: NDArray[np.float64],
+    pinned_until: NDArray[np.float64],
+    marked: NDArray[np.bool_],
+    seen: NDArray[np.bool_],
+    seen_cells: NDArray[np.intp],
+    n_seen: int,
+    occ_cells: NDArray[np.intp],
+    occ_add: NDArray[np.float64],
+    rule: NDArray[np.float64],
+) -> bool:
+    """Add the free evidence to the seen cells (unpinning them, clearing ``seen``) and
+    ``occ_add`` to ``occ_cells`` (disjoint from them), clamp, update ``marked``; whether any
+    cell's mark changed. ``rule``: free log-odds, clamp, occupied threshold, time."""
+    free, clamp, occupied, t_s = rule[0], rule[1], rule[2], rule[3]
+    changed = False
+    for j in range(n_seen):
+        i = seen_cells[j]
+        v = min(max(logodds[i] + free, -clamp), clamp)
+        logodds[i] = v
+        pinned_until[i] = -math.inf
+        seen[i] = False
+        m = v >= occupied
+        if m != marked[i]:
+            marked[i] = m
+            changed = True
+    for j in range(occ_cells.shape[0]):
+        i = occ_cells[j]
+        v = min(max(logodds[i] + occ_add[j], -clamp), clamp)
+        logodds[i] = v
+        m = v >= occupied or pinned_until[i] > t_s
+        if m != marked[i]:
+            marked[i] = m
+            changed = True
+    return changed
+
+
+_NO_CELLS = np.zeros(0, dtype=np.intp)
+_NO_EVIDENCE = np.zeros(0)
+
+
 class ObstacleLayer:
     """Sonar echoes over a static map as log-odds of occupancy per cell.
 
@@ -85,6 +189,10 @@ class ObstacleLayer:
         self._t_s: float | None = None
         self._pinned_until = np.full(static.shape, -np.inf)  # see pin()
         self._scratch = np.zeros(static.cells.size, dtype=bool)  # cells seen free this reading
+        self._marked = np.zeros(static.shape, dtype=bool)  # marked(), kept up to date
+        g = static
+        self._grid = np.array([*g.origin_xy, g.resolution_m, g.shape[1], g.shape[0]], dtype=float)
+        self._arc_shapes: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         o = self.options
         self._offsets = (
             np.linspace(-0.5 * o.cone_rad, 0.5 * o.cone_rad, o.clear_rays)
@@ -99,6 +207,7 @@ class ObstacleLayer:
         """Forget every echo."""
         self._logodds[:] = 0.0
         self._pinned_until[:] = -np.inf
+        self._marked[:] = False
         self.version += 1
 
     def pin(self, x_m: float, y_m: float, radius_m: float, duration_s: float) -> None:
@@ -142,8 +251,12 @@ class ObstacleLayer:
         likelier near the axis, where the transducer is most sensitive."""
         half = 0.5 * self.options.cone_rad
         n = max(3, 2 * math.ceil(range_m * half / (0.5 * self.static.resolution_m)) + 1)
-        alpha = np.linspace(-half, half, n) if half > 0 else np.zeros(1)
-        weight = np.exp(-0.5 * (alpha / (half / 3.0)) ** 2) if half > 0 else np.ones(1)
+        shape = self._arc_shapes.get(n)
+        if shape is None:  # the angles and weights depend only on n: made once per n
+            alpha = np.linspace(-half, half, n) if half > 0 else np.zeros(1)
+            weight = np.exp(-0.5 * (alpha / (half / 3.0)) ** 2) if half > 0 else np.ones(1)
+            shape = self._arc_shapes[n] = (alpha, weight)
+        alpha, weight = shape
         cells, ok = self._cells(
             ox + range_m * np.cos(heading + alpha), oy + range_m * np.sin(heading + alpha)
         )
@@ -189,9 +302,13 @@ class ObstacleLayer:
         """
         o = self.options
         n = min(len(sonar_poses), len(ranges_m))
+        factor = 1.0
         if self._t_s is not None and t_s > self._t_s:
-            self._logodds *= math.exp(-(t_s - self._t_s) / o.forget_after_s)
+            factor = math.exp(-(t_s - self._t_s) / o.forget_after_s)
         self._t_s = t_s
+        flat = self._logodds.reshape(-1)
+        marked = self._marked.reshape(-1)
+        _fade(flat, self._pinned_until.reshape(-1), factor, t_s, o.occupied_logodds, marked)
         if n == 0:
             return
         poses = np.asarray(sonar_poses[:n], dtype=np.float64).reshape(-1, 3)
@@ -209,13 +326,10 @@ class ObstacleLayer:
         step = 0.5 * self.static.resolution_m
         dist = np.arange(0.0, max(float(clear_to.max()), 0.0) + step, step)
         rays = heading[:, None] + self._offsets[None, :]  # (n, rays)
-        inside = dist[None, None, :] <= clear_to[:, None, None]
-        xs = ox[:, None, None] + np.cos(rays)[:, :, None] * dist[None, None, :]
-        ys = oy[:, None, None] + np.sin(rays)[:, :, None] * dist[None, None, :]
-        free_idx, _ = self._cells(xs[np.broadcast_to(inside, xs.shape)],
-                                  ys[np.broadcast_to(inside, ys.shape)])  # fmt: skip
         seen = self._scratch
-        seen[free_idx] = True
+        seen_cells = np.empty(min(seen.size, rays.size * dist.size), dtype=np.intp)
+        n_seen = _see(ox, oy, np.cos(rays), np.sin(rays), dist, clear_to, self._grid, seen,
+                      seen_cells)  # fmt: skip
         occ: list[NDArray[np.intp]] = []
         occ_w: list[NDArray[np.float64]] = []
         marks = np.isfinite(rng) & (rng <= o.mark_range_m) & (rng < expected - o.explain_tol_m)
@@ -223,9 +337,7 @@ class ObstacleLayer:
             cells, weight = self._arc(float(ox[k]), float(oy[k]), float(heading[k]), float(rng[k]))
             occ.append(cells)
             occ_w.append(weight)
-        before = self.marked()
-        flat = self._logodds.reshape(-1)
-        flat[seen] += o.free_logodds
+        occ_cells, occ_add = _NO_CELLS, _NO_EVIDENCE
         if occ:
             idx, w = np.concatenate(occ), np.concatenate(occ_w)
             keep = ~seen[idx]  # seen through in this reading: the arc's obstacle is elsewhere
@@ -233,19 +345,19 @@ class ObstacleLayer:
             if idx.size:
                 order = np.argsort(idx, kind="stable")
                 idx, w = idx[order], w[order]
-                cells, first = np.unique(idx, return_index=True)
-                best = np.maximum.reduceat(w, first)
-                flat[cells] += o.occ_logodds * best
-        np.clip(self._logodds, -o.clamp_logodds, o.clamp_logodds, out=self._logodds)
-        self._pinned_until.reshape(-1)[seen] = -np.inf  # seen through: no longer held
-        seen[free_idx] = False
-        if not np.array_equal(before, self.marked()):
+                occ_cells, first = np.unique(idx, return_index=True)
+                occ_add = o.occ_logodds * np.maximum.reduceat(w, first)
+        rule = np.array([o.free_logodds, o.clamp_logodds, o.occupied_logodds, t_s])
+        pinned = self._pinned_until.reshape(-1)
+        if _fold(flat, pinned, marked, seen, seen_cells, n_seen, occ_cells, occ_add, rule):
             self.version += 1
 
     def marked(self) -> NDArray[np.bool_]:
-        """Cells more likely occupied than the threshold says, or pinned (see :meth:`pin`)."""
-        held = self._pinned_until > (self._t_s if self._t_s is not None else 0.0)
-        return np.asarray((self._logodds >= self.options.occupied_logodds) | held)
+        """Cells more likely occupied than the threshold says, or pinned (see :meth:`pin`).
+
+        A copy of the mask that :meth:`update` keeps (the caller may change it freely).
+        """
+        return self._marked.copy()
 
     def combined(self, grow_m: float = 0.0) -> OccupancyGrid:
         """The static map with the live echoes, grown by ``grow_m``, added as occupied cells.

@@ -122,3 +122,34 @@ def test_shrinking_drops_an_arc_seen_from_one_place_but_keeps_the_map() -> None:
     assert layer.marked().any()
     shrunk = layer.combined(grow_m=-0.1)
     assert shrunk.is_free(*hit_point(pose, 3, 1.1)) and not shrunk.is_free(9.0, 5.0)
+
+
+def test_the_kept_mask_is_the_evidence_over_the_threshold_or_pinned_after_every_update() -> None:
+    layer = ObstacleLayer(EMPTY)
+    rng = np.random.default_rng(3)
+    threshold = layer.options.occupied_logodds
+    marked_ever = False
+    for k in range(60):
+        pose = Pose(2.0 + 0.01 * k, 5.0, 0.05 * math.sin(k))
+        ranges = [float(r) if r < 2.5 else math.inf for r in rng.uniform(0.4, 3.0, 8)]
+        ranges[3] = 1.0 if k < 30 else 2.5  # an obstacle ahead, then seen through
+        layer.update(0.1 * k if k < 40 else k - 36.0, pose, ranges, FRONT)
+        if k == 20:
+            layer.pin(*hit_point(pose, 3, 1.0), 1.0, duration_s=25.0)
+        held = layer._pinned_until > (layer._t_s or 0.0)
+        expected = (layer._logodds >= threshold) | held
+        assert np.array_equal(layer.marked(), expected), f"update {k}"
+        assert np.abs(layer._logodds).max() <= layer.options.clamp_logodds
+        marked_ever |= bool(expected.any())
+    assert marked_ever  # the readings did mark something, so the comparison meant something
+
+
+def test_changing_the_returned_mask_does_not_change_the_layer() -> None:
+    layer = ObstacleLayer(EMPTY)
+    pose = Pose(2.0, 5.0, 0.0)
+    for k in range(4):
+        layer.update(0.1 * k, pose, ranges_with(3, 1.0), FRONT)
+    mask = layer.marked()
+    count = int(mask.sum())
+    mask[:] = False
+    assert int(layer.marked().sum()) == count > 0
