@@ -5,6 +5,7 @@ later sees the trail travelled before it came."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from fastapi.testclient import TestClient
@@ -29,6 +30,10 @@ def segments_shown(probe: ViserProbe) -> int:
     return sum(len(points.reshape(-1, 2, 3)) for points in trail(probe).values())
 
 
+def has_segments(probe: ViserProbe, count: int) -> bool:
+    return segments_shown(probe) >= count
+
+
 def test_one_clients_clear_trail_never_changes_anothers_screen(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe]
 ) -> None:
@@ -40,17 +45,21 @@ def test_one_clients_clear_trail_never_changes_anothers_screen(
     r = console.post("/api/v1/navigation/goal", json=GOAL, headers=operator)
     assert r.status_code in (200, 202), r.text
     for probe in (clearing, watching):  # 2 cm a point: 10 segments are 0.2 m travelled
-        probe.wait_for(lambda p=probe: segments_shown(p) >= 10, why="a trail on each screen")
+        probe.wait_for(partial(has_segments, probe, 10), why="a trail on each screen")
     assert console.post("/api/v1/robot/stop", headers=operator).status_code == 200
     clearing.wait_for(
-        lambda: runtime.state().status != "moving"
-        and abs(runtime.observation.v_mps) + abs(runtime.observation.omega_radps) < 1e-9,
+        lambda: (
+            runtime.state().status != "moving"
+            and abs(runtime.observation.v_mps) + abs(runtime.observation.omega_radps) < 1e-9
+        ),
         why="the robot to stand still",
     )
     # the robot stands still: once both screens show the same trail, nothing more comes
     watching.wait_for(
-        lambda: segments_shown(watching) == segments_shown(clearing)
-        and segments_shown(watching) == len(runtime_trail(console)) - 1,
+        lambda: (
+            segments_shown(watching) == segments_shown(clearing)
+            and segments_shown(watching) == len(runtime_trail(console)) - 1
+        ),
         why="both screens to show the whole trail",
     )
     before = trail(watching)
