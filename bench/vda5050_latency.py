@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import shutil
 import socket
 import statistics
@@ -21,7 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import AsyncGenerator, Callable
+from collections.abc import AsyncGenerator, Callable, Iterator
 from pathlib import Path
 from typing import Any, cast
 
@@ -42,6 +43,27 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+@contextlib.contextmanager
+def mosquitto_broker(workdir: Path) -> Iterator[int]:
+    """A Mosquitto on a free loopback port for the bench (its port); killed on exit."""
+    mosquitto = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+    port = _free_port()
+    conf = workdir / "mosquitto.conf"
+    conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n")
+    broker = subprocess.Popen([mosquitto, "-c", str(conf)], stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.02)
+        yield port
+    finally:
+        broker.kill()
+        broker.wait()
 
 
 async def _bench(orders: int, planning: str, workdir: Path, port: int) -> list[float]:
@@ -108,18 +130,8 @@ def main() -> int:
     ap.add_argument("--orders", type=int, default=20)
     ap.add_argument("--planning", choices=("process", "thread"), default="process")
     args = ap.parse_args()
-    mosquitto = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
-    with tempfile.TemporaryDirectory() as tmp:
-        port = _free_port()
-        conf = Path(tmp) / "mosquitto.conf"
-        conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\npersistence false\n")
-        broker = subprocess.Popen([mosquitto, "-c", str(conf)], stderr=subprocess.DEVNULL)
-        try:
-            time.sleep(0.3)
-            lat = asyncio.run(_bench(args.orders, args.planning, Path(tmp), port))
-        finally:
-            broker.kill()
-            broker.wait()
+    with tempfile.TemporaryDirectory() as tmp, mosquitto_broker(Path(tmp)) as port:
+        lat = asyncio.run(_bench(args.orders, args.planning, Path(tmp), port))
     ms = sorted(x * 1000.0 for x in lat)
     print(f"VDA 5050 order receipt -> first motion command, courtyard, planning={args.planning}")
     print("| order | latency ms |\n|---:|---:|")

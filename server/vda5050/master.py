@@ -9,15 +9,15 @@ import contextlib
 import json
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import TracebackType
-from typing import Any
+from typing import Any, cast
 
 import aiomqtt
 
 from server.vda5050.messages import Headers, topic_name
-from server.vda5050.schemas import Topic
+from server.vda5050.schemas import Topic, schema_errors
 from server.vda5050.settings import Vda5050Settings, broker_address
 
 #: The vehicle's topics a master listens to.
@@ -200,3 +200,135 @@ class MasterControl:
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(left):
                     await self._changed.wait()
+
+
+@dataclass(frozen=True)
+class OrderOutcome:
+    """How one order of :func:`run_station_orders` ended.
+
+    Args:
+        order_id: the order's id.
+        station: the station it drove to.
+        finished: every node traversed and every action FINISHED, with no error.
+        errors: ``errorType: errorDescription`` of the errors it ended with.
+        wall_s: wall seconds from sending it to its end.
+    """
+
+    order_id: str
+    station: str
+    finished: bool
+    errors: tuple[str, ...]
+    wall_s: float
+
+
+def load_action(station: str) -> tuple[dict[str, Any], ...]:
+    """A ``pick`` at a ``pickup…`` station, a ``drop`` at a ``dropoff…`` one, else nothing."""
+    if station.startswith("pickup"):
+        return (action("pick", "HARD", loadId="bin"),)
+    if station.startswith("dropoff"):
+        return (action("drop", "HARD", loadId="bin"),)
+    return ()
+
+
+async def run_station_orders(
+    master: MasterControl,
+    stations: Mapping[str, tuple[float, float, float]],
+    route: Sequence[str],
+    map_id: str,
+    timeout_s: float,
+    prefix: str = "run",
+) -> list[OrderOutcome]:
+    """Send one order per station of ``route``, each after the last ended: from where the
+    vehicle stands to the station (a pick or drop there, see :func:`load_action`).
+
+    An order that ends with an error (or runs past ``timeout_s`` wall seconds) is cancelled
+    and counted as not finished; the run goes on with the next.
+    """
+    outcomes: list[OrderOutcome] = []
+    for k, name in enumerate(route):
+        await master.instant(action("stateRequest", "NONE"))
+        state = await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
+        here = state["agvPosition"]
+        x, y, theta = stations[name]
+        nodes = [NodeSpec(f"{prefix}-{k}-start", here["x"], here["y"], None, (), 0.5),
+                 NodeSpec(name, x, y, theta, load_action(name))]  # fmt: skip
+        order_id = f"{prefix}-{k}"
+        sent_s = time.monotonic()
+        await master.send_order(order_message(master.headers, order_id, nodes, map_id))
+        try:
+            final = await master.wait_for("state", _ended(order_id), timeout_s)
+            errors = tuple(f"{e['errorType']}: {e['errorDescription']}" for e in final["errors"])
+        except TimeoutError as err:
+            final, errors = None, (f"timeout: {err}",)
+        finished = final is not None and not errors and _all_finished(final)
+        outcomes.append(OrderOutcome(order_id, name, finished, errors, time.monotonic() - sent_s))
+        if not finished:
+            cancel = action("cancelOrder", "NONE")
+            await master.instant(cancel)
+            with contextlib.suppress(TimeoutError):
+                cancelled = _action_is_done(cancel["actionId"])
+                await master.wait_for("state", cancelled, 30.0)
+    return outcomes
+
+
+def _ended(order_id: str) -> Callable[[dict[str, Any]], bool]:
+    def ended(s: dict[str, Any]) -> bool:
+        if s["orderId"] != order_id:
+            return bool(s["errors"])  # refused: the state still names the previous order
+        return bool(s["errors"]) or (not s["nodeStates"] and _all_done(s))
+
+    return ended
+
+
+def _all_done(s: dict[str, Any]) -> bool:
+    return all(a["actionStatus"] in ("FINISHED", "FAILED") for a in s["actionStates"])
+
+
+def _all_finished(s: dict[str, Any]) -> bool:
+    return all(a["actionStatus"] == "FINISHED" for a in s["actionStates"])
+
+
+def _action_is_done(action_id: str) -> Callable[[dict[str, Any]], bool]:
+    def done(s: dict[str, Any]) -> bool:
+        return any(
+            a["actionId"] == action_id and a["actionStatus"] in ("FINISHED", "FAILED")
+            for a in s["actionStates"]
+        )
+
+    return done
+
+
+@dataclass(frozen=True)
+class StreamCheck:
+    """What the master heard, checked: messages per topic, schema failures, headerId breaks.
+
+    Args:
+        messages: messages received per topic.
+        schema_failures: ``topic #headerId: problem`` of every message its schema rejects.
+        header_breaks: per topic, how many messages did not have a larger headerId than the
+            one before.
+    """
+
+    messages: Mapping[str, int]
+    schema_failures: tuple[str, ...]
+    header_breaks: Mapping[str, int]
+
+    @property
+    def ok(self) -> bool:
+        """Every message valid and every topic's headerIds strictly increasing."""
+        return not self.schema_failures and not any(self.header_breaks.values())
+
+
+def check_stream(received: Received) -> StreamCheck:
+    """Validate everything received against the official schemas and check that headerIds
+    rise strictly per topic (VDA 5050 2.1 §6.1)."""
+    failures: list[str] = []
+    breaks: dict[str, int] = {}
+    for topic, messages in received.messages.items():
+        for m in messages:
+            failures += [f"{topic} #{m.get('headerId')}: {p}"
+                         for p in schema_errors(cast(Topic, topic), m)]  # fmt: skip
+        ids = [m.get("headerId", -1) for m in messages]
+        breaks[topic] = sum(1 for a, b in zip(ids, ids[1:], strict=False) if not b > a)
+    counts = {t: len(m) for t, m in received.messages.items()}
+    return StreamCheck(counts, tuple(failures), breaks)

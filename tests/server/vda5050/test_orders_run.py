@@ -1,0 +1,49 @@
+"""Consecutive orders across the warehouse stations through a real Mosquitto (the short
+version of ``bench/vda5050_orders.py``): all finished, each station reached, every message
+schema-valid and headerIds strictly increasing per topic."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from pathlib import Path
+
+from server.vda5050 import Vda5050Bridge
+from server.vda5050.master import MasterControl, check_stream, run_station_orders
+from tests.server.vda5050.conftest import Broker, link_settings, start_runtime
+
+ROUTE = ["pickup_1", "dropoff_1", "pickup_2", "dropoff_2", "dock"]
+
+
+async def test_five_consecutive_orders_all_finish_with_a_valid_stream(
+    broker: Broker, tmp_path: Path
+) -> None:
+    runtime = await start_runtime(tmp_path, "warehouse")
+    settings = link_settings(broker.url, serial_number="orders-1", pick_drop_s=1.0)
+    bridge = Vda5050Bridge(runtime, settings)
+    try:
+        async with MasterControl(settings, "orders-master") as master:
+            await bridge.start()
+            await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
+            stations = runtime.grid.stations
+            outcomes = await run_station_orders(master, stations, ROUTE, "warehouse", 60.0)
+            assert [(o.station, o.finished, o.errors) for o in outcomes] == [
+                (name, True, ()) for name in ROUTE
+            ]
+            pose = runtime.state().pose
+            assert pose is not None
+            assert math.hypot(pose.x - stations["dock"][0], pose.y - stations["dock"][1]) <= 0.15
+            await asyncio.sleep(0.3)  # the last visualization messages arrive
+            stream = check_stream(master.received)
+            assert stream.schema_failures == ()
+            assert dict(stream.header_breaks) == dict.fromkeys(stream.messages, 0)
+            # one state per event at least: accepted, 2 nodes, 1 action start/finish per order
+            assert stream.messages["state"] >= 4 * len(ROUTE)
+            picks = [s["loads"] for s in master.states if s["orderId"] == "run-0"]
+            assert picks[-1] == [{"loadId": "bin"}]  # picked at pickup_1, dropped at dropoff_1
+            assert master.states[-1]["loads"] == []
+    finally:
+        async with asyncio.timeout(10.0):
+            await bridge.stop()
+        async with asyncio.timeout(10.0):
+            await runtime.stop()
