@@ -32,12 +32,16 @@ from rich.table import Table
 
 from bench import astar_speed
 from bench.problems import (
+    HYBRID_GOAL,
+    HYBRID_ROBOT_M,
+    HYBRID_START,
     RECTANGLES_GOAL,
     RECTANGLES_START,
     random_obstacles,
     rectangles_map,
     rooms,
 )
+from core.errors import NoPath, PlanningTimeout
 from core.maps.grid import OccupancyGrid
 from core.planning import plan
 from core.planning.collision import GridChecker
@@ -224,6 +228,78 @@ def bench_hybrid(reps: int) -> dict[str, Any]:
         )
         out |= {"courtyard_s": t, "courtyard_length_m": r.length_m}
     return out
+
+
+def bench_hybrid_issue(reps: int) -> dict[str, Any]:
+    """The issue's Hybrid A* problem: rectangles at 0.1 m, r = 0.5 m, robot circle 0.30 m,
+    (2, 2, 0) to (18, 18, π/2); wall and CPU time of ``plan()`` (median, p95) and the path."""
+    grid = rectangles_map(0.1)
+    err.log("Hybrid A*: issue problem (2, 2, 0) -> (18, 18, pi/2), inflate 0.30 m")
+
+    def run() -> Any:
+        return plan(
+            grid, HYBRID_START, HYBRID_GOAL, planner="hybrid_astar", inflate_m=HYBRID_ROBOT_M,
+            turning_radius_m=0.5,
+        )  # fmt: skip
+
+    run()
+    wall, cpu, r = [], [], None
+    for _ in range(reps):
+        c0, t0 = time.process_time(), time.perf_counter()
+        r = run()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    assert r is not None
+    return {
+        "median_s": statistics.median(wall),
+        "p95_s": float(np.percentile(wall, 95)),
+        "median_cpu_s": statistics.median(cpu),
+        "length_m": r.length_m,
+        "expansions": r.stats["expansions"],
+        "reps": reps,
+    }
+
+
+def bench_hybrid_sweep(map_path: Path, headings: int = 8) -> dict[str, Any]:
+    """Every ordered pair of the map's stations × ``headings`` start × ``headings`` goal
+    headings, planned with Hybrid A* (robot circle 0.30 m, r = 0.5 m, forward only, a 2 s
+    budget each): how many fail (a mission would fall back to A*), worst and median time."""
+    from core.maps import load_map
+
+    grid = load_map(map_path)
+    names = sorted(grid.stations)
+    angles = [2 * math.pi * k / headings for k in range(headings)]
+    times, fails = [], []
+    err.log(f"Hybrid A* sweep: {map_path.name}, {len(names)} stations x {headings} headings")
+    work = grid.inflate(HYBRID_ROBOT_M)
+    checker = GridChecker(work)
+    for a in names:
+        for b in names:
+            if a == b:
+                continue
+            (ax, ay, _), (bx, by, _) = grid.stations[a], grid.stations[b]
+            for ta in angles:
+                for tb in angles:
+                    t0 = time.perf_counter()
+                    try:
+                        r = plan(
+                            grid, (ax, ay, ta), (bx, by, tb), planner="hybrid_astar",
+                            inflate_m=HYBRID_ROBOT_M, time_limit_s=2.0,
+                        )  # fmt: skip
+                    except (NoPath, PlanningTimeout) as e:
+                        fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: {type(e).__name__}")
+                        continue
+                    times.append(time.perf_counter() - t0)
+                    if not checker.polyline_free(r.poses):
+                        fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: path not free")
+    return {
+        "plans": len(times) + len(fails),
+        "fallbacks": len(fails),
+        "failed": fails[:20],
+        "worst_s": max(times) if times else math.nan,
+        "median_s": statistics.median(times) if times else math.nan,
+        "p95_s": float(np.percentile(times, 95)) if times else math.nan,
+    }
 
 
 def bench_cli(reps: int) -> dict[str, Any]:

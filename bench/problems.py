@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -22,6 +24,10 @@ RECTANGLES_M: tuple[tuple[float, float, float, float], ...] = (
 )
 RECTANGLES_START = (1.0, 1.0, 0.0)
 RECTANGLES_GOAL = (19.0, 19.0, 0.0)
+#: issue 14's Hybrid A* problem on the same map: start, goal and the robot circle (m)
+HYBRID_START = (2.0, 2.0, 0.0)
+HYBRID_GOAL = (18.0, 18.0, math.pi / 2)
+HYBRID_ROBOT_M = 0.30
 
 
 def rectangles_map(resolution_m: float = 0.1) -> OccupancyGrid:
