@@ -42,6 +42,7 @@ from web.localization_view import BeliefLayer
 from web.panel import ClientPanel, PanelContext, SceneActions
 from web.picking import ARROW_HEAD_M, ARROW_LENGTH_M, Z_MARKER_M, arrow_segments
 from web.trail import ChunkedTrail, TrailView
+from web.uploads import guard_uploads
 
 __all__ = ["Scene", "SceneActions", "SceneOptions", "ScenePortBusy"]
 
@@ -52,6 +53,11 @@ _COLOURS: dict[str, Colour] = {
     "arrived": "green", "failed": "red", "estop": "red", "link": "yellow",
     "watchdog": "red", "blocked": "yellow", "cancelled": "gray",
 }  # fmt: skip
+
+
+#: The console's default ``CARGA_MAX_MAP_UPLOAD_BYTES`` (server/settings.py), for a scene
+#: built without it.
+DEFAULT_MAX_UPLOAD_BYTES = 8 * 1024 * 1024
 
 
 class ScenePortBusy(RuntimeError):
@@ -71,6 +77,8 @@ class SceneOptions:
         plot_window_s: robot time shown in the live plots.
         authorize: token → (role, rights); None makes every client admin.
         title: shown in the browser tab's title bar.
+        max_upload_bytes: the largest map file the scene's upload takes (the console passes
+            ``CARGA_MAX_MAP_UPLOAD_BYTES``); a larger one is refused as its upload starts.
     """
 
     host: str = "127.0.0.1"
@@ -81,6 +89,7 @@ class SceneOptions:
     plot_window_s: float = 60.0
     authorize: Authorize | None = None
     title: str = "carga"
+    max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES
 
 
 class Scene:
@@ -135,6 +144,7 @@ class Scene:
         self._panels_lock = threading.Lock()  # guards ``panels`` (ticks read it)
         self._rebuild_lock = threading.Lock()  # one rebuild at a time
         self._actions = actions
+        self.server.on_client_connect(self._guard_uploads)  # awaited before the panel is built
         self.server.on_client_connect(self._trail_for)
         self.server.on_client_disconnect(self._trail_gone)
         self.access = Access(self.server, o.authorize, self._rights_changed)
@@ -292,6 +302,11 @@ class Scene:
         self._target.position = (pose.x, pose.y, 0.0)
         self._target.wxyz = yaw_wxyz(pose.theta)
         self._target.visible = True
+
+    async def _guard_uploads(self, client: viser.ClientHandle) -> None:
+        """Refuse a client's oversize uploads at their start (viser awaits async connect
+        callbacks in order, before it hands the others to its threads)."""
+        guard_uploads(client, self.options.max_upload_bytes)
 
     def _trail_for(self, client: viser.ClientHandle) -> None:
         """A connecting client's own trail, starting with what was travelled so far (drawn
