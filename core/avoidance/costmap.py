@@ -80,19 +80,21 @@ class CostmapOptions:
 @njit(**KERNEL)
 def _fade(
     logodds: NDArray[np.float64],
-    pinned_until: NDArray[np.float64],
-    factor: float,
-    t_s: float,
-    occupied_logodds: float,
     marked: NDArray[np.bool_],
+    row_span: NDArray[np.intp],
+    factor: float,
+    occupied_logodds: float,
 ) -> None:
-    """Scale every cell's evidence by ``factor`` and refresh ``marked`` (all flat arrays)."""
-    for i in range(logodds.shape[0]):
-        v = logodds[i]
-        if v != 0.0:  # 0 × factor is 0: the cells never seen stay as they are
-            v *= factor
+    """Scale the evidence by ``factor`` and set ``marked`` to the threshold's verdict (flat
+    arrays), in each row only between ``row_span[y]`` and ``row_span[ny + y]``: the cells
+    outside hold no evidence (0 × factor is 0) and are not marked but for pins."""
+    ny = row_span.shape[0] // 2
+    nx = logodds.shape[0] // ny
+    for y in range(ny):
+        for i in range(y * nx + row_span[y], y * nx + row_span[ny + y]):
+            v = logodds[i] * factor
             logodds[i] = v
-        marked[i] = v >= occupied_logodds or pinned_until[i] > t_s
+            marked[i] = v >= occupied_logodds
 
 
 @njit(**KERNEL)
@@ -143,12 +145,21 @@ def _fold(
     occ_cells: NDArray[np.intp],
     occ_add: NDArray[np.float64],
     rule: NDArray[np.float64],
+    row_span: NDArray[np.intp],
 ) -> bool:
     """Add the free evidence to the seen cells (unpinning them, clearing ``seen``) and
-    ``occ_add`` to ``occ_cells`` (disjoint from them), clamp, update ``marked``; whether any
-    cell's mark changed. ``rule``: free log-odds, clamp, occupied threshold, time."""
+    ``occ_add`` to ``occ_cells`` (disjoint from them), clamp, update ``marked`` and widen
+    ``row_span`` (see :func:`_fade`) over them; whether any cell's mark changed. ``rule``:
+    free log-odds, clamp, occupied threshold, time."""
     free, clamp, occupied, t_s = rule[0], rule[1], rule[2], rule[3]
+    ny = row_span.shape[0] // 2
+    nx = logodds.shape[0] // ny
     changed = False
+    for j in range(n_seen + occ_cells.shape[0]):
+        i = seen_cells[j] if j < n_seen else occ_cells[j - n_seen]
+        y, x = i // nx, i % nx
+        row_span[y] = min(row_span[y], x)
+        row_span[ny + y] = max(row_span[ny + y], x + 1)
     for j in range(n_seen):
         i = seen_cells[j]
         v = min(max(logodds[i] + free, -clamp), clamp)
@@ -190,6 +201,11 @@ class ObstacleLayer:
         self._pinned_until = np.full(static.shape, -np.inf)  # see pin()
         self._scratch = np.zeros(static.cells.size, dtype=bool)  # cells seen free this reading
         self._marked = np.zeros(static.shape, dtype=bool)  # marked(), kept up to date
+        # per row, the columns [start, end) that may hold evidence: starts, then ends
+        self._row_span = np.zeros(2 * static.shape[0], dtype=np.intp)
+        self._row_span[: static.shape[0]] = static.shape[1]
+        # the windows pin() held, with the latest time each holds a cell to
+        self._pins: list[tuple[slice, slice, float]] = []
         g = static
         self._grid = np.array([*g.origin_xy, g.resolution_m, g.shape[1], g.shape[0]], dtype=float)
         self._arc_shapes: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
@@ -208,6 +224,9 @@ class ObstacleLayer:
         self._logodds[:] = 0.0
         self._pinned_until[:] = -np.inf
         self._marked[:] = False
+        self._row_span[: self.static.shape[0]] = self.static.shape[1]
+        self._row_span[self.static.shape[0] :] = 0
+        self._pins.clear()
         self.version += 1
 
     def pin(self, x_m: float, y_m: float, radius_m: float, duration_s: float) -> None:
@@ -231,6 +250,8 @@ class ObstacleLayer:
         until = (self._t_s or 0.0) + duration_s
         window = self._pinned_until[y0:y1, x0:x1]
         window[near] = np.maximum(window[near], until)
+        if near.any():
+            self._pins.append((slice(y0, y1), slice(x0, x1), until))
 
     def _cells(
         self, xs: NDArray[np.float64], ys: NDArray[np.float64]
@@ -308,7 +329,8 @@ class ObstacleLayer:
         self._t_s = t_s
         flat = self._logodds.reshape(-1)
         marked = self._marked.reshape(-1)
-        _fade(flat, self._pinned_until.reshape(-1), factor, t_s, o.occupied_logodds, marked)
+        _fade(flat, marked, self._row_span, factor, o.occupied_logodds)
+        self._hold_pins(t_s)
         if n == 0:
             return
         poses = np.asarray(sonar_poses[:n], dtype=np.float64).reshape(-1, 3)
@@ -349,8 +371,16 @@ class ObstacleLayer:
                 occ_add = o.occ_logodds * np.maximum.reduceat(w, first)
         rule = np.array([o.free_logodds, o.clamp_logodds, o.occupied_logodds, t_s])
         pinned = self._pinned_until.reshape(-1)
-        if _fold(flat, pinned, marked, seen, seen_cells, n_seen, occ_cells, occ_add, rule):
+        if _fold(flat, pinned, marked, seen, seen_cells, n_seen, occ_cells, occ_add, rule,
+                 self._row_span):  # fmt: skip
             self.version += 1
+
+    def _hold_pins(self, t_s: float) -> None:
+        """Mark the pinned cells still held at ``t_s``; forget the pins that have run out (a
+        cell held longer is in a later pin's window)."""
+        self._pins = [p for p in self._pins if p[2] > t_s]
+        for rows, cols, _ in self._pins:
+            self._marked[rows, cols] |= self._pinned_until[rows, cols] > t_s
 
     def marked(self) -> NDArray[np.bool_]:
         """Cells more likely occupied than the threshold says, or pinned (see :meth:`pin`).
