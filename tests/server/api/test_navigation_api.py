@@ -17,7 +17,7 @@ async def test_plan_returns_a_path_without_moving(console) -> None:
     r = await client.post(
         "/api/v1/plan",
         json={"goal": {"x": 7.87, "y": 2.98}, "planner": "astar"},
-        headers=auth("viewer"),
+        headers=auth("operator"),  # the plan right (a viewer's is refused: test_auth_roles)
     )
     assert r.status_code == 200, r.text
     body = r.json()
