@@ -164,18 +164,24 @@ def saturate_body(v_mps: float, omega_radps: float, model: RobotModel) -> tuple[
 
 def integrate_arc(pose: Pose, v_mps: float, omega_radps: float, dt_s: float) -> Pose:
     """Exact pose after driving (v, ω) constant for ``dt_s`` (an arc, or a line when ω = 0)."""
+    return Pose(*integrate_arc_xyt(pose.x, pose.y, pose.theta, v_mps, omega_radps, dt_s))
+
+
+def integrate_arc_xyt(
+    x_m: float, y_m: float, theta_rad: float, v_mps: float, omega_radps: float, dt_s: float
+) -> tuple[float, float, float]:
+    """:func:`integrate_arc` on bare (x, y, θ) floats, for loops that integrate many steps
+    (a :class:`Pose` per step costs more than the arithmetic)."""
     dtheta = omega_radps * dt_s
     if abs(dtheta) < 1e-9:
         # second-order expansion of the arc, exact to rounding for tiny turns
-        mid = pose.theta + 0.5 * dtheta
+        mid = theta_rad + 0.5 * dtheta
         d = v_mps * dt_s
-        return Pose(
-            pose.x + d * math.cos(mid), pose.y + d * math.sin(mid), wrap_angle(pose.theta + dtheta)
-        )
+        return x_m + d * math.cos(mid), y_m + d * math.sin(mid), wrap_angle(theta_rad + dtheta)
     r = v_mps / omega_radps
-    th1 = pose.theta + dtheta
-    return Pose(
-        pose.x + r * (math.sin(th1) - math.sin(pose.theta)),
-        pose.y - r * (math.cos(th1) - math.cos(pose.theta)),
+    th1 = theta_rad + dtheta
+    return (
+        x_m + r * (math.sin(th1) - math.sin(theta_rad)),
+        y_m - r * (math.cos(th1) - math.cos(theta_rad)),
         wrap_angle(th1),
     )

@@ -16,7 +16,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from core.geometry import Pose
-from core.robot import RobotModel, body_to_wheels, integrate_arc, wheels_to_body
+from core.robot import RobotModel, body_to_wheels, integrate_arc_xyt, wheels_to_body
 
 
 def _toward(current: float, target: float, step: float) -> float:
@@ -55,6 +55,8 @@ class DrivePredictor:
     ) -> None:
         self.model, self.dt, self.lag_s = model, cycle_s, lag_s
         self.latency, self.substeps = latency_cycles, substeps
+        h = cycle_s / substeps
+        self._lag_gain = 1.0 - math.exp(-h / lag_s) if lag_s > 0 else 1.0  # per substep
         self.reset()
 
     def reset(self) -> None:
@@ -67,21 +69,24 @@ class DrivePredictor:
         self, state: DriveState, target: tuple[float, float], pose: Pose | None
     ) -> tuple[DriveState, Pose | None, tuple[float, float]]:
         """One cycle from ``state`` toward ``target``; returns the new state, pose, mean wheels."""
-        m, h = self.model, self.dt / self.substeps
-        a = 1.0 - math.exp(-h / self.lag_s) if self.lag_s > 0 else 1.0
-        s = DriveState(state.v_set, state.w_set, state.left, state.right)
+        m, h, a = self.model, self.dt / self.substeps, self._lag_gain
+        v_step, w_step, track = m.accel_mps2 * h, m.rot_accel_radps2 * h, m.track_m
+        v_set, w_set, left, right = state.v_set, state.w_set, state.left, state.right
+        x, y, theta = (pose.x, pose.y, pose.theta) if pose is not None else (0.0, 0.0, 0.0)
         sum_l = sum_r = 0.0
         for _ in range(self.substeps):
-            s.v_set = _toward(s.v_set, target[0], m.accel_mps2 * h)
-            s.w_set = _toward(s.w_set, target[1], m.rot_accel_radps2 * h)
-            left_set, right_set = body_to_wheels(s.v_set, s.w_set, m.track_m)
-            s.left += (left_set - s.left) * a
-            s.right += (right_set - s.right) * a
+            v_set = _toward(v_set, target[0], v_step)
+            w_set = _toward(w_set, target[1], w_step)
+            left_set, right_set = body_to_wheels(v_set, w_set, track)
+            left += (left_set - left) * a
+            right += (right_set - right) * a
             if pose is not None:
-                pose = integrate_arc(pose, *wheels_to_body(s.left, s.right, m.track_m), h)
-            sum_l += s.left
-            sum_r += s.right
-        return s, pose, (sum_l / self.substeps, sum_r / self.substeps)
+                x, y, theta = integrate_arc_xyt(x, y, theta, *wheels_to_body(left, right, track), h)
+            sum_l += left
+            sum_r += right
+        moved = Pose(x, y, theta) if pose is not None else None
+        mean = (sum_l / self.substeps, sum_r / self.substeps)
+        return DriveState(v_set, w_set, left, right), moved, mean
 
     def observe(self, left_mps: float, right_mps: float) -> None:
         """Correct the wheel speeds by the gap between measured and predicted cycle means."""

@@ -19,7 +19,9 @@ The angular acceleration implied by changes of curvature is not limited.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -79,49 +81,64 @@ class PathReference(Reference):
     def duration_s(self) -> float:
         return float(self.depart[-1])
 
+    @cached_property
+    def _knots(self) -> _KnotLists:
+        """The knot arrays as Python floats: :meth:`sample` reads a few per call, and
+        indexing numpy arrays for single values costs more than the arithmetic."""
+        return _KnotLists(
+            self.points.tolist(), self.speed.tolist(), self.arrive.tolist(),
+            self.depart.tolist(), self.turn.tolist(), self.heading_in.tolist(),
+            self.heading_out.tolist(), self.direction.tolist(), self.length.tolist(),
+        )  # fmt: skip
+
     def _rest(self, k: int, theta: float, t_s: float, omega: float = 0.0) -> ReferenceSample:
-        x, y = self.points[k]
-        return ReferenceSample(
-            t_s, float(x), float(y), 0.0, 0.0, 0.0, 0.0, float(theta), 0.0, float(omega)
-        )
+        x, y = self._knots.points[k]
+        return ReferenceSample(t_s, x, y, 0.0, 0.0, 0.0, 0.0, theta, 0.0, omega)
 
     def sample(self, t_s: float) -> ReferenceSample:
-        t = min(max(t_s, 0.0), self.duration_s)
-        k = int(np.searchsorted(self.arrive, t, side="right")) - 1
-        k = min(max(k, 0), len(self.points) - 1)
-        if t < self.depart[k] or k == len(self.points) - 1:
-            if self.turn[k] == 0.0:
-                return self._rest(k, float(self.heading_out[k]), t_s)
+        kn = self._knots
+        last = len(kn.points) - 1
+        t = min(max(t_s, 0.0), kn.depart[-1])
+        k = min(max(bisect_right(kn.arrive, t) - 1, 0), last)
+        if t < kn.depart[k] or k == last:
+            if kn.turn[k] == 0.0:
+                return self._rest(k, kn.heading_out[k], t_s)
             turned, omega = _rotation_at(
-                float(self.turn[k]), t - self.arrive[k], self.max_rot_speed_radps,
-                self.rot_accel_radps2,
-            )  # fmt: skip
-            return self._rest(k, wrap_angle(float(self.heading_in[k]) + turned), t_s, omega)
-        ds = float(self.length[k])
-        v0, v1 = float(self.speed[k]), float(self.speed[k + 1])
+                kn.turn[k], t - kn.arrive[k], self.max_rot_speed_radps, self.rot_accel_radps2
+            )
+            return self._rest(k, wrap_angle(kn.heading_in[k] + turned), t_s, omega)
+        ds = kn.length[k]
+        v0, v1 = kn.speed[k], kn.speed[k + 1]
         acc = (v1 * v1 - v0 * v0) / (2.0 * ds)
-        tau = t - float(self.depart[k])
+        tau = t - kn.depart[k]
         s = min(v0 * tau + 0.5 * acc * tau * tau, ds)
         v = max(math.sqrt(max(v0 * v0 + 2.0 * acc * s, 0.0)), 0.0)
-        p0, p1 = self.points[k], self.points[k + 1]
-        ux, uy = (p1[0] - p0[0]) / ds, (p1[1] - p0[1]) / ds  # travel direction
-        dth = wrap_angle(float(self.heading_in[k + 1]) - float(self.heading_out[k]))
+        (x0, y0), (x1, y1) = kn.points[k], kn.points[k + 1]
+        ux, uy = (x1 - x0) / ds, (y1 - y0) / ds  # travel direction
+        dth = wrap_angle(kn.heading_in[k + 1] - kn.heading_out[k])
         kappa = dth / ds  # heading change per metre travelled
-        theta = wrap_angle(float(self.heading_out[k]) + kappa * s)
+        theta = wrap_angle(kn.heading_out[k] + kappa * s)
         # centripetal acceleration along the left normal of the travel direction
         ax, ay = acc * ux - v * v * kappa * uy, acc * uy + v * v * kappa * ux
         return ReferenceSample(
-            t_s,
-            float(p0[0] + ux * s),
-            float(p0[1] + uy * s),
-            v * ux,
-            v * uy,
-            ax,
-            ay,
-            theta,
-            float(self.direction[k]) * v,
+            t_s, x0 + ux * s, y0 + uy * s, v * ux, v * uy, ax, ay, theta, kn.direction[k] * v,
             v * kappa,
-        )
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class _KnotLists:
+    """:class:`PathReference`'s knot arrays as lists (see its fields)."""
+
+    points: list[list[float]]
+    speed: list[float]
+    arrive: list[float]
+    depart: list[float]
+    turn: list[float]
+    heading_in: list[float]
+    heading_out: list[float]
+    direction: list[float]
+    length: list[float]
 
 
 def _knots(poses: NDArray[np.float64], spacing_m: float) -> tuple[NDArray[np.float64], ...]:
