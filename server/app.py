@@ -70,6 +70,7 @@ def start_scene(app: FastAPI, settings: Settings) -> Callable[[], Awaitable[None
         model=runtime.model,
         inflate_m=runtime.defaults.inflate_m,
         authorize=None if settings.auth == "open" else link.authorize,
+        max_upload_bytes=settings.max_map_upload_bytes,
     )
     scene = Scene(runtime.grid, None, SceneActions(**link.actions()), options)
     app.state.scene, app.state.scene_port = scene, scene.port

@@ -5,7 +5,6 @@ grow past the size it declared is cut off."""
 
 from __future__ import annotations
 
-import dataclasses
 import uuid
 from collections.abc import Callable
 
@@ -24,10 +23,10 @@ MAP = (Settings().map_path.parent / "courtyard.map").read_bytes()
 def admin_with_limit(
     make_console: Callable[..., TestClient], probes: Callable[..., ViserProbe], limit: int
 ) -> tuple[TestClient, ViserProbe]:
-    """A console whose scene takes uploads up to ``limit`` bytes, and an admin's client."""
-    console = make_console(auth="tokens", tokens=TOKEN_SPEC)
-    scene = console.app.state.scene  # type: ignore[attr-defined]
-    scene.options = dataclasses.replace(scene.options, max_upload_bytes=limit)
+    """A console run with ``CARGA_MAX_MAP_UPLOAD_BYTES=limit`` (the setting reaches the scene
+    as it reaches ``POST /maps``), and an admin's client."""
+    console = make_console(auth="tokens", tokens=TOKEN_SPEC, max_map_upload_bytes=limit)
+    assert console.app.state.scene.options.max_upload_bytes == limit  # type: ignore[attr-defined]
     return console, with_panel(probes, console, TOKENS["admin"])
 
 
