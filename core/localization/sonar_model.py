@@ -63,6 +63,8 @@ class SonarModelOptions:
             ``laser_likelihood_max_dist``, 2 m).
         explained_m: a reading within this of a mapped surface is explained by the map
             (for the score).
+        long_margin_m: an echo this much farther than the nearest mapped surface in its cone
+            reads *through* the map (a contradiction: an unmapped object only shortens one).
     """
 
     max_range_m: float = SONAR_MAX_RANGE_M
@@ -77,6 +79,7 @@ class SonarModelOptions:
     short_margin_m: float = 0.2
     max_dist_m: float = 2.0
     explained_m: float = 0.15
+    long_margin_m: float = 0.6
 
     def __post_init__(self) -> None:
         if self.rays_per_cone < 1 or self.rays_per_cone % 2 == 0:
@@ -85,7 +88,14 @@ class SonarModelOptions:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidParameter(f"sonar model {name} must be a number > 0; got {value}")
-        for name in ("z_hit", "z_short", "z_miss", "miss_ramp_m", "short_margin_m"):
+        for name in (
+            "z_hit",
+            "z_short",
+            "z_miss",
+            "miss_ramp_m",
+            "short_margin_m",
+            "long_margin_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidParameter(f"sonar model {name} must be a number ≥ 0; got {value}")
@@ -107,6 +117,7 @@ class SonarModelOptions:
                 self.max_dist_m,
                 self.explained_m,
                 math.tan(0.5 * self.cone_rad),
+                self.long_margin_m,
             ],
             dtype=np.float64,
         )
@@ -115,19 +126,24 @@ class SonarModelOptions:
 @dataclass(frozen=True, slots=True)
 class BeamScores:
     """Per particle: Σ log p over the beams (and over the short ones alone), echoes explained by
-    the map, short echoes, centre in a wall.
+    the map, short echoes, echoes read through the map, centre in a wall.
 
     An echo is explained when it ends within ``explained_m`` of a mapped surface; the score
     counts echoes only (after SONARNL's score, the fraction of sonar points on map lines):
     a missing echo agrees with too many wrong poses to tell anything. A short echo (something
     the map lacks, in a cone the map says is free up to it) neither agrees nor disagrees, so
-    :meth:`agreement` leaves it out: a robot among unmapped pallets is not lost.
+    :meth:`agreement` leaves it out: a robot among unmapped pallets is not lost. An echo from
+    well beyond the nearest mapped surface in its cone (``through``) contradicts the pose: an
+    unmapped object can only shorten a reading, so from the right pose such echoes are rare
+    artefacts (a corner between the rays, a grazing wall), while from a wrong pose the beams
+    see through mapped walls.
     """
 
     log_likelihood: NDArray[np.float64]
     short_log_likelihood: NDArray[np.float64]
     explained: NDArray[np.int64]
     short: NDArray[np.int64]
+    through: NDArray[np.int64]
     inside_obstacle: NDArray[np.bool_]
     beam_count: int
     echo_count: int
@@ -218,12 +234,14 @@ def _score_beams(
     short_log_lik: NDArray[np.float64],
     explained: NDArray[np.int64],
     short: NDArray[np.int64],
+    through: NDArray[np.int64],
     inside: NDArray[np.bool_],
 ) -> None:
     """Fill the per-particle outputs; ``ray_dirs[b, k]`` is ray k of beam b's unit
     direction in the robot frame (rotated per particle: no trigonometry in the loop)."""
     max_range, sigma, z_hit, z_short, z_rand, z_miss = p[0], p[1], p[2], p[3], p[4], p[5]
     ramp, short_margin, max_dist, explained_m, tan_half = p[6], p[7], p[8], p[9], p[10]
+    long_margin = p[11]
     inv_2s2 = 0.5 / (sigma * sigma)
     n_rays = ray_dirs.shape[1]
     axis = n_rays // 2
@@ -235,6 +253,7 @@ def _score_beams(
         short_total = 0.0
         count = 0
         shorts = 0
+        longs = 0
         for b in range(beams.shape[0]):
             sx = px + c * beams[b, 0] - s * beams[b, 1]
             sy = py + s * beams[b, 0] + c * beams[b, 1]
@@ -254,10 +273,13 @@ def _score_beams(
                 else:
                     # short: the cone runs free to well past the reading
                     reach = r + short_margin
-                    if _cone_run(dist, ox, oy, res, sx, sy, axc, axs, tan_half, reach) >= reach:
+                    run = _cone_run(dist, ox, oy, res, sx, sy, axc, axs, tan_half, reach)
+                    if run >= reach:
                         lik += z_short
                         shorts += 1
                         short_total += math.log(lik)
+                    elif run < r - long_margin:
+                        longs += 1  # the echo came from beyond a mapped surface
             else:
                 nearest = _cone_run(dist, ox, oy, res, sx, sy, axc, axs, tan_half, max_range)
                 fade = 1.0 if ramp <= 0.0 else (nearest - (max_range - ramp)) / ramp
@@ -268,6 +290,7 @@ def _score_beams(
         short_log_lik[i] = short_total
         explained[i] = count
         short[i] = shorts
+        through[i] = longs
 
 
 class SonarLikelihoodField:
@@ -307,6 +330,7 @@ class SonarLikelihoodField:
         short_log_lik = np.zeros(n)
         explained = np.zeros(n, dtype=np.int64)
         short = np.zeros(n, dtype=np.int64)
+        through = np.zeros(n, dtype=np.int64)
         inside = np.zeros(n, dtype=np.bool_)
         ox, oy = self.grid.origin_xy
         _score_beams(
@@ -322,11 +346,19 @@ class SonarLikelihoodField:
             short_log_lik,
             explained,
             short,
+            through,
             inside,
         )
         echoes = int(np.count_nonzero(bm[:, 3] < self.options.max_range_m))
         return BeamScores(
-            log_lik, short_log_lik, explained, short, inside, int(bm.shape[0]), echoes
+            log_lik,
+            short_log_lik,
+            explained,
+            short,
+            through,
+            inside,
+            int(bm.shape[0]),
+            echoes,
         )
 
     def _ray_dirs(self, beams: NDArray[np.float64]) -> NDArray[np.float64]:

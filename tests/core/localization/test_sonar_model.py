@@ -80,6 +80,33 @@ def test_unmapped_box_costs_a_bounded_penalty_not_zero() -> None:
     assert ll_clean - worst - 1e-9 <= ll_seen < ll_clean
 
 
+def test_an_unmapped_box_shortens_readings_and_none_reads_through_the_map() -> None:
+    mapped = room()
+    model = SonarLikelihoodField(mapped)
+    truth = Pose(1.6, 1.2, 0.0)  # the unmapped box is 0.9 m ahead
+    seen = cone_ranges(room(extra_box=True), truth)
+    scores = model.score(np.array([[truth.x, truth.y, truth.theta]]), _beams(seen))
+    assert scores.short[0] >= 1
+    assert scores.through[0] == 0
+
+
+def test_from_a_wrong_pose_echoes_read_through_mapped_walls() -> None:
+    """Readings from the open middle of the room, scored 2 m north beside the block and the
+    north wall: the east- and north-looking echoes come from beyond mapped surfaces."""
+    grid = room()
+    model = SonarLikelihoodField(grid)
+    truth, wrong = Pose(2.0, 1.0, 0.0), Pose(2.0, 3.0, 0.0)
+    beams = _beams(cone_ranges(grid, truth))
+    poses = np.array([[truth.x, truth.y, truth.theta], [wrong.x, wrong.y, wrong.theta]])
+    scores = model.score(poses, beams)
+    assert scores.through[0] == 0
+    assert scores.through[1] >= 3
+
+
+def _beams(ranges: tuple[float, ...]) -> np.ndarray:
+    return beams_from_ranges(P3DX.sonar_poses, ranges)
+
+
 def test_no_echo_is_likely_in_the_open_and_unlikely_facing_a_near_wall() -> None:
     grid = room()
     model = SonarLikelihoodField(grid)
