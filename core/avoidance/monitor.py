@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,6 +88,14 @@ class Limited:
     free_m: float = math.inf
 
 
+@lru_cache(maxsize=8)
+def _arc_offsets(cone_rad: float, arc_points: int) -> NDArray[np.float64]:
+    """Angles (rad, off the beam's axis) of the points sampled on an echo's arc."""
+    if arc_points > 1:
+        return np.linspace(-0.5 * cone_rad, 0.5 * cone_rad, arc_points)
+    return np.zeros(1)
+
+
 def echo_points(
     ranges_m: Sequence[float],
     sonar_poses: Sequence[tuple[float, float, float]],
@@ -94,13 +103,15 @@ def echo_points(
     arc_points: int,
 ) -> NDArray[np.float64]:
     """(M, 2) points in the robot frame on the arcs of the finite echoes."""
-    offsets = np.linspace(-0.5 * cone_rad, 0.5 * cone_rad, arc_points) if arc_points > 1 else [0]
-    pts = []
-    for (sx, sy, sth), r in zip(sonar_poses, ranges_m, strict=False):
-        if math.isfinite(r):
-            th = sth + np.asarray(offsets)
-            pts.append(np.stack([sx + r * np.cos(th), sy + r * np.sin(th)], axis=1))
-    return np.concatenate(pts) if pts else np.zeros((0, 2))
+    n = min(len(ranges_m), len(sonar_poses))
+    r = np.asarray(ranges_m[:n], dtype=np.float64)
+    finite = np.isfinite(r)
+    if not finite.any():
+        return np.zeros((0, 2))
+    p = np.asarray(sonar_poses[:n], dtype=np.float64).reshape(-1, 3)[finite]
+    r = r[finite, None]
+    th = p[:, 2:3] + _arc_offsets(cone_rad, arc_points)[None, :]
+    return np.stack([(p[:, 0:1] + r * np.cos(th)).ravel(), (p[:, 1:2] + r * np.sin(th)).ravel()], 1)
 
 
 def free_travel_m(points: NDArray[np.float64], curvature_pm: float, reach_m: float) -> float:
@@ -111,6 +122,18 @@ def free_travel_m(points: NDArray[np.float64], curvature_pm: float, reach_m: flo
     are ignored if it does not (a robot pinched against a wall may still drive along it or
     away); points it never meets within half a turn are ignored.
     """
+    n = len(points)
+    return _free_travel(points, curvature_pm, np.full(n, reach_m), np.full(n, reach_m**2))
+
+
+def _free_travel(
+    points: NDArray[np.float64],
+    curvature_pm: float,
+    reach_m: NDArray[np.float64],
+    reach_sq_m2: NDArray[np.float64],
+) -> float:
+    """:func:`free_travel_m` with a reach (and its square) per point, so that points of
+    several footprints are checked in one pass."""
     if len(points) == 0:
         return math.inf
     inside = np.hypot(points[:, 0], points[:, 1]) < reach_m
@@ -128,15 +151,16 @@ def free_travel_m(points: NDArray[np.float64], curvature_pm: float, reach_m: flo
         )
         if closer.any():
             return 0.0
-        points = points[~inside]
+        out = ~inside
+        points, reach_m, reach_sq_m2 = points[out], reach_m[out], reach_sq_m2[out]
         if len(points) == 0:
             return math.inf
     x, y = points[:, 0], points[:, 1]
     if abs(curvature_pm) < 1e-3:
         lateral = np.abs(y)
         hit = lateral < reach_m
-        along = x[hit] - np.sqrt(reach_m**2 - lateral[hit] ** 2)
-        ahead = along[x[hit] > -reach_m]
+        along = x[hit] - np.sqrt(reach_sq_m2[hit] - lateral[hit] ** 2)
+        ahead = along[x[hit] > -reach_m[hit]]
         return max(0.0, float(ahead.min())) if ahead.size else math.inf
     radius = 1.0 / abs(curvature_pm)
     ys = y if curvature_pm > 0 else -y  # mirror right turns onto left turns
@@ -146,22 +170,26 @@ def free_travel_m(points: NDArray[np.float64], curvature_pm: float, reach_m: flo
         return math.inf
     # angle swept from the robot (at −90° around the centre) to each point, counter-clockwise
     ang = np.mod(np.arctan2(ys[hit] - radius, x[hit]) + math.pi / 2, 2 * math.pi)
-    half_chord = np.sqrt(np.maximum(reach_m**2 - (rho[hit] - radius) ** 2, 0.0))
+    half_chord = np.sqrt(np.maximum(reach_sq_m2[hit] - (rho[hit] - radius) ** 2, 0.0))
     along = radius * ang - half_chord
     ahead = along[ang <= math.pi]
     return max(0.0, float(ahead.min())) if ahead.size else math.inf
 
 
 def _free_along(
-    pts: NDArray[np.float64], v_mps: float, omega_radps: float, reach_m: float
+    pts: NDArray[np.float64],
+    v_mps: float,
+    omega_radps: float,
+    reach_m: NDArray[np.float64],
+    reach_sq_m2: NDArray[np.float64],
 ) -> float:
     """Free travel along the arc of (v, ω), forwards or (mirrored) backwards."""
     if v_mps == 0.0:
         return math.inf
     kappa = omega_radps / v_mps
     if v_mps > 0:
-        return free_travel_m(pts, kappa, reach_m)
-    return free_travel_m(-pts, -kappa, reach_m)  # reversing: drive "forwards" mirrored
+        return _free_travel(pts, kappa, reach_m, reach_sq_m2)
+    return _free_travel(-pts, -kappa, reach_m, reach_sq_m2)  # reversing: mirrored
 
 
 class _Echoes:
@@ -184,17 +212,20 @@ class _Echoes:
                     th = sth + m_off[i]
                     known.append((sx + m_r[i] * math.cos(th), sy + m_r[i] * math.sin(th)))
                     arcs_r[i] = math.inf
-        self.arcs = echo_points(arcs_r, sonar_poses, lim.cone_rad, lim.arc_points)
-        self.known = np.array(known).reshape(-1, 2)
+        arcs = echo_points(arcs_r, sonar_poses, lim.cone_rad, lim.arc_points)
+        self.points = np.concatenate([arcs, np.array(known).reshape(-1, 2)])
+        self._arcs = len(arcs)
         self.reach = lim.radius_m + lim.margin_m
         self.bare = lim.radius_m
 
     def free(self, v_mps: float, omega_radps: float, grow_m: float = 0.0) -> float:
         """Free travel along the arc of (v, ω) (of a footprint grown by ``grow_m``)."""
-        return min(
-            _free_along(self.arcs, v_mps, omega_radps, self.reach + grow_m),
-            _free_along(self.known, v_mps, omega_radps, self.bare + grow_m),
-        )
+        n_arcs, n_known = self._arcs, len(self.points) - self._arcs
+        reach, bare = self.reach + grow_m, self.bare + grow_m
+        # one pass over both kinds of points, each with its footprint (min of the two passes)
+        reach_m = np.repeat(np.array([reach, bare]), (n_arcs, n_known))
+        reach_sq = np.repeat(np.array([reach**2, bare**2]), (n_arcs, n_known))
+        return _free_along(self.points, v_mps, omega_radps, reach_m, reach_sq)
 
 
 def limit_speed(
