@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
-from core.maps.raycast import cast_rays
+from core.maps.raycast import cast_fans, cast_rays
 
 FREE: int = 0
 OCCUPIED: int = 1
@@ -268,12 +268,16 @@ class OccupancyGrid:
         """
         if not (math.isfinite(max_range_m) and max_range_m >= 0):
             raise ValueError(f"max_range_m must be a finite number ≥ 0; got {max_range_m}")
-        xs, ys, angs = np.broadcast_arrays(
-            np.asarray(x_m, dtype=np.float64),
-            np.asarray(y_m, dtype=np.float64),
-            np.asarray(angles_rad, dtype=np.float64),
-        )
+        x = np.asarray(x_m, dtype=np.float64)
+        y = np.asarray(y_m, dtype=np.float64)
+        angles = np.asarray(angles_rad, dtype=np.float64)
         r = self.resolution_m
+        if angles.ndim == 2 and x.shape == y.shape == (len(angles), 1):
+            # a fan of rays from each point (the sonar cones): no broadcast arrays to build
+            frame = (*self.origin_xy, r, max_range_m)
+            return cast_fans(self.cells, unknown_is_occupied, x[:, 0], y[:, 0], angles, frame,
+                             outside_blocked)  # fmt: skip
+        xs, ys, angs = np.broadcast_arrays(x, y, angles)
         hits = cast_rays(
             self.cells,
             unknown_is_occupied,

@@ -139,6 +139,30 @@ def _cast_many(
 
 
 @njit(cache=True)
+def _cast_fans(
+    cells: NDArray[np.uint8],
+    unknown_blocked: bool,
+    x_m: NDArray[np.float64],
+    y_m: NDArray[np.float64],
+    angles: NDArray[np.float64],
+    frame: NDArray[np.float64],
+    outside_blocked: bool,
+    out: NDArray[np.float64],
+) -> None:
+    """Hit distances in metres (at most the range) of the rays ``angles[i, :]`` from each
+    world point (x_m[i], y_m[i]); ``frame``: grid origin x, y, resolution, max range (m).
+    The same arithmetic as ``OccupancyGrid.raycast_many`` over :func:`cast_rays`."""
+    x0, y0, res, max_range = frame[0], frame[1], frame[2], frame[3]
+    for i in range(angles.shape[0]):
+        px, py = (x_m[i] - x0) / res, (y_m[i] - y0) / res
+        for j in range(angles.shape[1]):
+            a = angles[i, j]
+            t = _walk(cells, unknown_blocked, px, py, math.cos(a), math.sin(a), max_range / res,
+                      outside_blocked, False)  # fmt: skip
+            out[i, j] = min(t * res, max_range)
+
+
+@njit(cache=True)
 def _mark_segments(cells: NDArray[np.uint8], segs: NDArray[np.float64]) -> None:
     for k in range(segs.shape[0]):
         x0 = segs[k, 0]
@@ -183,6 +207,35 @@ def cast_rays(
             outside_blocked,
         )
     )
+
+
+def cast_fans(
+    cells: NDArray[np.uint8],
+    unknown_blocked: bool,
+    x_m: NDArray[np.float64],
+    y_m: NDArray[np.float64],
+    angles_rad: NDArray[np.float64],
+    frame: tuple[float, float, float, float],
+    outside_blocked: bool,
+) -> NDArray[np.float64]:
+    """(N, K) hit distances in metres of K rays from each of N world points (a sonar's cone).
+
+    Args:
+        cells: the grid's cells (row = y).
+        unknown_blocked: whether UNKNOWN cells stop a ray.
+        x_m, y_m: (N,) ray origins in metres.
+        angles_rad: (N, K) ray directions.
+        frame: the grid's origin x, y (m), resolution (m) and the longest range returned (m).
+        outside_blocked: whether leaving the grid counts as a hit.
+    """
+    angles = np.ascontiguousarray(angles_rad, dtype=np.float64)
+    out = np.empty(angles.shape)
+    _cast_fans(
+        np.ascontiguousarray(cells, dtype=np.uint8), unknown_blocked,
+        np.ascontiguousarray(x_m, dtype=np.float64), np.ascontiguousarray(y_m, dtype=np.float64),
+        angles, np.array(frame, dtype=np.float64), outside_blocked, out,
+    )  # fmt: skip
+    return out
 
 
 def mark_segments(cells: NDArray[np.uint8], segments: NDArray[np.float64]) -> None:

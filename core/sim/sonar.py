@@ -18,11 +18,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from scipy import ndimage
 
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
+from core.maps.raycast import _walk
 from core.robot import P3DX
 
 #: Height of the P3-DX's sonar rings above the floor: lower objects are not seen (thesis §2).
@@ -102,6 +104,14 @@ class SonarRing:
         o = self.options
         origins = self.sensor_origins(pose)
         angles = origins[:, 2:3] + self._offsets[None, :]
+        field = self._static_normals(visible) if o.grazing_limit_rad < math.pi / 2 else None
+        if field is not None:  # the common case, one compiled pass
+            g = visible
+            frame = np.array([*g.origin_xy, g.resolution_m, o.max_range_m,
+                              math.cos(o.grazing_limit_rad)])  # fmt: skip
+            out = np.empty(len(origins))
+            _cone_ranges(g.cells, origins, angles, frame, field[0], field[1], out)
+            return out
         hits = visible.raycast_many(origins[:, 0:1], origins[:, 1:2], angles, o.max_range_m)
         echo = hits < o.max_range_m
         if o.grazing_limit_rad < math.pi / 2:
@@ -139,6 +149,17 @@ class SonarRing:
         norm = np.maximum(np.hypot(gx, gy), 1e-12)
         return gx / norm, gy / norm
 
+    def _static_normals(
+        self, visible: OccupancyGrid
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """The normal field when ``visible`` is a grid seen before (a static world: filter it
+        once); ``None`` for a new grid (see :meth:`_grazing`), which it remembers."""
+        cells = visible.cells
+        cached = self._normal_cache is not None and self._normal_cache[0] is cells
+        if cached or self._last_cells is cells:
+            return self._normals(visible)
+        return None
+
     def _grazing(
         self,
         visible: OccupancyGrid,
@@ -156,13 +177,11 @@ class SonarRing:
         ny, nx = visible.shape
         ix = np.clip((px / visible.resolution_m).astype(int), 0, nx - 1)
         iy = np.clip((py / visible.resolution_m).astype(int), 0, ny - 1)
-        cells = visible.cells
-        cached = self._normal_cache is not None and self._normal_cache[0] is cells
-        if cached or self._last_cells is cells:  # a grid seen again: a static world, filter once
-            nx_field, ny_field = self._normals(visible)
-            nxv, nyv = nx_field[iy, ix], ny_field[iy, ix]
+        field = self._static_normals(visible)
+        if field is not None:  # a grid seen again: a static world, filter once
+            nxv, nyv = field[0][iy, ix], field[1][iy, ix]
         else:  # a new grid (moving obstacles redrawn): only the cells needed
-            self._last_cells = cells
+            self._last_cells = visible.cells
             nxv, nyv = self._normals_at(visible, iy, ix)
         facing = -(nxv * cos_a + nyv * sin_a)  # cos of incidence
         return np.asarray(facing < math.cos(self.options.grazing_limit_rad))
@@ -191,3 +210,40 @@ def _gradient_kernels() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     kx = ndimage.sobel(smooth, axis=1, mode="constant")[::-1, ::-1]
     ky = ndimage.sobel(smooth, axis=0, mode="constant")[::-1, ::-1]
     return np.ascontiguousarray(kx), np.ascontiguousarray(ky)
+
+
+@njit(cache=True)
+def _cone_ranges(
+    cells: NDArray[np.uint8],
+    origins: NDArray[np.float64],
+    angles: NDArray[np.float64],
+    frame: NDArray[np.float64],
+    normal_x: NDArray[np.float64],
+    normal_y: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """:meth:`SonarRing.exact_ranges` with a known normal field, all rays in one pass: per
+    transducer (``origins`` rows, ``angles`` (n, rays)) the nearest echo not at grazing
+    incidence, ``inf`` if none. ``frame``: grid origin x, y, resolution, max range, cosine of
+    the grazing limit. The arithmetic is that of ``raycast_many`` and ``_grazing``, step by
+    step, so both ways give the same ranges."""
+    x0, y0, res, max_range, cos_limit = frame[0], frame[1], frame[2], frame[3], frame[4]
+    ny, nx = cells.shape
+    depth = -0.5 * res
+    for k in range(angles.shape[0]):
+        ox, oy = origins[k, 0], origins[k, 1]
+        best = math.inf
+        for j in range(angles.shape[1]):
+            c, s = math.cos(angles[k, j]), math.sin(angles[k, j])
+            t = _walk(cells, True, (ox - x0) / res, (oy - y0) / res, c, s, max_range / res,
+                      False, False)  # fmt: skip
+            hit = min(t * res, max_range)
+            if not hit < max_range:
+                continue
+            # the normal is read in the free cell just before the hit (see _grazing)
+            ix = min(max(int((ox + (hit + depth) * c - x0) / res), 0), nx - 1)
+            iy = min(max(int((oy + (hit + depth) * s - y0) / res), 0), ny - 1)
+            if -(normal_x[iy, ix] * c + normal_y[iy, ix] * s) < cos_limit:
+                continue  # grazing: the pulse glances off
+            best = min(best, hit)
+        out[k] = best

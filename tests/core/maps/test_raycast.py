@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from core.maps import OCCUPIED, OccupancyGrid
+from core.maps import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from core.maps.raster import mark_lines
 
 STEP = 1e-3  # brute-force march step, in cells
@@ -81,6 +81,28 @@ def test_raycast_many_broadcasts_and_equals_single_rays() -> None:
     poses = grid.raycast_many(np.array([[0.5], [1.5]]), np.array([[0.5], [1.5]]), angles, 3.0)
     assert poses.shape == (2, 16)
     np.testing.assert_array_equal(poses[1], grid.raycast_many(1.5, 1.5, angles, 3.0))
+
+
+@pytest.mark.parametrize("outside_blocked", [False, True])
+def test_fans_of_rays_from_several_points_equal_the_rays_cast_one_by_one(
+    outside_blocked: bool,
+) -> None:
+    rng = np.random.default_rng(5)
+    cells = np.where(rng.random((40, 50)) < 0.02, OCCUPIED, FREE).astype(np.uint8)
+    cells[rng.random((40, 50)) < 0.02] = UNKNOWN
+    grid = OccupancyGrid(cells, 0.05, (-0.3, 0.2))
+    xs = rng.uniform(-0.5, 2.8, (6, 1))  # some origins off the grid
+    ys = rng.uniform(0.0, 2.4, (6, 1))
+    angles = rng.uniform(-math.pi, math.pi, (6, 7))
+    for unknown in (False, True):
+        fans = grid.raycast_many(xs, ys, angles, 1.0, unknown, outside_blocked)
+        single = [
+            [grid.raycast(xs[i, 0], ys[i, 0], a, 1.0, unknown, outside_blocked) for a in row]
+            for i, row in enumerate(angles)
+        ]
+        assert fans.shape == (6, 7)
+        np.testing.assert_array_equal(fans, single)
+        assert 0 < np.count_nonzero(fans < 1.0) < fans.size  # hits and misses both tried
 
 
 def test_segments_mark_a_4_connected_supercover() -> None:
