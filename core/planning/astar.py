@@ -41,18 +41,30 @@ _SQRT2 = math.sqrt(2.0)
 
 
 class MoveTable:
-    """Moves of one connection distance, flattened for the kernel (offsets in cells)."""
+    """Moves flattened for the kernel: offsets in nodes, costs, and for each move the nodes
+    besides its target that must be free (its sweep)."""
 
-    def __init__(self, connect: int) -> None:
-        moves = move_offsets(connect)
+    def __init__(
+        self,
+        moves: list[tuple[int, int]],
+        costs: list[float],
+        sweeps: list[list[tuple[int, int]]],
+        connect: int = 0,
+    ) -> None:
         self.connect = connect
         self.dx = np.array([m[0] for m in moves], dtype=np.int64)
         self.dy = np.array([m[1] for m in moves], dtype=np.int64)
-        self.cost = np.hypot(self.dx, self.dy).astype(np.float64)
-        sweeps = [[c for c in swept_cells(*m) if c != (0, 0)] for m in moves]
+        self.cost = np.array(costs, dtype=np.float64)
         self.sweep_ptr = np.cumsum([0] + [len(s) for s in sweeps]).astype(np.int64)
         self.sweep_dx = np.array([c[0] for s in sweeps for c in s], dtype=np.int64)
         self.sweep_dy = np.array([c[1] for s in sweeps for c in s], dtype=np.int64)
+
+    @classmethod
+    def for_connect(cls, connect: int) -> MoveTable:
+        """The 8, 16 or 32 moves between cell centres (connect 1, 2, 3), no corner cutting."""
+        moves = move_offsets(connect)
+        sweeps = [[c for c in swept_cells(*m) if c != (0, 0)] for m in moves]
+        return cls(moves, [math.hypot(*m) for m in moves], sweeps, connect)
 
 
 @njit(cache=True)
@@ -171,14 +183,15 @@ class _Search:
 
 
 def distance_field_cells(
-    blocked: NDArray[np.uint8], sources: list[int], connect: int = 2
+    blocked: NDArray[np.uint8], sources: list[int], table: MoveTable
 ) -> NDArray[np.float64]:
-    """Shortest no-corner-cutting path length (cells) from the sources to every cell.
+    """Shortest path cost (cells) from the sources to every node of ``blocked`` under the
+    moves of ``table``; nodes cut off from every source stay at inf.
 
-    Cells cut off from every source stay at inf. A Dijkstra run of the A* kernel; Hybrid A*
-    uses it as its holonomic-with-obstacles heuristic.
+    A Dijkstra run of the A* kernel; Hybrid A*'s 2-D heuristic runs it on the corner lattice
+    (:mod:`core.planning.corner_lattice`).
     """
-    search = _Search(np.ascontiguousarray(blocked, dtype=np.uint8), MoveTable(connect), sources)
+    search = _Search(np.ascontiguousarray(blocked, dtype=np.uint8), table, sources)
     search.run(-1, math.inf)
     return np.where(search.status == 2, search.g, np.inf).reshape(blocked.shape)
 
@@ -203,9 +216,8 @@ class AStarPlanner:
             # 8 directions on a uniform grid: Jump Point Search finds the same optimum faster
             status, cells, cost, expansions = jps_search(blocked, s, gidx, t0 + limit, _CHUNK)
         else:
-            search = _Search(
-                np.ascontiguousarray(blocked, dtype=np.uint8), MoveTable(options.connect), [s]
-            )
+            table = MoveTable.for_connect(options.connect)
+            search = _Search(np.ascontiguousarray(blocked, dtype=np.uint8), table, [s])
             status = search.run(gidx, t0 + limit)
             expansions = int(search.state[1])
             found = status == FOUND

@@ -31,9 +31,10 @@ from core.errors import NoPath, PlanningTimeout
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.planning import _hybrid_kernel as kernel
-from core.planning.astar import AStarPlanner, distance_field_cells
+from core.planning.astar import AStarPlanner
 from core.planning.base import PlannerCapabilities, PlannerSpec, PlanResult, path_length_m
 from core.planning.collision import GridChecker
+from core.planning.corner_lattice import lower_bound_cells
 from core.planning.curves import Segment, curve_length_m, sample_segments
 from core.planning.params import MAX_TIME_LIMIT_S, HybridAStarParams
 
@@ -43,10 +44,6 @@ _STEER_FRACTIONS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 _FREE_START_HEADINGS = 16
 #: expansions between two looks at the wall clock (~10 ms of search)
 _CHUNK = 2_000
-#: the 16-connected grid distance is at most this factor above the straight distance (the
-#: widest angle between two of its directions is atan(1/2); a vector between two directions
-#: α apart is at worst 1/cos(α/2) shorter than the sum of its components)
-_GRID_DISTANCE_RATIO = 1.0 / math.cos(0.5 * math.atan(0.5))
 #: the 2-D heuristics kept (per inflated map and goal cell); one per console map and station
 _HEURISTIC_CACHE_SIZE = 16
 _heuristic_cache: OrderedDict[tuple[bytes, tuple[int, int], float, int], NDArray[np.float64]] = (
@@ -60,12 +57,11 @@ def holonomic_heuristic_m(
     """A lower bound (m) of the free-space path length from each cell to the goal's cell, and
     whether it came from the cache.
 
-    The 16-connected Dijkstra distance between cell centres, divided by
-    :data:`_GRID_DISTANCE_RATIO` and less one cell diagonal (start and goal lie anywhere in
-    their cells), so it stays below the length of any free curve; inf where the goal's region
-    is not reached. Computed once per map and goal cell (Nav2 Smac caches its obstacle
-    heuristic the same way): the key is a digest of the blocked cells, so a changed map or
-    goal cell builds it again.
+    :func:`core.planning.corner_lattice.lower_bound_cells`: a Dijkstra on the grid's corners,
+    so the bound holds for curves that hug the corners of blocked cells too (proof there); inf
+    where the goal's region is not reached. Computed once per map and goal cell (Nav2 Smac
+    caches its obstacle heuristic the same way): the key is a digest of the blocked cells, so
+    a changed map or goal cell builds it again.
     """
     key = (
         hashlib.blake2b(blocked.tobytes(), digest_size=16).digest(),
@@ -77,8 +73,7 @@ def holonomic_heuristic_m(
     if hit is not None:
         _heuristic_cache.move_to_end(key)
         return hit, True
-    cells = distance_field_cells(blocked, [goal_cell], connect=2)
-    h = np.maximum(cells / _GRID_DISTANCE_RATIO - math.sqrt(2.0), 0.0) * resolution_m
+    h = lower_bound_cells(blocked, goal_cell) * resolution_m
     h.setflags(write=False)
     _heuristic_cache[key] = h
     if len(_heuristic_cache) > _HEURISTIC_CACHE_SIZE:
