@@ -4,10 +4,16 @@ FINISHED or FAILED, node actions started in list order under their blocking type
 Blocking types: ``NONE`` runs beside anything and while driving; ``SOFT`` runs beside other
 actions but holds the vehicle; ``HARD`` waits for the running actions, runs alone and holds the
 vehicle. Pure: the clock is robot seconds handed to :meth:`ActionBoard.step`.
+
+Edge actions (2.1 §6.7: active only while the vehicle is on their edge) are queued when the
+vehicle enters the edge, after the actions of the node it leaves; a ``SOFT`` or ``HARD`` one
+runs to its end before the vehicle drives on, a ``NONE`` one runs while it drives. Leaving the
+edge (its end node traversed) ends them: FINISHED if they ran, FAILED if they never started.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -124,6 +130,24 @@ class ActionBoard:
             self._running.append(run)
         return changed
 
+    def leave(self, actions: Iterable[Action]) -> bool:
+        """The vehicle left the edge of ``actions``: end them; whether any state changed."""
+        changed = False
+        for a in actions:
+            run = self.runs.get(a.action_id)
+            if run is None or run.done:
+                continue
+            if run.status == "WAITING":
+                run.status = "FAILED"
+                run.result = "the vehicle left the edge before the action could start"
+            else:
+                run.status = "FINISHED"
+                run.result = run.result or f"{a.action_type} ended: the vehicle left the edge"
+            self._queue = deque(r for r in self._queue if r is not run)
+            self._running = [r for r in self._running if r is not run]
+            changed = True
+        return changed
+
     def holds_vehicle(self) -> bool:
         """Whether a queued action, or a running SOFT or HARD one, keeps the vehicle still."""
         if self._queue:
@@ -147,3 +171,51 @@ class ActionBoard:
     def states(self) -> list[dict[str, Any]]:
         """``actionStates``, in the order the actions came."""
         return [r.to_state() for r in self.runs.values()]
+
+
+def pick_drop_duration(run: ActionRun, default_s: float) -> float | str:
+    """Robot seconds a ``pick`` or ``drop`` runs, or why ``run`` cannot run at all.
+
+    The ``duration`` parameter wins over ``default_s``; a non-blocking edge action without
+    one lasts as long as the vehicle is on its edge (it ends when the edge is left).
+    """
+    kind = run.action.action_type
+    if kind not in ("pick", "drop"):
+        return f"{kind!r} cannot run as a {run.scope} action"
+    duration = run.action.parameters.get("duration")
+    if duration is None:
+        on_edge = run.scope == "edge" and run.action.blocking_type == "NONE"
+        return math.inf if on_edge else default_s
+    try:
+        return max(0.0, float(duration))
+    except (TypeError, ValueError):
+        return f"{kind}: duration must be a number of seconds; got {duration!r}"
+
+
+class Loads:
+    """What the vehicle carries: on with each FINISHED ``pick``, off with each ``drop``."""
+
+    def __init__(self) -> None:
+        self.on_board: dict[str, dict[str, str]] = {}
+        self._seen: set[str] = set()
+
+    def update(self, runs: Iterable[ActionRun]) -> bool:
+        """Take the pick and drop actions that finished since the last call; whether the
+        loads changed."""
+        changed = False
+        for run in runs:
+            kind, aid = run.action.action_type, run.action.action_id
+            if run.status != "FINISHED" or kind not in ("pick", "drop") or aid in self._seen:
+                continue
+            self._seen.add(aid)
+            params = run.action.parameters
+            load_id = str(params.get("loadId", "load"))
+            if kind == "pick":
+                load = {"loadId": load_id}
+                if "loadType" in params:
+                    load["loadType"] = str(params["loadType"])
+                self.on_board[load_id] = load
+            else:
+                self.on_board.pop(load_id, None)
+            changed = True
+        return changed

@@ -10,6 +10,7 @@ import math
 
 from core.errors import CargaError
 from core.geometry import Pose, angle_diff
+from core.nav.follower import CATCH_UP
 from server.runtime import GoTo, Runtime, Stop, Teleop
 from server.vda5050.order import MessageRejected, Node
 from server.vda5050.settings import Vda5050Settings
@@ -41,6 +42,7 @@ class Driver:
         self._turning = False
         self._blocked = ""  # a node whose leg failed: held until :meth:`unblock`
         self._turn_until_s = -math.inf  # robot time the last turn command holds until
+        self._overrides: dict[str, object] = {}  # the leg's GoTo overrides (retries keep them)
 
     def turning(self, t_s: float) -> bool:
         """Whether a turn command of this driver still holds at robot time ``t_s``."""
@@ -80,11 +82,14 @@ class Driver:
             "goal_tolerance_m": min(d.goal_tolerance_m, 0.8 * xy),
         }
         if max_speed_mps is not None:
-            overrides["max_speed_mps"] = min(d.max_speed_mps, max_speed_mps)
+            # maxSpeed is a hard limit on the edge; the navigator lets its commands run up to
+            # CATCH_UP x the mission's speed to catch up on the reference, so it gets less
+            overrides["max_speed_mps"] = min(d.max_speed_mps, max_speed_mps / CATCH_UP)
         if not math.isfinite(goal.theta):  # no heading asked: keep the one of the straight line
             here = self.runtime.state().pose or goal
             goal = Pose(goal.x, goal.y, math.atan2(goal.y - here.y, goal.x - here.x))
         self.goal, self._node_id, self._failures, self._turning = goal, target.node_id, 0, False
+        self._overrides = overrides
         self._task = asyncio.get_running_loop().create_task(
             self.runtime.submit(GoTo(goal, None, overrides))
         )
@@ -147,7 +152,7 @@ class Driver:
         goal = self.goal
         assert goal is not None
         self._task = asyncio.get_running_loop().create_task(
-            self.runtime.submit(GoTo(goal, None, {"planner": self.settings.planner}))
+            self.runtime.submit(GoTo(goal, None, self._overrides))  # the same speed cap
         )
 
     async def _stand(self) -> None:

@@ -118,8 +118,8 @@ SUPPORTED_ACTIONS: dict[str, tuple[str, ...]] = {
     "stateRequest": ("INSTANT",),
     "factsheetRequest": ("INSTANT",),
     "initPosition": ("INSTANT",),
-    "pick": ("NODE",),
-    "drop": ("NODE",),
+    "pick": ("NODE", "EDGE"),
+    "drop": ("NODE", "EDGE"),
 }
 
 #: The parameters of the actions that take any: (key, valueDataType, optional).

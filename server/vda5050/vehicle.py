@@ -19,7 +19,7 @@ from typing import Any, Literal
 from core.errors import CargaError
 from core.geometry import Pose, angle_diff
 from server.runtime import Runtime
-from server.vda5050.actions import ActionBoard, ActionRun, Scope
+from server.vda5050.actions import ActionBoard, ActionRun, Loads, Scope, pick_drop_duration
 from server.vda5050.driving import Driver
 from server.vda5050.messages import Headers, agv_position, velocity
 from server.vda5050.order import (
@@ -75,8 +75,8 @@ class Vehicle:
         self.paused = False
         self.cancelled = False
         self.errors: list[dict[str, Any]] = []
-        self.loads: dict[str, dict[str, str]] = {}
-        self._loads_seen: set[str] = set()
+        self.loads = Loads()
+        self._entered: set[int] = set()  # sequenceIds of the edges whose actions were queued
         self.factsheet_due = False
         self._cancel_run: ActionRun | None = None
         self._last_t_s: float | None = None
@@ -143,6 +143,7 @@ class Vehicle:
                 [("orderId", order.order_id), ("nodeId", start.node_id)],
             )
         self.order, self.next_index, self.cancelled = order, 0, False
+        self._entered.clear()
         self.board.reset(order.actions(), _scope_in(order))
         self.errors.clear()
         self._traverse()
@@ -256,12 +257,23 @@ class Vehicle:
         return abs(angle_diff(pose.theta, p.theta_rad)) <= abs(th) or th == 0.0
 
     def _traverse(self) -> None:
-        """Mark the next node traversed and queue its actions (its incoming edge ends)."""
+        """Mark the next node traversed: its incoming edge's actions end, its own are queued."""
         assert self.order is not None
         node = self.order.nodes[self.next_index]
+        if self.next_index > 0:
+            self.board.leave(self.order.edges[self.next_index - 1].actions)
         self.last_node_id, self.last_node_sequence_id = node.node_id, node.sequence_id
         self.next_index += 1
         self.board.trigger(node.actions)
+
+    def _enter(self, order: Order) -> bool:
+        """Queue the actions of the released edge the vehicle is about to drive, once."""
+        edge = order.edges[self.next_index - 1]
+        if edge.sequence_id in self._entered or not edge.released:
+            return False
+        self._entered.add(edge.sequence_id)
+        self.board.trigger(edge.actions)
+        return bool(edge.actions)
 
     async def step(self) -> bool:
         """Traverse nodes, run actions, drive the next released edge; whether an event
@@ -284,6 +296,7 @@ class Vehicle:
                 changed = True
             if self.next_index < len(order.nodes) and order.nodes[self.next_index].released:
                 target = order.nodes[self.next_index]
+                changed |= self._enter(order)
         hold = self.paused or self.cancelled or self.board.holds_vehicle()
         edge = order.edges[self.next_index - 1] if target and order and self.next_index else None
         speed = edge.max_speed_mps if edge is not None else None
@@ -296,37 +309,10 @@ class Vehicle:
         if self._cancel_run is not None and not self._cancel_run.done and not self.driving:
             self._cancel_run.status, self._cancel_run.result = "FINISHED", "order cancelled"
             changed = True
-        return changed | self._note_loads()
+        return changed | self.loads.update(self.board.runs.values())
 
     def _start_action(self, run: ActionRun) -> float | str:
-        kind = run.action.action_type
-        if kind in ("pick", "drop"):
-            duration = run.action.parameters.get("duration", self.settings.pick_drop_s)
-            try:
-                return max(0.0, float(duration))
-            except (TypeError, ValueError):
-                return f"{kind}: duration must be a number of seconds; got {duration!r}"
-        return f"{kind!r} cannot run as a node action"
-
-    def _note_loads(self) -> bool:
-        """Loads from finished ``pick`` (on) and ``drop`` (off) actions; whether they changed."""
-        changed = False
-        for run in self.board.runs.values():
-            kind, aid = run.action.action_type, run.action.action_id
-            if run.status != "FINISHED" or kind not in ("pick", "drop") or aid in self._loads_seen:
-                continue
-            self._loads_seen.add(aid)
-            params = run.action.parameters
-            load_id = str(params.get("loadId", "load"))
-            if kind == "pick":
-                load = {"loadId": load_id}
-                if "loadType" in params:
-                    load["loadType"] = str(params["loadType"])
-                self.loads[load_id] = load
-            else:
-                self.loads.pop(load_id, None)
-            changed = True
-        return changed
+        return pick_drop_duration(run, self.settings.pick_drop_s)
 
     # -- state ------------------------------------------------------------------------
 
@@ -365,7 +351,7 @@ class Vehicle:
                 "eStop": "MANUAL" if rt.estopped else "NONE",
                 "fieldViolation": nav.zone == "stop",
             },
-            "loads": list(self.loads.values()),
+            "loads": list(self.loads.on_board.values()),
         }
         position = self.position()
         if position is not None:
