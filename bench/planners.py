@@ -1,11 +1,13 @@
 """Time carga's planners against pyastar2d, OMPL (RRT, RRT*) and python-motion-planning.
 
-    .venv/bin/python -m bench.planners [--json] [--quick]
+    .venv/bin/python -m bench.planners [--json] [--quick] [--sweep-only] [--sweep-budget-s 0.25]
 
 Problems (bench/problems.py, all seeded): A* 8-connected corner to corner on a 1000 × 1000
 grid with 20 % random obstacles and on a 2000 × 2000 rooms map (40-cell rooms, 3-cell doors);
 RRT / RRT* 3000 iterations, 0.9 m edges, on the 20 × 20 m rectangles map at 0.1 m inflated by
-0.25 m; Hybrid A* r = 0.5 m on the same map and on the courtyard; a fresh ``carga plan``.
+0.25 m; Hybrid A* r = 0.5 m on the same map and on the courtyard, the issue's problem, and
+every station pair x 8 x 8 headings of the courtyard and the warehouse (reverse allowed,
+``SWEEP_BUDGET_S`` each); a fresh ``carga plan``.
 Optimality of our A* is checked against an independent Dijkstra (scipy.sparse.csgraph) on the
 same graph. pyastar2d solves an easier problem (diagonal cost 1, corner cutting allowed); the
 A* rows time both interleaved, wall and CPU (bench/astar_speed.py).
@@ -260,19 +262,30 @@ def bench_hybrid_issue(reps: int) -> dict[str, Any]:
     }
 
 
-def bench_hybrid_sweep(map_path: Path, headings: int = 8) -> dict[str, Any]:
+#: each sweep plan's budget: the warehouse's 7,040 plans then finish in minutes even where
+#: some burn it (a console would fall back to A* after it)
+SWEEP_BUDGET_S = 0.25
+
+
+def bench_hybrid_sweep(
+    map_path: Path, headings: int = 8, reverse: bool = True, budget_s: float = SWEEP_BUDGET_S
+) -> dict[str, Any]:
     """Every ordered pair of the map's stations × ``headings`` start × ``headings`` goal
-    headings, planned with Hybrid A* (robot circle 0.30 m, r = 0.5 m, forward only, a 2 s
-    budget each): how many fail (a mission would fall back to A*), worst and median time."""
+    headings, planned with Hybrid A* (robot circle 0.30 m, r = 0.5 m, reverse allowed as a
+    P3-DX can back up, ``budget_s`` each): how many fail (a mission would fall back to A*),
+    worst and median time of the solved ones, wall and CPU."""
     from core.maps import load_map
 
     grid = load_map(map_path)
     names = sorted(grid.stations)
     angles = [2 * math.pi * k / headings for k in range(headings)]
-    times, fails = [], []
-    err.log(f"Hybrid A* sweep: {map_path.name}, {len(names)} stations x {headings} headings")
-    work = grid.inflate(HYBRID_ROBOT_M)
-    checker = GridChecker(work)
+    times, cpus, fails = [], [], []
+    err.log(
+        f"Hybrid A* sweep: {map_path.name}, {len(names)} stations x {headings} headings, "
+        f"reverse={reverse}, budget {budget_s:g} s"
+    )
+    checker = GridChecker(grid.inflate(HYBRID_ROBOT_M))
+    c_all, t_all = time.process_time(), time.perf_counter()
     for a in names:
         for b in names:
             if a == b:
@@ -280,25 +293,34 @@ def bench_hybrid_sweep(map_path: Path, headings: int = 8) -> dict[str, Any]:
             (ax, ay, _), (bx, by, _) = grid.stations[a], grid.stations[b]
             for ta in angles:
                 for tb in angles:
-                    t0 = time.perf_counter()
+                    c0, t0 = time.process_time(), time.perf_counter()
                     try:
                         r = plan(
                             grid, (ax, ay, ta), (bx, by, tb), planner="hybrid_astar",
-                            inflate_m=HYBRID_ROBOT_M, time_limit_s=2.0,
+                            inflate_m=HYBRID_ROBOT_M, time_limit_s=budget_s, reverse=reverse,
                         )  # fmt: skip
                     except (NoPath, PlanningTimeout) as e:
                         fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: {type(e).__name__}")
                         continue
                     times.append(time.perf_counter() - t0)
+                    cpus.append(time.process_time() - c0)
                     if not checker.polyline_free(r.poses):
                         fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: path not free")
+    nan = math.nan
     return {
+        "map": map_path.name,
+        "reverse": reverse,
+        "budget_s": budget_s,
         "plans": len(times) + len(fails),
+        "solved": len(times),
         "fallbacks": len(fails),
         "failed": fails[:20],
-        "worst_s": max(times) if times else math.nan,
-        "median_s": statistics.median(times) if times else math.nan,
-        "p95_s": float(np.percentile(times, 95)) if times else math.nan,
+        "worst_s": max(times) if times else nan,
+        "worst_cpu_s": max(cpus) if cpus else nan,
+        "median_s": statistics.median(times) if times else nan,
+        "p95_s": float(np.percentile(times, 95)) if times else nan,
+        "total_s": time.perf_counter() - t_all,
+        "total_cpu_s": time.process_time() - c_all,
     }
 
 
@@ -356,9 +378,28 @@ def _table(results: dict[str, Any]) -> Table:
     )
     if "courtyard_s" in h:
         t.add_row("hybrid A* courtyard", f"{h['courtyard_s'] * 1e3:.1f} ms", "", "")
+    hi = results["hybrid_issue"]
+    t.add_row(
+        "hybrid A* issue (2,2,0)->(18,18,π/2)",
+        f"{hi['median_s'] * 1e3:.1f} ms (CPU {hi['median_cpu_s'] * 1e3:.1f})",
+        "",
+        f"{hi['length_m']:.2f} m, {hi['expansions']} expansions",
+    )
+    for sw in results["hybrid_sweep"].values():
+        t.add_row(
+            f"hybrid A* sweep {sw['map']}",
+            f"{sw['solved']}/{sw['plans']} solved, worst {sw['worst_s'] * 1e3:.0f} ms",
+            "",
+            f"{sw['fallbacks']} fallbacks (budget {sw['budget_s']:g} s, reverse {sw['reverse']})",
+        )
     c = results["cli"]
     t.add_row("carga plan (fresh)", f"{c.get('fresh_process_s', math.nan):.2f} s", "", "")
     return t
+
+
+def _sweeps(budget_s: float) -> dict[str, Any]:
+    maps = [ROOT / "maps" / f"{m}.yaml" for m in ("courtyard", "warehouse")]
+    return {p.stem: bench_hybrid_sweep(p, budget_s=budget_s) for p in maps if p.is_file()}
 
 
 def main() -> int:
@@ -366,7 +407,20 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions and seeds")
     parser.add_argument("--no-pmp", action="store_true", help="skip python-motion-planning")
+    parser.add_argument(
+        "--sweep-budget-s", type=float, default=SWEEP_BUDGET_S, help="budget of each sweep plan"
+    )
+    parser.add_argument(
+        "--sweep-only", action="store_true", help="only the Hybrid A* station x heading sweeps"
+    )
     args = parser.parse_args()
+    if args.sweep_only:
+        sweeps = _sweeps(args.sweep_budget_s)
+        for sw in sweeps.values():
+            err.log({k: v for k, v in sw.items() if k != "failed"})
+        if args.json:
+            print(json.dumps({"hybrid_sweep": sweeps}))
+        return 0
     reps, seeds = (3, 3) if args.quick else (7, 10)
     results = {
         "astar": {
@@ -377,6 +431,8 @@ def main() -> int:
         },
         "rrt": bench_rrt(seeds, 3000, not args.no_pmp),
         "hybrid": bench_hybrid(reps),
+        "hybrid_issue": bench_hybrid_issue(reps),
+        "hybrid_sweep": _sweeps(args.sweep_budget_s),
         "cli": bench_cli(3),
     }
     err.print(_table(results))
