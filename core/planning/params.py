@@ -7,9 +7,11 @@ machine; they are ours, chosen against measured costs:
   7 float64 / int64 per node plus 4 random numbers per sample (~88 bytes per iteration):
   200 000 iterations are ~18 MB. RRT* keeps sampling up to 20× its iterations while no path
   exists, so 100 000 iterations are at most 2 000 000 samples (~176 MB).
-* Hybrid A* runs in Python at about 1.6 × 10⁴ expansions per second (measured: 20 000 in
-  1.3 s on a 20 × 20 m map at 0.1 m), so 200 000 expansions take some 13 s, inside its 30 s
-  limit; the bound caps the memory of its queue and node lists.
+* Hybrid A*'s compiled kernel makes about 10⁵ expansions per CPU second, analytic shots
+  included (measured: 192 326 in 1.89 s CPU, reverse on, unweighted, the rectangles map at
+  0.1 m, (2, 2, 0) to (18, 18, π/2); 8.2 s of wall time at load 8.5 on 2 cores), so
+  200 000 expansions take a few seconds, inside its 30 s limit; the bound caps the memory of
+  its queue, node arrays and hash table.
 * Every planner stops at ``MAX_TIME_LIMIT_S`` of wall time at most (the sampling planners and
   Hybrid A* default to it; A* needs no limit on a map of at most
   :data:`core.maps.limits.MAX_GRID_CELLS` cells).
