@@ -11,6 +11,7 @@ import pytest
 
 from core.geometry import Pose
 from core.localization.base import OdometryLocalizer, PoseSpread
+from core.nav.lost import LOST_TURN_RATE_RADPS
 from server.arcos.sim_world import build_simulated_robot, empty_room
 from server.robots import SimFirmware, SimRobot
 from server.runtime import EventMessage, GoTo, Runtime, RuntimeOptions, from_wire
@@ -113,4 +114,6 @@ async def test_a_lost_robot_is_stopped_by_the_runtime_and_keeps_its_mission(
     tick = started.last_tick
     assert tick is not None and tick.localization is not None
     assert tick.localization.status == "lost" and tick.zone == "lost"
-    assert (tick.cmd.v_mps, tick.cmd.omega_radps) == (0.0, 0.0)
+    # stopped, and turning on the spot no faster than the lost turn's rate to gather evidence
+    assert tick.cmd.v_mps == 0.0
+    assert abs(tick.cmd.omega_radps) <= LOST_TURN_RATE_RADPS + 1e-9
