@@ -195,10 +195,10 @@ def check_free(
     starts, so it is refused as a start)."""
     check_on_map(grid, p, what)
     xy = f"({p.x:.2f}, {p.y:.2f}) m"
+    if grid.is_free(p.x, p.y):  # one cell read: no mask of the whole map on the way in
+        return
     ix, iy = grid.world_to_cell(p.x, p.y)
     blocked = grid.occupied()
-    if not blocked[iy, ix]:
-        return
     error = GoalOccupied if what == "goal" else StartOccupied
     free = ~blocked
     if not free.any():
