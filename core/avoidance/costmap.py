@@ -209,6 +209,9 @@ class ObstacleLayer:
         g = static
         self._grid = np.array([*g.origin_xy, g.resolution_m, g.shape[1], g.shape[0]], dtype=float)
         self._arc_shapes: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        # the last expected_ranges question (pose, range and sonar poses, as bytes) and answer
+        self._last_cast: tuple[bytes, tuple[NDArray[np.float64], NDArray[np.float64]]] | None
+        self._last_cast = None
         o = self.options
         self._offsets = (
             np.linspace(-0.5 * o.cone_rad, 0.5 * o.cone_rad, o.clear_rays)
@@ -290,8 +293,15 @@ class ObstacleLayer:
         max_range_m: float,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Per sonar, the nearest mapped surface in its cone (m; ``max_range_m`` if none) and
-        the angle (rad, off the beam's axis) of the ray that meets it."""
+        the angle (rad, off the beam's axis) of the ray that meets it.
+
+        The static map never changes, so the answer to the same question as the last one is
+        given again (the navigator asks before each update, which asks too).
+        """
         p = np.asarray(sonar_poses, dtype=np.float64).reshape(-1, 3)
+        key = np.array([pose.x, pose.y, pose.theta, max_range_m]).tobytes() + p.tobytes()
+        if self._last_cast is not None and self._last_cast[0] == key:
+            return self._last_cast[1]
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         ox = pose.x + c * p[:, 0] - s * p[:, 1]
         oy = pose.y + s * p[:, 0] + c * p[:, 1]
@@ -299,10 +309,14 @@ class ObstacleLayer:
         hits = self.static.raycast_many(ox[:, None], oy[:, None], angles, max_range_m, False)
         nearest = np.argmin(hits, axis=1)
         rows = np.arange(len(p))
-        return (
+        answer = (
             np.asarray(hits[rows, nearest], dtype=np.float64),
             np.asarray(self._offsets[nearest], dtype=np.float64),
         )
+        for a in answer:  # handed out more than once: nobody may change them
+            a.flags.writeable = False
+        self._last_cast = (key, answer)
+        return answer
 
     def update(
         self,
