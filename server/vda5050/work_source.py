@@ -14,6 +14,7 @@ from typing import Literal
 
 from fastapi import HTTPException, Request, status
 
+from core.errors import CargaError
 from server.settings import SettingsError, WorkSourceChoice
 
 WorkSource = Literal["jobs", "vda5050"]
@@ -65,6 +66,20 @@ def console_work_source(request: Request) -> WorkSource:
     return source
 
 
+class WorkSourceBusy(CargaError, RuntimeError):
+    """Work from the console itself (REST, the scene) while a VDA 5050 master owns the robot."""
+
+
+def check_jobs_source(source: WorkSource, refused: str) -> None:
+    """Refuse console-given work (``refused`` names it) unless the jobs queue is the source.
+
+    Raises:
+        WorkSourceBusy: the work source is ``vda5050``; the message names the owner.
+    """
+    if source != "jobs":
+        raise WorkSourceBusy(owner_detail(source, refused))
+
+
 def refuse_unless_jobs(request: Request, refused: str) -> None:
     """409 with the owner named when a VDA 5050 master owns the robot.
 
@@ -75,6 +90,7 @@ def refuse_unless_jobs(request: Request, refused: str) -> None:
     Raises:
         HTTPException: 409 ``Conflict`` while the work source is ``vda5050``.
     """
-    source = console_work_source(request)
-    if source != "jobs":
-        raise HTTPException(status.HTTP_409_CONFLICT, detail=owner_detail(source, refused))
+    try:
+        check_jobs_source(console_work_source(request), refused)
+    except WorkSourceBusy as err:
+        raise HTTPException(status.HTTP_409_CONFLICT, detail=str(err)) from None

@@ -17,7 +17,12 @@ from server.app import create_app
 from server.settings import Settings, SettingsError
 from server.vda5050.master import MasterControl, NodeSpec, action, order_message
 from server.vda5050.schemas import schema_errors
-from server.vda5050.work_source import WorkSourceError, resolve_work_source
+from server.vda5050.work_source import (
+    WorkSourceBusy,
+    WorkSourceError,
+    check_jobs_source,
+    resolve_work_source,
+)
 from tests.server.vda5050.conftest import Broker, link_settings
 
 SERIAL = "console-1"
@@ -37,6 +42,12 @@ def test_auto_is_vda5050_with_a_broker_and_jobs_without() -> None:
 def test_vda5050_without_a_broker_says_which_variable_to_set() -> None:
     with pytest.raises(WorkSourceError, match="set CARGA_VDA5050_BROKER=mqtt://host:port"):
         resolve_work_source("vda5050", "")
+
+
+def test_console_work_is_refused_only_while_a_master_owns_the_robot() -> None:
+    check_jobs_source("jobs", "a goal from the scene")  # no error
+    with pytest.raises(WorkSourceBusy, match="^a goal from the scene refused: .* VDA 5050"):
+        check_jobs_source("vda5050", "a goal from the scene")
 
 
 def test_an_unknown_work_source_names_the_variable() -> None:
