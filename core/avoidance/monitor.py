@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from core.messages import DriveCommand
@@ -103,15 +104,33 @@ def echo_points(
     arc_points: int,
 ) -> NDArray[np.float64]:
     """(M, 2) points in the robot frame on the arcs of the finite echoes."""
+    points, n_arcs = _echo_cloud(ranges_m, sonar_poses, cone_rad, arc_points, None, 0.0)
+    return points[:n_arcs]
+
+
+def _echo_cloud(
+    ranges_m: Sequence[float],
+    sonar_poses: Sequence[tuple[float, float, float]],
+    cone_rad: float,
+    arc_points: int,
+    mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+    explain_tol_m: float,
+) -> tuple[NDArray[np.float64], int]:
+    """The arc points of the echoes the map does not explain, then the mapped surface point
+    of each echo it does (see :class:`_Echoes`), and how many points are arc points."""
     n = min(len(ranges_m), len(sonar_poses))
-    r = np.asarray(ranges_m[:n], dtype=np.float64)
-    finite = np.isfinite(r)
-    if not finite.any():
-        return np.zeros((0, 2))
-    p = np.asarray(sonar_poses[:n], dtype=np.float64).reshape(-1, 3)[finite]
-    r = r[finite, None]
-    th = p[:, 2:3] + _arc_offsets(cone_rad, arc_points)[None, :]
-    return np.stack([(p[:, 0:1] + r * np.cos(th)).ravel(), (p[:, 1:2] + r * np.sin(th)).ravel()], 1)
+    sonar = np.asarray(sonar_poses[:n], dtype=np.float64).reshape(-1, 3)
+    ranges = np.asarray(ranges_m[:n], dtype=np.float64)
+    offsets = _arc_offsets(cone_rad, arc_points)
+    m_r, m_off = mapped if mapped is not None else (_NONE, _NONE)
+    out = np.empty((n * (len(offsets) + 1), 2))
+    n_arcs, n_known = _echo_kernel(sonar, ranges, np.asarray(m_r, dtype=np.float64),
+                                   np.asarray(m_off, dtype=np.float64), explain_tol_m, offsets,
+                                   out)  # fmt: skip
+    return out[: n_arcs + n_known], n_arcs
+
+
+_NONE = np.zeros(0)
 
 
 def free_travel_m(points: NDArray[np.float64], curvature_pm: float, reach_m: float) -> float:
@@ -122,74 +141,32 @@ def free_travel_m(points: NDArray[np.float64], curvature_pm: float, reach_m: flo
     are ignored if it does not (a robot pinched against a wall may still drive along it or
     away); points it never meets within half a turn are ignored.
     """
-    n = len(points)
-    return _free_travel(points, curvature_pm, np.full(n, reach_m), np.full(n, reach_m**2))
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    reach = np.array([reach_m, reach_m**2, reach_m, reach_m**2])
+    return _free_travel(pts, len(pts), curvature_pm, False, reach)
 
 
 def _free_travel(
     points: NDArray[np.float64],
+    n_first: int,
     curvature_pm: float,
-    reach_m: NDArray[np.float64],
-    reach_sq_m2: NDArray[np.float64],
+    mirror: bool,
+    reach: NDArray[np.float64],
 ) -> float:
-    """:func:`free_travel_m` with a reach (and its square) per point, so that points of
-    several footprints are checked in one pass."""
-    if len(points) == 0:
-        return math.inf
-    inside = np.hypot(points[:, 0], points[:, 1]) < reach_m
-    if inside.any():
-        ds = 0.02  # a short step along the arc: does it close in on the overlapped points?
-        th = curvature_pm * ds
-        if abs(curvature_pm) < 1e-3:
-            x1, y1 = ds, 0.0
-        else:
-            x1, y1 = math.sin(th) / curvature_pm, (1.0 - math.cos(th)) / curvature_pm
-        p_in = points[inside]
-        closer = (
-            np.hypot(p_in[:, 0], p_in[:, 1]) - np.hypot(p_in[:, 0] - x1, p_in[:, 1] - y1)
-            > 0.3 * ds  # heading within about ±70° of the point
-        )
-        if closer.any():
-            return 0.0
-        out = ~inside
-        points, reach_m, reach_sq_m2 = points[out], reach_m[out], reach_sq_m2[out]
-        if len(points) == 0:
-            return math.inf
-    x, y = points[:, 0], points[:, 1]
-    if abs(curvature_pm) < 1e-3:
-        lateral = np.abs(y)
-        hit = lateral < reach_m
-        along = x[hit] - np.sqrt(reach_sq_m2[hit] - lateral[hit] ** 2)
-        ahead = along[x[hit] > -reach_m[hit]]
-        return max(0.0, float(ahead.min())) if ahead.size else math.inf
-    radius = 1.0 / abs(curvature_pm)
-    ys = y if curvature_pm > 0 else -y  # mirror right turns onto left turns
-    rho = np.hypot(x, ys - radius)  # distance from the turning centre (0, R)
-    hit = np.abs(rho - radius) < reach_m
-    if not hit.any():
-        return math.inf
+    """:func:`free_travel_m` for two footprints at once: the first ``n_first`` points meet a
+    disc of radius ``reach[0]`` (squared: ``reach[1]``), the others one of ``reach[2]``
+    (``reach[3]``); with ``mirror`` the points are taken as (−x, −y).
+
+    The squares come from the caller so that they are the very numbers the numpy version of
+    this check used; so is the swept angle, taken with numpy's arctan2 (whose last bits differ
+    from the C library's that compiled code calls)."""
+    dy, dx, chord = (np.empty(len(points)) for _ in range(3))
+    radius, m = _travel_kernel(points, n_first, curvature_pm, mirror, reach, dy, dx, chord)
+    if m < 0:
+        return radius  # decided without angles
     # angle swept from the robot (at −90° around the centre) to each point, counter-clockwise
-    ang = np.mod(np.arctan2(ys[hit] - radius, x[hit]) + math.pi / 2, 2 * math.pi)
-    half_chord = np.sqrt(np.maximum(reach_sq_m2[hit] - (rho[hit] - radius) ** 2, 0.0))
-    along = radius * ang - half_chord
-    ahead = along[ang <= math.pi]
-    return max(0.0, float(ahead.min())) if ahead.size else math.inf
-
-
-def _free_along(
-    pts: NDArray[np.float64],
-    v_mps: float,
-    omega_radps: float,
-    reach_m: NDArray[np.float64],
-    reach_sq_m2: NDArray[np.float64],
-) -> float:
-    """Free travel along the arc of (v, ω), forwards or (mirrored) backwards."""
-    if v_mps == 0.0:
-        return math.inf
-    kappa = omega_radps / v_mps
-    if v_mps > 0:
-        return _free_travel(pts, kappa, reach_m, reach_sq_m2)
-    return _free_travel(-pts, -kappa, reach_m, reach_sq_m2)  # reversing: mirrored
+    ang = np.mod(np.arctan2(dy[:m], dx[:m]) + math.pi / 2, 2 * math.pi)
+    return _nearest_ahead(ang, chord[:m], radius)
 
 
 class _Echoes:
@@ -203,29 +180,23 @@ class _Echoes:
         lim: SpeedLimits,
         mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
     ) -> None:
-        arcs_r = list(ranges_m)
-        known = []
-        if mapped is not None:
-            m_r, m_off = mapped
-            for i, ((sx, sy, sth), r) in enumerate(zip(sonar_poses, ranges_m, strict=False)):
-                if i < len(m_r) and math.isfinite(r) and r >= m_r[i] - lim.explain_tol_m:
-                    th = sth + m_off[i]
-                    known.append((sx + m_r[i] * math.cos(th), sy + m_r[i] * math.sin(th)))
-                    arcs_r[i] = math.inf
-        arcs = echo_points(arcs_r, sonar_poses, lim.cone_rad, lim.arc_points)
-        self.points = np.concatenate([arcs, np.array(known).reshape(-1, 2)])
-        self._arcs = len(arcs)
+        self.points, self._arcs = _echo_cloud(
+            ranges_m, sonar_poses, lim.cone_rad, lim.arc_points, mapped, lim.explain_tol_m
+        )
         self.reach = lim.radius_m + lim.margin_m
         self.bare = lim.radius_m
 
     def free(self, v_mps: float, omega_radps: float, grow_m: float = 0.0) -> float:
-        """Free travel along the arc of (v, ω) (of a footprint grown by ``grow_m``)."""
-        n_arcs, n_known = self._arcs, len(self.points) - self._arcs
+        """Free travel along the arc of (v, ω) (of a footprint grown by ``grow_m``), forwards
+        or (mirrored) backwards."""
+        if v_mps == 0.0:
+            return math.inf
         reach, bare = self.reach + grow_m, self.bare + grow_m
-        # one pass over both kinds of points, each with its footprint (min of the two passes)
-        reach_m = np.repeat(np.array([reach, bare]), (n_arcs, n_known))
-        reach_sq = np.repeat(np.array([reach**2, bare**2]), (n_arcs, n_known))
-        return _free_along(self.points, v_mps, omega_radps, reach_m, reach_sq)
+        footprints = np.array([reach, reach**2, bare, bare**2])
+        kappa = omega_radps / v_mps
+        if v_mps > 0:
+            return _free_travel(self.points, self._arcs, kappa, False, footprints)
+        return _free_travel(self.points, self._arcs, -kappa, True, footprints)
 
 
 def limit_speed(
@@ -331,3 +302,117 @@ class ApproachWatch:
             extra = max(0.0, self._closing[k] - self.noise_mps)
             out.append(r - extra * stop_s if math.isfinite(r) else r)
         return tuple(out)
+
+
+# -- compiled kernels: the numpy expressions they replaced, element by element -------------
+
+
+@njit(cache=True)
+def _echo_kernel(
+    sonar: NDArray[np.float64],
+    ranges: NDArray[np.float64],
+    mapped_r: NDArray[np.float64],
+    mapped_off: NDArray[np.float64],
+    explain_tol_m: float,
+    offsets: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> tuple[int, int]:
+    """Write the arc points of the unexplained finite echoes, then the mapped points of the
+    explained ones, into ``out``; their two counts."""
+    n = sonar.shape[0]
+    known = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        r = ranges[i]
+        known[i] = i < mapped_r.shape[0] and math.isfinite(r) and r >= mapped_r[i] - explain_tol_m
+    m = 0
+    for i in range(n):
+        r = ranges[i]
+        if known[i] or not math.isfinite(r):
+            continue
+        for off in offsets:
+            th = sonar[i, 2] + off
+            out[m, 0] = sonar[i, 0] + r * math.cos(th)
+            out[m, 1] = sonar[i, 1] + r * math.sin(th)
+            m += 1
+    n_arcs = m
+    for i in range(n):
+        if known[i]:
+            th = sonar[i, 2] + mapped_off[i]
+            out[m, 0] = sonar[i, 0] + mapped_r[i] * math.cos(th)
+            out[m, 1] = sonar[i, 1] + mapped_r[i] * math.sin(th)
+            m += 1
+    return n_arcs, m - n_arcs
+
+
+@njit(cache=True)
+def _travel_kernel(
+    points: NDArray[np.float64],
+    n_first: int,
+    curvature_pm: float,
+    mirror: bool,
+    reach: NDArray[np.float64],
+    dy: NDArray[np.float64],
+    dx: NDArray[np.float64],
+    chord: NDArray[np.float64],
+) -> tuple[float, int]:
+    """All of :func:`_free_travel` but the swept angles: ``(free travel, -1)`` when that is
+    decided, else ``(turn radius, m)`` with the m candidate points' offsets from the turning
+    centre in ``dy``, ``dx`` and their footprint half chords in ``chord``."""
+    n = points.shape[0]
+    if n == 0:
+        return math.inf, -1
+    sgn = -1.0 if mirror else 1.0
+    inside = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        r = reach[0] if k < n_first else reach[2]
+        inside[k] = math.hypot(sgn * points[k, 0], sgn * points[k, 1]) < r
+    if inside.any():
+        ds = 0.02  # a short step along the arc: does it close in on the overlapped points?
+        th = curvature_pm * ds
+        if abs(curvature_pm) < 1e-3:
+            x1, y1 = ds, 0.0
+        else:
+            x1, y1 = math.sin(th) / curvature_pm, (1.0 - math.cos(th)) / curvature_pm
+        for k in range(n):
+            x, y = sgn * points[k, 0], sgn * points[k, 1]
+            if inside[k] and math.hypot(x, y) - math.hypot(x - x1, y - y1) > 0.3 * ds:
+                return 0.0, -1  # heading within about ±70° of the point
+        if inside.all():
+            return math.inf, -1
+    straight = abs(curvature_pm) < 1e-3
+    radius = 1.0 / abs(curvature_pm) if not straight else 0.0
+    best, found, nan = math.inf, False, False
+    m = 0
+    for k in range(n):
+        if inside[k]:
+            continue
+        r, r2 = (reach[0], reach[1]) if k < n_first else (reach[2], reach[3])
+        x, y = sgn * points[k, 0], sgn * points[k, 1]
+        if straight:
+            lateral = abs(y)
+            if lateral < r and x > -r:
+                along = x - math.sqrt(r2 - lateral * lateral)
+                nan |= along != along  # numpy's min would be nan, and max(0, nan) is 0
+                best = min(best, along)
+                found = True
+            continue
+        ys = y if curvature_pm > 0 else -y  # mirror right turns onto left turns
+        rho = math.hypot(x, ys - radius)  # distance from the turning centre (0, R)
+        if abs(rho - radius) < r:
+            dy[m], dx[m] = ys - radius, x
+            chord[m] = math.sqrt(max(r2 - (rho - radius) * (rho - radius), 0.0))
+            m += 1
+    if straight:
+        return (0.0 if nan else max(0.0, best)) if found else math.inf, -1
+    return (radius, m) if m else (math.inf, -1)
+
+
+@njit(cache=True)
+def _nearest_ahead(ang: NDArray[np.float64], chord: NDArray[np.float64], radius: float) -> float:
+    """The shortest travel to a candidate within half a turn (``inf`` if none)."""
+    best, found = math.inf, False
+    for i in range(ang.shape[0]):
+        if ang[i] <= math.pi:
+            best = min(best, radius * ang[i] - chord[i])
+            found = True
+    return max(0.0, best) if found else math.inf
