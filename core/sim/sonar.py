@@ -193,10 +193,12 @@ class SonarRing:
         finite = np.isfinite(ranges)
         sigma = o.noise_std_m + o.noise_frac * np.where(finite, ranges, 0.0)
         noise = self._rng.normal(0.0, 1.0, ranges.shape) * sigma
-        noisy = np.where(finite, np.clip(ranges + noise, 0.0, o.max_range_m), np.inf)
+        # np.clip's dispatch costs more than these two ufuncs on 16 values (same numbers)
+        clipped = np.minimum(np.maximum(ranges + noise, 0.0), o.max_range_m)
+        noisy = np.where(finite, clipped, np.inf)
         if o.dropout_prob:
             noisy = np.where(self._rng.random(ranges.shape) < o.dropout_prob, np.inf, noisy)
-        return tuple(float(r) for r in noisy)
+        return tuple(noisy.tolist())
 
 
 @lru_cache(maxsize=1)
