@@ -273,11 +273,16 @@ async def run_station_orders(
 
 def _ended(order_id: str) -> Callable[[dict[str, Any]], bool]:
     def ended(s: dict[str, Any]) -> bool:
-        if s["orderId"] != order_id:
-            return bool(s["errors"])  # refused: the state still names the previous order
-        return bool(s["errors"]) or (not s["nodeStates"] and _all_done(s))
+        if s["orderId"] != order_id:  # refused (the state names the previous order), or not
+            return any(_refers_to(e, order_id) for e in s["errors"])  # yet taken: warnings
+        return bool(s["errors"]) or (not s["nodeStates"] and _all_done(s))  # of the last one
 
     return ended
+
+
+def _refers_to(error: dict[str, Any], order_id: str) -> bool:
+    refs = error.get("errorReferences", ())
+    return any(r["referenceKey"] == "orderId" and r["referenceValue"] == order_id for r in refs)
 
 
 def _all_done(s: dict[str, Any]) -> bool:

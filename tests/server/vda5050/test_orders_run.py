@@ -47,3 +47,18 @@ async def test_five_consecutive_orders_all_finish_with_a_valid_stream(
             await bridge.stop()
         async with asyncio.timeout(10.0):
             await runtime.stop()
+
+
+def test_an_order_is_not_judged_on_the_warnings_of_the_one_before() -> None:
+    from server.vda5050.master import _ended
+
+    def state(order_id: str, refers_to: str) -> dict[str, object]:
+        ref = {"referenceKey": "orderId", "referenceValue": refers_to}
+        error = {"errorType": "noRouteError", "errorLevel": "WARNING", "errorDescription": "x",
+                 "errorReferences": [ref]}  # fmt: skip
+        return {"orderId": order_id, "errors": [error], "nodeStates": [], "actionStates": []}
+
+    ended = _ended("run-1")
+    assert not ended(state("run-0", "run-0"))  # the last order's warning: not taken yet
+    assert ended(state("run-0", "run-1"))  # run-1 refused
+    assert ended(state("run-1", "run-1"))  # run-1 taken, then failed
