@@ -13,7 +13,8 @@ from core.localization.base import (
     PoseSpread,
     diagonal_covariance,
 )
-from core.localization.mcl import MCLOptions, MonteCarloLocalizer
+from core.localization.mcl import MonteCarloLocalizer
+from core.localization.mcl_options import MCLOptions
 from core.localization.registry import LOCALIZERS, LocalizerName, make_localizer
 
 __all__ = [

@@ -108,11 +108,31 @@ class FreeCellSampler:
 
     def sample(self, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
         """``count`` poses, each uniform within a uniformly chosen free cell, any heading."""
-        k = rng.integers(0, self._ix.size, count)
-        jitter = rng.random((count, 3))
-        out = np.empty((count, 3), dtype=np.float64)
-        out[:, 0] = self._origin[0] + (self._ix[k] + jitter[:, 0]) * self._res
-        out[:, 1] = self._origin[1] + (self._iy[k] + jitter[:, 1]) * self._res
+        return self._poses(rng.integers(0, self._ix.size, count), rng)
+
+    def sample_near(
+        self,
+        centre_xy: tuple[float, float],
+        radius_m: float,
+        count: int,
+        rng: np.random.Generator,
+    ) -> NDArray[np.float64]:
+        """``count`` poses as :meth:`sample`, from the free cells within ``radius_m`` of
+        ``centre_xy`` (the whole map's when none is that near)."""
+        cx = (centre_xy[0] - self._origin[0]) / self._res
+        cy = (centre_xy[1] - self._origin[1]) / self._res
+        r = radius_m / self._res
+        near = np.flatnonzero((self._ix - cx) ** 2 + (self._iy - cy) ** 2 <= r * r)
+        if near.size == 0:
+            return self.sample(count, rng)
+        return self._poses(near[rng.integers(0, near.size, count)], rng)
+
+    def _poses(self, cells: NDArray[np.intp], rng: np.random.Generator) -> NDArray[np.float64]:
+        """One pose uniform within each of the free cells ``cells`` (indices), any heading."""
+        jitter = rng.random((cells.size, 3))
+        out = np.empty((cells.size, 3), dtype=np.float64)
+        out[:, 0] = self._origin[0] + (self._ix[cells] + jitter[:, 0]) * self._res
+        out[:, 1] = self._origin[1] + (self._iy[cells] + jitter[:, 1]) * self._res
         out[:, 2] = (jitter[:, 2] * 2.0 - 1.0) * math.pi
         return out
 

@@ -14,6 +14,13 @@ aisle took 20–40 % of a right cloud's weight: a spurious ``lost``); a kidnap e
 through the strict score (see :mod:`core.localization.status`). While suspect, a small share
 of the cloud is always random, so a cloud on a look-alike pose keeps meeting the right one.
 
+A kidnap is found by comparison, not by a threshold on the score: a small second filter of
+scout poses around the estimate (:mod:`core.localization.scouts`) runs a CUSUM test of its
+evidence against the cloud's; when a place nearby explains the readings decisively better,
+the robot is ``lost`` (the navigator stops) and the cloud is drawn again on that place (on
+every place the scouts hold when look-alikes tie). The scouts draw from their own random
+stream, so a filter they never alarm makes the same estimates as one without them.
+
 Each update weighs the cloud with the readings of the last few SIPs, each placed where the
 odometry says the robot stood then (16 sonars a SIP, several SIPs per 0.2 m of travel: more
 independent range noise averaged for the same motion). A report that says the motors stalled
@@ -29,7 +36,7 @@ correction (a relocalization, an operator's set pose) is taken at once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,118 +54,22 @@ from core.localization.cloud import (
     weighted_covariance,
     weighted_mean,
 )
+from core.localization.mcl_options import MCLOptions
 from core.localization.motion import (
-    MotionNoise,
     OdometryStep,
     apply_odometry_motion,
     sample_odometry_motion,
 )
-from core.localization.sonar_model import SonarLikelihoodField, SonarModelOptions, beams_from_ranges
-from core.localization.status import ModeSpread, StatusOptions, StatusTracker
+from core.localization.scouts import ScoutSet
+from core.localization.sonar_model import (
+    BeamScores,
+    SonarLikelihoodField,
+    beams_from_ranges,
+)
+from core.localization.status import ModeSpread, StatusTracker
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.robot import RobotModel
-
-
-@dataclass(frozen=True)
-class MCLOptions:
-    """How the Monte Carlo localizer filters (defaults after the localization notes §6).
-
-    Args:
-        particle_count: particles in the cloud (fixed; 500 fits the 2 ms budget).
-        initial_spread: σ of the cloud around the constructor's initial pose.
-        motion: the odometry motion model's noise.
-        sonar: the sonar measurement model.
-        beam_exponent: the tempering of the beams' summed log-likelihood (sonar beams that
-            see the same wall are not independent; 1 would make the filter overconfident).
-        update_min_d_m: travel between sensor updates (SONARNL ``TriggerDistance``, 0.2 m).
-        update_min_a_rad: turn between sensor updates (SONARNL ``TriggerAngle``, 5°).
-        resample_ess_frac: resample when the effective sample size drops below this × N.
-        alpha_slow: rate of the long-term average weight (AMCL ``recovery_alpha_slow``).
-        alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
-        max_inject_frac: at most this fraction of the cloud is replaced by random particles
-            per update (none while the verdict is ``localized``).
-        suspect_inject_frac: at least this fraction is, while the verdict is suspect.
-        inject_candidates: while the verdict is suspect, each injected particle is the best
-            of this many random poses scored against the update's readings (1: uniform). A
-            filter that is not suspect injects uniform poses: guided look-alikes took the
-            weight from a placed robot beside unmapped pallets and made it lost.
-        stalled_update_period_s: a stalled robot (pushing, its odometry creeping) is updated
-            this often standing still, so that the sonars can place it.
-        lost_update_period_s: the same for a ``lost`` robot (stopped by the navigator). Off
-            (``inf``) by default: in the warehouse's look-alike aisles a stopped robot's cloud
-            settled on wrong poses, the navigator drove on them while ``uncertain``, and a
-            streak once held 21 m off; a lost robot that stays stopped is the safe outcome.
-        readings_per_update: an update uses the sonar readings of up to this many of the
-            latest SIPs since the previous one.
-        readings_exponent: the tempering is divided by (readings used) ** this (the SIPs of
-            one step see the same walls; 0 would count them as independent).
-        inside_log_penalty: log-weight added to a particle whose centre is in a blocked cell
-            or off the map (a robot cannot stand in a wall).
-        mode_radius_m: the cloud's main mode is its heaviest cluster of this radius.
-        frame_step_m: the reported pose moves toward the filter's by at most this per report.
-        frame_step_rad: the same for the heading.
-        frame_jump_m: a correction larger than this is taken at once (a relocalization).
-        frame_jump_rad: the same for the heading.
-        status: thresholds of the verdict.
-    """
-
-    particle_count: int = 500
-    initial_spread: PoseSpread = field(default_factory=PoseSpread)
-    motion: MotionNoise = field(default_factory=MotionNoise)
-    sonar: SonarModelOptions = field(default_factory=SonarModelOptions)
-    beam_exponent: float = 0.5
-    update_min_d_m: float = 0.2
-    update_min_a_rad: float = math.radians(5.0)
-    resample_ess_frac: float = 0.5
-    alpha_slow: float = 0.001
-    alpha_fast: float = 0.1
-    max_inject_frac: float = 0.05
-    suspect_inject_frac: float = 0.02
-    inject_candidates: int = 20
-    stalled_update_period_s: float = 1.0
-    lost_update_period_s: float = math.inf
-    mode_radius_m: float = 0.5
-    readings_per_update: int = 2
-    readings_exponent: float = 0.5
-    inside_log_penalty: float = -8.0
-    frame_step_m: float = 0.03
-    frame_step_rad: float = math.radians(1.0)
-    frame_jump_m: float = 0.5
-    frame_jump_rad: float = math.radians(15.0)
-    status: StatusOptions = field(default_factory=StatusOptions)
-
-    def __post_init__(self) -> None:
-        if self.particle_count < 10:
-            raise InvalidParameter(f"particle_count must be ≥ 10; got {self.particle_count}")
-        if not 0.0 < self.beam_exponent <= 1.0:
-            raise InvalidParameter(f"beam_exponent must be in (0, 1]; got {self.beam_exponent}")
-        if not 0.0 <= self.resample_ess_frac <= 1.0:
-            raise InvalidParameter(
-                f"resample_ess_frac must be in [0, 1]; got {self.resample_ess_frac}"
-            )
-        if not 0.0 <= self.alpha_slow <= self.alpha_fast <= 1.0:
-            raise InvalidParameter(
-                "recovery rates must satisfy 0 ≤ alpha_slow ≤ alpha_fast ≤ 1; got "
-                f"{self.alpha_slow}, {self.alpha_fast}"
-            )
-        for name in ("max_inject_frac", "suspect_inject_frac", "readings_exponent"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise InvalidParameter(f"MCL option {name} must be in [0, 1]; got {value}")
-        if self.inject_candidates < 1:
-            raise InvalidParameter(f"inject_candidates must be ≥ 1; got {self.inject_candidates}")
-        for name in ("stalled_update_period_s", "lost_update_period_s"):
-            if not getattr(self, name) > 0:
-                raise InvalidParameter(f"{name} must be > 0 s; got {getattr(self, name)}")
-        if self.readings_per_update < 1:
-            raise InvalidParameter(
-                f"readings_per_update must be ≥ 1; got {self.readings_per_update}"
-            )
-        for name in ("update_min_d_m", "update_min_a_rad", "frame_step_m", "frame_step_rad"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise InvalidParameter(f"MCL option {name} must be a number ≥ 0; got {value}")
 
 
 class MonteCarloLocalizer:
@@ -197,6 +108,10 @@ class MonteCarloLocalizer:
         rings = (model.sonar_poses, model.front_sonar_poses)
         self._rings = {len(p): np.array(p, dtype=np.float64).reshape(-1, 3) for p in rings}
         self._tracker = StatusTracker(o.status)
+        self._scouts = ScoutSet(self._free, o.scouts)
+        # the scouts draw from their own stream: until they find a kidnap, the cloud's draws
+        # (so its estimates) are those of a filter without them
+        self._scout_rng = np.random.default_rng([seed, 1])
         self._odom_ref: Pose | None = None  # odometric pose of the cloud; None: no report yet
         self._odom = Pose()
         #: (odometric pose, ranges) of the SIPs since the last update, newest last
@@ -251,6 +166,7 @@ class MonteCarloLocalizer:
         st = o.status
         tight = s.xy_m <= st.enter_std_xy_m and s.theta_rad <= st.enter_std_theta_rad
         self._tracker.reset("localized" if tight else "uncertain")
+        self._scouts.reset()
         self._score = math.nan
         self._frame = self._mean_ref.compose(self._odom.inverse())
         self._estimate = self._make_estimate()
@@ -346,12 +262,12 @@ class MonteCarloLocalizer:
         beams = self._stacked_beams(obs.pose)
         sets = len(self._readings)
         self._readings = []
-        inject, strict = 0.0, math.nan
+        inject, strict, predictive = 0.0, math.nan, 0.0
         if beams is not None:
             self.updates += 1
             scores = self._field.score(cloud, beams)
-            log_w = (o.beam_exponent / sets**o.readings_exponent) * scores.log_likelihood
-            log_w = log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
+            log_w = self._log_weights(scores, sets)
+            predictive = _log_sum_exp(np.log(np.maximum(weights, 1e-300)) + log_w)
             # the average judged beam's likelihood: short (unmapped-obstacle) echoes left out,
             # or every pallet beside the route would look like a kidnap to the recovery
             w_avg = float(np.dot(weights, scores.judged_beam_likelihood()))
@@ -369,6 +285,8 @@ class MonteCarloLocalizer:
         std_xy, std_th, mode = self._summarize(cloud, weights)
         if beams is not None and not math.isnan(self._score):
             self._tracker.update(std_xy, std_th, self._score, travel_m, mode, strict)
+        if beams is not None and o.scouts.count:
+            cloud, weights = self._scout(ref, obs.pose, beams, sets, predictive, cloud, weights)
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
             cloud = cloud[low_variance_indices(weights, self._rng)]
@@ -379,6 +297,46 @@ class MonteCarloLocalizer:
                 guided = beams if self._tracker.suspect else None
                 cloud[slots] = self._guided_poses(k, guided)
         self._cloud, self._weights = cloud, weights
+
+    def _log_weights(self, scores: BeamScores, sets: int) -> NDArray[np.float64]:
+        """Each pose's tempered log-likelihood of the readings of ``sets`` SIPs."""
+        o = self.options
+        log_w = (o.beam_exponent / sets**o.readings_exponent) * scores.log_likelihood
+        return log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
+
+    def _scout(
+        self,
+        ref: Pose,
+        odom: Pose,
+        beams: NDArray[np.float64],
+        sets: int,
+        predictive: float,
+        cloud: NDArray[np.float64],
+        weights: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Move and weigh the scouts, test them against the estimate; on a kidnap the robot is
+        ``lost`` and the cloud is drawn again around the winning scouts (the cloud returned)."""
+        sc, o = self._scouts, self.options
+        rng = self._scout_rng
+        moved = sample_odometry_motion(sc.poses, ref, odom, o.motion, rng)
+        poses = np.concatenate([moved, sc.fresh(self._mean_ref, rng)])
+        log_w = self._log_weights(self._field.score(poses, beams), sets)
+        verdict = sc.update(poses, log_w, moved.shape[0], self._mean_ref, predictive, rng)
+        if not verdict.kidnapped:
+            return cloud, weights
+        self._tracker.declare_kidnap()
+        n = cloud.shape[0]
+        # ambiguous (look-alike places tie): every place the scouts hold, so that no mode
+        # holds the weight the streak asks for; else the heaviest place
+        places = sc.poses if verdict.ambiguous else verdict.winners
+        picks = places[self._rng.integers(0, places.shape[0], n)]
+        s = o.initial_spread
+        cloud = picks + self._rng.normal(size=(n, 3)) * np.array([s.xy_m, s.xy_m, s.theta_rad])
+        cloud[:, 2] = wrap_angles(cloud[:, 2])
+        weights = np.full(n, 1.0 / n)
+        sc.reset()
+        self._summarize(cloud, weights)
+        return cloud, weights
 
     def _summarize(
         self, cloud: NDArray[np.float64], weights: NDArray[np.float64]
@@ -447,6 +405,12 @@ class MonteCarloLocalizer:
         return PoseEstimate(
             self._t_s, pose, self._cov, self._tracker.status, self._score, self._frame
         )
+
+
+def _log_sum_exp(log_values: NDArray[np.float64]) -> float:
+    """log Σ exp(v): the log of the cloud's predictive likelihood from log(prior w) + log p."""
+    top = float(np.max(log_values))
+    return top + math.log(float(np.sum(np.exp(log_values - top))))
 
 
 def _spread(cov: Covariance) -> tuple[float, float]:

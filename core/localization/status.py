@@ -156,9 +156,19 @@ class StatusTracker:
         self.doubtful_updates = 0
         #: the filter may sit on a wrong pose: ``localized`` needs the streak
         self.suspect = False
+        #: the ratio test found a better place: ``lost`` until the streak holds
+        self.held_lost = False
         self._streak_updates = 0
         self._streak_score_sum = 0.0
         self._streak_travel_m = 0.0
+
+    def declare_kidnap(self) -> None:
+        """The scouts' ratio test found a better place far from the estimate: ``lost`` (the
+        navigator stops), and only the relocalization streak ends it (a look-alike that a
+        cloud reseeded on it must outscore over metres, not an update's spread and score)."""
+        self.status, self.suspect, self.held_lost = "lost", True, True
+        self.doubtful_updates = self.poor_updates = 0
+        self._extend_streak(False, 0.0, 0.0)
 
     def update(
         self,
@@ -209,7 +219,10 @@ class StatusTracker:
             may_enter = self._streak_held() and s >= o.enter_score
         else:
             may_enter = tight and s >= o.enter_score
-        if std_xy_m > o.lost_std_xy_m or self.poor_updates >= o.lost_after_updates:
+        if self.held_lost:
+            if may_enter:
+                self.status, self.held_lost = "localized", False
+        elif std_xy_m > o.lost_std_xy_m or self.poor_updates >= o.lost_after_updates:
             self.status, self.suspect = "lost", True
         elif self.status == "lost":
             if std_xy_m <= o.recover_std_xy_m and s >= o.exit_score:

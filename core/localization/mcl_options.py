@@ -1,0 +1,116 @@
+"""The Monte Carlo localizer's settings (defaults after the localization notes §6)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from core.errors import InvalidParameter
+from core.localization.base import PoseSpread
+from core.localization.motion import MotionNoise
+from core.localization.scouts import ScoutOptions
+from core.localization.sonar_model import SonarModelOptions
+from core.localization.status import StatusOptions
+
+
+@dataclass(frozen=True)
+class MCLOptions:
+    """How the Monte Carlo localizer filters (defaults after the localization notes §6).
+
+    Args:
+        particle_count: particles in the cloud (fixed; 500 fits the 2 ms budget).
+        initial_spread: σ of the cloud around the constructor's initial pose.
+        motion: the odometry motion model's noise.
+        sonar: the sonar measurement model.
+        beam_exponent: the tempering of the beams' summed log-likelihood (sonar beams that
+            see the same wall are not independent; 1 would make the filter overconfident).
+        update_min_d_m: travel between sensor updates (SONARNL ``TriggerDistance``, 0.2 m).
+        update_min_a_rad: turn between sensor updates (SONARNL ``TriggerAngle``, 5°).
+        resample_ess_frac: resample when the effective sample size drops below this × N.
+        alpha_slow: rate of the long-term average weight (AMCL ``recovery_alpha_slow``).
+        alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
+        max_inject_frac: at most this fraction of the cloud is replaced by random particles
+            per update (none while the verdict is ``localized``).
+        suspect_inject_frac: at least this fraction is, while the verdict is suspect.
+        inject_candidates: while the verdict is suspect, each injected particle is the best
+            of this many random poses scored against the update's readings (1: uniform). A
+            filter that is not suspect injects uniform poses: guided look-alikes took the
+            weight from a placed robot beside unmapped pallets and made it lost.
+        stalled_update_period_s: a stalled robot (pushing, its odometry creeping) is updated
+            this often standing still, so that the sonars can place it.
+        lost_update_period_s: the same for a ``lost`` robot (stopped by the navigator). Off
+            (``inf``) by default: in the warehouse's look-alike aisles a stopped robot's cloud
+            settled on wrong poses, the navigator drove on them while ``uncertain``, and a
+            streak once held 21 m off; a lost robot that stays stopped is the safe outcome.
+        readings_per_update: an update uses the sonar readings of up to this many of the
+            latest SIPs since the previous one.
+        readings_exponent: the tempering is divided by (readings used) ** this (the SIPs of
+            one step see the same walls; 0 would count them as independent).
+        inside_log_penalty: log-weight added to a particle whose centre is in a blocked cell
+            or off the map (a robot cannot stand in a wall).
+        mode_radius_m: the cloud's main mode is its heaviest cluster of this radius.
+        frame_step_m: the reported pose moves toward the filter's by at most this per report.
+        frame_step_rad: the same for the heading.
+        frame_jump_m: a correction larger than this is taken at once (a relocalization).
+        frame_jump_rad: the same for the heading.
+        status: thresholds of the verdict.
+        scouts: the ratio test's scout hypotheses (:mod:`core.localization.scouts`).
+    """
+
+    particle_count: int = 500
+    initial_spread: PoseSpread = field(default_factory=PoseSpread)
+    motion: MotionNoise = field(default_factory=MotionNoise)
+    sonar: SonarModelOptions = field(default_factory=SonarModelOptions)
+    beam_exponent: float = 0.5
+    update_min_d_m: float = 0.2
+    update_min_a_rad: float = math.radians(5.0)
+    resample_ess_frac: float = 0.5
+    alpha_slow: float = 0.001
+    alpha_fast: float = 0.1
+    max_inject_frac: float = 0.05
+    suspect_inject_frac: float = 0.02
+    inject_candidates: int = 20
+    stalled_update_period_s: float = 1.0
+    lost_update_period_s: float = math.inf
+    mode_radius_m: float = 0.5
+    readings_per_update: int = 2
+    readings_exponent: float = 0.5
+    inside_log_penalty: float = -8.0
+    frame_step_m: float = 0.03
+    frame_step_rad: float = math.radians(1.0)
+    frame_jump_m: float = 0.5
+    frame_jump_rad: float = math.radians(15.0)
+    status: StatusOptions = field(default_factory=StatusOptions)
+    scouts: ScoutOptions = field(default_factory=ScoutOptions)
+
+    def __post_init__(self) -> None:
+        if self.particle_count < 10:
+            raise InvalidParameter(f"particle_count must be ≥ 10; got {self.particle_count}")
+        if not 0.0 < self.beam_exponent <= 1.0:
+            raise InvalidParameter(f"beam_exponent must be in (0, 1]; got {self.beam_exponent}")
+        if not 0.0 <= self.resample_ess_frac <= 1.0:
+            raise InvalidParameter(
+                f"resample_ess_frac must be in [0, 1]; got {self.resample_ess_frac}"
+            )
+        if not 0.0 <= self.alpha_slow <= self.alpha_fast <= 1.0:
+            raise InvalidParameter(
+                "recovery rates must satisfy 0 ≤ alpha_slow ≤ alpha_fast ≤ 1; got "
+                f"{self.alpha_slow}, {self.alpha_fast}"
+            )
+        for name in ("max_inject_frac", "suspect_inject_frac", "readings_exponent"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise InvalidParameter(f"MCL option {name} must be in [0, 1]; got {value}")
+        if self.inject_candidates < 1:
+            raise InvalidParameter(f"inject_candidates must be ≥ 1; got {self.inject_candidates}")
+        for name in ("stalled_update_period_s", "lost_update_period_s"):
+            if not getattr(self, name) > 0:
+                raise InvalidParameter(f"{name} must be > 0 s; got {getattr(self, name)}")
+        if self.readings_per_update < 1:
+            raise InvalidParameter(
+                f"readings_per_update must be ≥ 1; got {self.readings_per_update}"
+            )
+        for name in ("update_min_d_m", "update_min_a_rad", "frame_step_m", "frame_step_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InvalidParameter(f"MCL option {name} must be a number ≥ 0; got {value}")

@@ -1,0 +1,205 @@
+"""Scout hypotheses: a sequential test of the estimate against the poses around it (kidnaps).
+
+A kidnapped robot's cloud keeps a high lenient score (a pose metres off still explains many
+echoes), so thresholds on the score either wait half a minute or call a robot among unmapped
+boxes lost. What separates the two is a *comparison*: after a 3 m carry in the warehouse
+shift the tempered log-likelihood of an update's readings is about -3 at the true pose and
+-11 at the stale estimate, while an unmapped box lowers every hypothesis alike.
+
+So a small second particle filter (the scouts) rides along over the free space within a few
+metres of the estimate, at every heading but *away* from it (farther than ``far_m`` or
+``far_rad``): moved by the same odometric steps, weighed by the same tempered sonar
+likelihood, resampled with a share of fresh uniform poses at each update. Its predictive
+likelihood of each update's readings (log Σ w·p) is the evidence for "the robot is somewhere
+else nearby"; the main cloud's is the evidence for "it is where the estimate says". Their log
+ratio feeds Page's CUSUM test for a change (S = max(0, S + ratio - drift)): a kidnap is a
+change point. A look-alike place ties with the true one (a ratio about 0) and the drift keeps
+ties from summing up; a carried robot gains several units an update.
+
+When the test fires, the scouts' heaviest cluster is where the robot probably is; when
+another distinct cluster holds a comparable share of their weight (look-alike aisles) the
+verdict is *ambiguous*: the filter should stay lost rather than pick one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.errors import InvalidParameter
+from core.geometry import Pose, wrap_angles
+from core.localization.cloud import FreeCellSampler, low_variance_indices, main_mode, normalized
+
+
+@dataclass(frozen=True, slots=True)
+class ScoutOptions:
+    """How the scouts search and when their evidence is a kidnap (assumptions, tuned in the
+    warehouse shift and the randomized missions of ``carga bench``).
+
+    Args:
+        count: scouts kept (0: no test).
+        radius_m: scouts are drawn over the free cells within this of the estimate.
+        fresh_frac: this share of the scouts is replaced by fresh uniform ones each update.
+        far_m: scouts are kept farther than this from the estimate...
+        far_rad: ...or turned by more than this from its heading.
+        drift: Page's allowance: the per-update log ratio must beat this to add up.
+        threshold: the CUSUM sum that is a kidnap (tempered log-likelihood units).
+        cluster_m: the radius of a cluster of scouts (the winners).
+        tie_mass: a second cluster farther than ``2 cluster_m`` from the first that holds
+            at least this share of the first one's weight makes the verdict ambiguous.
+        jitter_m: σ of the roughening added to resampled scouts (a lineage near the true
+            pose climbs onto it; the odometry's noise over 0.2 m is a few millimetres).
+        jitter_rad: the same for the heading.
+    """
+
+    count: int = 250
+    radius_m: float = 5.0
+    fresh_frac: float = 0.3
+    far_m: float = 1.0
+    far_rad: float = math.radians(30.0)
+    drift: float = 3.0
+    threshold: float = 20.0
+    cluster_m: float = 0.5
+    tie_mass: float = 0.5
+    jitter_m: float = 0.05
+    jitter_rad: float = math.radians(3.0)
+
+    def __post_init__(self) -> None:
+        if self.count < 0:
+            raise InvalidParameter(f"scout count must be ≥ 0; got {self.count}")
+        if not 0.0 < self.fresh_frac <= 1.0:
+            raise InvalidParameter(f"scout fresh_frac must be in (0, 1]; got {self.fresh_frac}")
+        for name in ("radius_m", "far_m", "far_rad", "threshold", "cluster_m", "tie_mass"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidParameter(f"scout option {name} must be a number > 0; got {value}")
+        for name in ("drift", "jitter_m", "jitter_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InvalidParameter(f"scout option {name} must be a number ≥ 0; got {value}")
+
+
+@dataclass(frozen=True, slots=True)
+class ScoutVerdict:
+    """What the test found after one update.
+
+    Args:
+        cusum: Page's sum after this update.
+        kidnapped: the sum reached the threshold.
+        ambiguous: another distinct cluster of scouts holds a comparable weight.
+        winners: (K, 3) the scouts of the heaviest cluster (empty unless kidnapped).
+    """
+
+    cusum: float
+    kidnapped: bool
+    ambiguous: bool
+    winners: NDArray[np.float64]
+
+
+class ScoutSet:
+    """The scouts (a particle filter kept away from the estimate) and the CUSUM test.
+
+    Args:
+        sampler: draws free poses (its clearance keeps scouts off the walls).
+        options: search and test settings.
+    """
+
+    def __init__(self, sampler: FreeCellSampler, options: ScoutOptions | None = None) -> None:
+        self.options = options or ScoutOptions()
+        self._sampler = sampler
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every scout and the sum (after a set pose or a reseed: the test restarts)."""
+        self.poses = np.zeros((0, 3))
+        #: Page's CUSUM of the per-update log ratio (scouts' evidence over the estimate's)
+        self.cusum = 0.0
+
+    def fresh(self, estimate: Pose, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The fresh uniform poses to add at this update (score them with the kept ones)."""
+        o = self.options
+        have = self.poses.shape[0]
+        count = o.count - have if have < o.count else max(1, round(o.fresh_frac * o.count))
+        return self._sampler.sample_near((estimate.x, estimate.y), o.radius_m, count, rng)
+
+    def update(
+        self,
+        poses: NDArray[np.float64],
+        log_lik: NDArray[np.float64],
+        kept: int,
+        estimate: Pose,
+        estimate_log_lik: float,
+        rng: np.random.Generator,
+    ) -> ScoutVerdict:
+        """Fold one update in and test.
+
+        Args:
+            poses: (S, 3) the kept scouts after this step's noisy odometry, then the fresh.
+            log_lik: (S,) their tempered log-likelihoods of the readings.
+            kept: how many of ``poses`` are kept scouts (the rest are fresh).
+            estimate: the filter's mean after the update.
+            estimate_log_lik: log of the main cloud's predictive likelihood of the readings.
+            rng: the filter's random draws (the resampling).
+        """
+        o = self.options
+        n = poses.shape[0]
+        if n == 0:
+            return ScoutVerdict(self.cusum, False, False, np.zeros((0, 3)))
+        fresh = n - kept
+        # prior: the kept scouts share 1 - fresh_frac, the fresh ones the rest (uniform)
+        share = fresh / n if kept else 1.0
+        prior = np.where(np.arange(n) < kept, (1.0 - share) / max(kept, 1), share / max(fresh, 1))
+        near = self._near(poses, estimate)
+        log_post = np.log(prior) + np.where(near, -np.inf, log_lik)
+        if np.all(near):
+            return ScoutVerdict(self.cusum, False, False, np.zeros((0, 3)))
+        top = float(np.max(log_post))
+        evidence = top + math.log(float(np.sum(np.exp(log_post - top))))
+        self.cusum = max(0.0, self.cusum + evidence - estimate_log_lik - o.drift)
+        weights = normalized(log_post)
+        kidnapped = self.cusum >= o.threshold
+        winners, ambiguous = np.zeros((0, 3)), False
+        if kidnapped:
+            winners, ambiguous = self._winners(poses, weights)
+        self.poses = self._resampled(poses, weights, rng)
+        return ScoutVerdict(self.cusum, kidnapped, ambiguous, winners)
+
+    def _near(self, poses: NDArray[np.float64], estimate: Pose) -> NDArray[np.bool_]:
+        o = self.options
+        dist = np.hypot(poses[:, 0] - estimate.x, poses[:, 1] - estimate.y)
+        turn = np.abs(wrap_angles(poses[:, 2] - estimate.theta))
+        return np.asarray((dist <= o.far_m) & (turn <= o.far_rad), dtype=np.bool_)
+
+    def _winners(
+        self, poses: NDArray[np.float64], weights: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], bool]:
+        """The heaviest cluster's scouts, and whether another distinct one ties with it."""
+        o = self.options
+        first = main_mode(poses, weights, o.cluster_m)
+        centre = poses[first, :2].mean(axis=0)
+        away = np.hypot(poses[:, 0] - centre[0], poses[:, 1] - centre[1]) > 2.0 * o.cluster_m
+        ambiguous = False
+        if away.any() and weights[away].sum() > 0:
+            second = main_mode(poses[away], weights[away], o.cluster_m)
+            ambiguous = float(weights[away][second].sum()) >= o.tie_mass * float(
+                weights[first].sum()
+            )
+        return poses[first].copy(), ambiguous
+
+    def _resampled(
+        self, poses: NDArray[np.float64], weights: NDArray[np.float64], rng: np.random.Generator
+    ) -> NDArray[np.float64]:
+        """The scouts kept for the next update: drawn by weight, roughened, fresh ones left
+        out (the next update adds its own)."""
+        o = self.options
+        count = o.count - max(1, round(o.fresh_frac * o.count))
+        picks = low_variance_indices(weights, rng)
+        picks = picks[np.linspace(0, picks.size - 1, count).astype(np.intp)]
+        kept = poses[picks] + rng.normal(size=(count, 3)) * np.array(
+            [o.jitter_m, o.jitter_m, o.jitter_rad]
+        )
+        kept[:, 2] = wrap_angles(kept[:, 2])
+        return kept

@@ -1,0 +1,146 @@
+"""The scouts' sequential test: a carried robot is flagged within a few updates, unmapped
+boxes beside it flag nothing, and look-alike places that tie stay ambiguous (and lost)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from core.errors import InvalidParameter
+from core.geometry import Pose
+from core.localization import MonteCarloLocalizer
+from core.localization.cloud import FreeCellSampler
+from core.localization.scouts import ScoutOptions, ScoutSet, ScoutVerdict
+from core.localization.status import StatusOptions, StatusTracker
+from core.maps.grid import OccupancyGrid
+from core.messages import Observation
+from core.robot import P3DX
+from tests.core.localization.driving import (
+    WAREHOUSE_LOOP,
+    WAREHOUSE_START,
+    drive,
+    load,
+    warehouse_with_boxes,
+)
+
+ESTIMATE = Pose(2.0, 2.0, 0.0)
+
+
+def _scouts(options: ScoutOptions | None = None) -> ScoutSet:
+    occ = np.zeros((100, 100), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    return ScoutSet(FreeCellSampler(OccupancyGrid.from_array(occ, 0.1)), options)
+
+
+def _cluster(x_m: float, y_m: float, count: int = 40) -> np.ndarray:
+    rng = np.random.default_rng(int(10 * x_m + y_m))
+    return np.column_stack(
+        [x_m + 0.1 * rng.standard_normal(count), y_m + 0.1 * rng.standard_normal(count),
+         0.05 * rng.standard_normal(count)]
+    )  # fmt: skip
+
+
+def _feed(
+    scouts: ScoutSet, poses: np.ndarray, log_lik: np.ndarray, estimate_ll: float, n: int
+) -> list[ScoutVerdict]:
+    rng = np.random.default_rng(0)
+    return [scouts.update(poses, log_lik, 0, ESTIMATE, estimate_ll, rng) for _ in range(n)]
+
+
+def test_a_far_place_that_explains_the_readings_better_is_a_kidnap_at_the_threshold() -> None:
+    # each update: the place scores -2.5, the estimate -11 (the warehouse after a 3 m carry:
+    # about -3 and -11), so the sum gains 8.5 - drift 3 = 5.5 an update: 11.0 after two,
+    # 16.5 after three, 22.0 after four, the first at or over the threshold of 20
+    place = _cluster(5.0, 5.0)
+    verdicts = _feed(_scouts(), place, np.full(len(place), -2.5), -11.0, 4)
+    assert [v.kidnapped for v in verdicts] == [False, False, False, True]
+    assert verdicts[-1].cusum == pytest.approx(22.0)
+    assert not verdicts[-1].ambiguous
+    winners = verdicts[-1].winners
+    assert np.hypot(winners[:, 0].mean() - 5.0, winners[:, 1].mean() - 5.0) <= 0.1
+
+
+def test_places_that_tie_with_the_estimate_never_add_up() -> None:
+    # a look-alike that explains the readings as well as the estimate (and, every fourth
+    # update, 2 units better): the drift of 3 keeps the sum at 0
+    place = _cluster(5.0, 5.0)
+    scouts = _scouts()
+    rng = np.random.default_rng(0)
+    for k in range(200):
+        ll = -3.0 + (2.0 if k % 4 == 0 else 0.0)
+        v = scouts.update(place, np.full(len(place), ll), 0, ESTIMATE, -3.0, rng)
+        assert not v.kidnapped
+    assert scouts.cusum == 0.0
+
+
+def test_scouts_near_the_estimate_are_no_evidence_against_it() -> None:
+    near = _cluster(ESTIMATE.x + 0.3, ESTIMATE.y)  # within far_m, same heading
+    verdicts = _feed(_scouts(), near, np.full(len(near), -1.0), -11.0, 10)
+    assert not any(v.kidnapped for v in verdicts)
+
+
+def test_two_distinct_places_that_tie_are_ambiguous() -> None:
+    poses = np.concatenate([_cluster(5.0, 5.0), _cluster(8.0, 5.0)])
+    verdicts = _feed(_scouts(), poses, np.full(len(poses), -3.0), -11.0, 4)
+    assert verdicts[-1].kidnapped and verdicts[-1].ambiguous
+
+
+def test_a_lost_verdict_after_a_kidnap_holds_until_the_streak() -> None:
+    # a tight, well-scoring cloud right after the reseed (the look-alike case) stays lost;
+    # only the relocalization streak (25 updates over 6 m) ends it
+    options = StatusOptions()
+    tracker = StatusTracker(options, status="localized")
+    tracker.declare_kidnap()
+    tight = (0.05, math.radians(2.0))
+    standing = [tracker.update(*tight, 0.95, 0.0, strict_score=0.95) for _ in range(40)]
+    assert set(standing) == {"lost"}
+    step_m = options.relocalize_travel_m / options.relocalize_updates
+    driving = [tracker.update(*tight, 0.95, step_m, strict_score=0.95) for _ in range(25)]
+    assert driving[:24] == ["lost"] * 24 and driving[24] == "localized"
+
+
+class _CountingLocalizer(MonteCarloLocalizer):
+    """The MCL that remembers, per report, how many sensor updates it had made."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self.updates_seen: list[int] = []
+
+    def locate(self, obs: Observation) -> Observation:
+        out = super().locate(obs)
+        self.updates_seen.append(self.updates)
+        return out
+
+
+def test_a_carried_robot_is_lost_within_twenty_updates() -> None:
+    grid, world = load("warehouse", with_world=True)
+    mcl = _CountingLocalizer(grid, P3DX, WAREHOUSE_START, seed=0)
+    kidnap = 600  # on the east aisle, heading north: carried 3 m further up it
+    trace = drive(
+        world, WAREHOUSE_START, WAREHOUSE_LOOP, mcl, kidnap + 150, kidnap_at=kidnap,
+        kidnap_shift_m=(0.0, 3.0),
+    )  # fmt: skip
+    assert trace.estimates[kidnap - 1].status == "localized"
+    lost = next(i for i in range(kidnap, len(trace.estimates))
+                if trace.estimates[i].status == "lost")  # fmt: skip
+    # measured: 15 updates (3 m along the aisle it was carried up, which looks alike)
+    assert mcl.updates_seen[lost] - mcl.updates_seen[kidnap - 1] <= 20
+    assert lost - kidnap <= 100  # and within 10 s (0.1 s per report)
+
+
+def test_unmapped_boxes_beside_the_loop_flag_no_kidnap() -> None:
+    grid, world = warehouse_with_boxes()
+    mcl = MonteCarloLocalizer(grid, P3DX, WAREHOUSE_START, seed=0)
+    trace = drive(world, WAREHOUSE_START, WAREHOUSE_LOOP, mcl, 1300)
+    assert [e.status for e in trace.estimates].count("lost") == 0
+    assert max(trace.errors_m()) <= 0.3
+
+
+@pytest.mark.parametrize(
+    ("option", "value"), [("count", -1), ("fresh_frac", 0.0), ("threshold", 0.0), ("drift", -1.0)]
+)
+def test_bad_scout_options_are_refused_with_the_option_named(option: str, value: float) -> None:
+    with pytest.raises(InvalidParameter, match=option):
+        ScoutOptions(**{option: value})  # type: ignore[arg-type]
