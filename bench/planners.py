@@ -398,8 +398,15 @@ def _table(results: dict[str, Any]) -> Table:
 
 
 def _sweeps(budget_s: float) -> dict[str, Any]:
-    maps = [ROOT / "maps" / f"{m}.yaml" for m in ("courtyard", "warehouse")]
-    return {p.stem: bench_hybrid_sweep(p, budget_s=budget_s) for p in maps if p.is_file()}
+    """The courtyard and warehouse sweeps, each logged as it ends (the warehouse takes
+    minutes)."""
+    out: dict[str, Any] = {}
+    for m in ("courtyard", "warehouse"):
+        path = ROOT / "maps" / f"{m}.yaml"
+        if path.is_file():
+            out[m] = bench_hybrid_sweep(path, budget_s=budget_s)
+            err.log({k: v for k, v in out[m].items() if k != "failed"})
+    return out
 
 
 def main() -> int:
@@ -416,8 +423,6 @@ def main() -> int:
     args = parser.parse_args()
     if args.sweep_only:
         sweeps = _sweeps(args.sweep_budget_s)
-        for sw in sweeps.values():
-            err.log({k: v for k, v in sw.items() if k != "failed"})
         if args.json:
             print(json.dumps({"hybrid_sweep": sweeps}))
         return 0
