@@ -99,32 +99,52 @@ def _fade(
 
 @njit(**KERNEL)
 def _see(
-    ox: NDArray[np.float64],
-    oy: NDArray[np.float64],
-    cos_ray: NDArray[np.float64],
-    sin_ray: NDArray[np.float64],
-    dist_m: NDArray[np.float64],
-    clear_to_m: NDArray[np.float64],
+    sonar: NDArray[np.float64],
+    ranges: NDArray[np.float64],
+    expected: NDArray[np.float64],
+    offsets: NDArray[np.float64],
+    geometry: NDArray[np.float64],
     grid: NDArray[np.float64],
     seen: NDArray[np.bool_],
     seen_cells: NDArray[np.intp],
+    beams: NDArray[np.float64],
 ) -> int:
-    """Set ``seen`` at the in-map cells under each sonar's rays (``cos_ray``, ``sin_ray``:
-    (n, rays)) sampled at ``dist_m`` (increasing) up to its ``clear_to_m``; the newly seen
-    flat indices go to ``seen_cells``, their count is returned. ``grid``: origin x, origin y,
-    resolution, columns, rows."""
+    """The free-space half of :meth:`ObstacleLayer.update`, the numpy expressions it replaced
+    element by element: set ``seen`` at the in-map cells under every sonar's rays (the beam
+    axis plus ``offsets``) sampled every ``step`` from 0 up to its echo (or ``reach``) less
+    the margin; the newly seen flat indices go to ``seen_cells``, their count is returned.
+    ``beams`` receives per sonar its origin x, y, heading, whether its echo marks (1.0) and
+    how far its cone is clear. ``geometry``: pose x, y, cos θ, sin θ, θ, max range, reach,
+    margin, step, mark range, explain tolerance. ``grid``: origin x, y, resolution, columns,
+    rows."""
+    x, y, c, s, theta = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
+    max_range, reach, margin, step = geometry[5], geometry[6], geometry[7], geometry[8]
+    mark_range, tol = geometry[9], geometry[10]
     x0, y0, res = grid[0], grid[1], grid[2]
     nx, ny = int(grid[3]), int(grid[4])
+    n = sonar.shape[0]
+    farthest = -math.inf
+    for k in range(n):
+        r = ranges[k]
+        beams[k, 0] = x + c * sonar[k, 0] - s * sonar[k, 1]
+        beams[k, 1] = y + s * sonar[k, 0] + c * sonar[k, 1]
+        beams[k, 2] = theta + sonar[k, 2]
+        beams[k, 3] = math.isfinite(r) and r <= mark_range and r < expected[k] - tol
+        beams[k, 4] = min(r if math.isfinite(r) else max_range, reach) - margin  # clear to
+        farthest = max(farthest, beams[k, 4])
+    # np.arange(0, max(farthest, 0) + step, step) holds exactly j * step, j < this
+    samples = math.ceil((max(farthest, 0.0) + step) / step)
     count = 0
-    for k in range(ox.shape[0]):
-        for r in range(cos_ray.shape[1]):
-            c, s = cos_ray[k, r], sin_ray[k, r]
-            for j in range(dist_m.shape[0]):
-                d = dist_m[j]
-                if d > clear_to_m[k]:
+    for k in range(n):
+        for a in offsets:
+            ray = beams[k, 2] + a
+            cr, sr = math.cos(ray), math.sin(ray)
+            for j in range(samples):
+                d = j * step
+                if d > beams[k, 4]:
                     break
-                ix = int(math.floor((ox[k] + c * d - x0) / res))
-                iy = int(math.floor((oy[k] + s * d - y0) / res))
+                ix = int(math.floor((beams[k, 0] + cr * d - x0) / res))
+                iy = int(math.floor((beams[k, 1] + sr * d - y0) / res))
                 if 0 <= ix < nx and 0 <= iy < ny:
                     i = iy * nx + ix
                     if not seen[i]:
@@ -351,26 +371,21 @@ class ObstacleLayer:
         expected, offsets = self.expected_ranges(pose, poses, max_range_m)
         self.last_expected = (expected, offsets)
         rng = np.asarray(ranges_m[:n], dtype=np.float64)
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
-        ox = pose.x + c * poses[:, 0] - s * poses[:, 1]
-        oy = pose.y + s * poses[:, 0] + c * poses[:, 1]
-        heading = pose.theta + poses[:, 2]
-        # free space: every cone up to its echo (or the mark range) less the margin, all
-        # sonars' rays at once, sampled every half cell
-        reach = np.minimum(np.where(np.isfinite(rng), rng, max_range_m), o.mark_range_m + 0.5)
-        clear_to = reach - o.clear_margin_m
-        step = 0.5 * self.static.resolution_m
-        dist = np.arange(0.0, max(float(clear_to.max()), 0.0) + step, step)
-        rays = heading[:, None] + self._offsets[None, :]  # (n, rays)
+        step = 0.5 * self.static.resolution_m  # free space sampled every half cell
+        geometry = np.array([pose.x, pose.y, math.cos(pose.theta), math.sin(pose.theta),
+                             pose.theta, max_range_m, o.mark_range_m + 0.5, o.clear_margin_m,
+                             step, o.mark_range_m, o.explain_tol_m])  # fmt: skip
         seen = self._scratch
-        seen_cells = np.empty(min(seen.size, rays.size * dist.size), dtype=np.intp)
-        n_seen = _see(ox, oy, np.cos(rays), np.sin(rays), dist, clear_to, self._grid, seen,
-                      seen_cells)  # fmt: skip
+        samples = math.ceil((max(o.mark_range_m + 0.5, max_range_m, 0.0) + step) / step) + 1
+        seen_cells = np.empty(min(seen.size, n * len(self._offsets) * samples), dtype=np.intp)
+        beams = np.empty((n, 5))
+        n_seen = _see(poses, rng, expected, self._offsets, geometry, self._grid, seen,
+                      seen_cells, beams)  # fmt: skip
         occ: list[NDArray[np.intp]] = []
         occ_w: list[NDArray[np.float64]] = []
-        marks = np.isfinite(rng) & (rng <= o.mark_range_m) & (rng < expected - o.explain_tol_m)
-        for k in np.flatnonzero(marks):
-            cells, weight = self._arc(float(ox[k]), float(oy[k]), float(heading[k]), float(rng[k]))
+        for k in np.flatnonzero(beams[:, 3]):
+            ox, oy, heading = beams[k, :3].tolist()
+            cells, weight = self._arc(ox, oy, heading, float(rng[k]))
             occ.append(cells)
             occ_w.append(weight)
         occ_cells, occ_add = _NO_CELLS, _NO_EVIDENCE
