@@ -262,12 +262,13 @@ class MonteCarloLocalizer:
         beams = self._stacked_beams(obs.pose)
         sets = len(self._readings)
         self._readings = []
-        inject, strict, predictive = 0.0, math.nan, 0.0
+        inject, strict, predictive, short = 0.0, math.nan, 0.0, 0.0
         if beams is not None:
             self.updates += 1
             scores = self._field.score(cloud, beams)
             log_w = self._log_weights(scores, sets)
             predictive = _log_sum_exp(np.log(np.maximum(weights, 1e-300)) + log_w)
+            short = float(np.dot(weights, scores.short)) / max(scores.echo_count, 1)
             # the average judged beam's likelihood: short (unmapped-obstacle) echoes left out,
             # or every pallet beside the route would look like a kidnap to the recovery
             w_avg = float(np.dot(weights, scores.judged_beam_likelihood()))
@@ -286,7 +287,8 @@ class MonteCarloLocalizer:
         if beams is not None and not math.isnan(self._score):
             self._tracker.update(std_xy, std_th, self._score, travel_m, mode, strict)
         if beams is not None and o.scouts.count:
-            cloud, weights = self._scout(ref, obs.pose, beams, sets, predictive, cloud, weights)
+            evidence = (predictive, short)
+            cloud, weights = self._scout(ref, obs.pose, beams, sets, evidence, cloud, weights)
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
             cloud = cloud[low_variance_indices(weights, self._rng)]
@@ -310,18 +312,21 @@ class MonteCarloLocalizer:
         odom: Pose,
         beams: NDArray[np.float64],
         sets: int,
-        predictive: float,
+        evidence: tuple[float, float],
         cloud: NDArray[np.float64],
         weights: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Move and weigh the scouts, test them against the estimate; on a kidnap the robot is
-        ``lost`` and the cloud is drawn again around the winning scouts (the cloud returned)."""
+        ``lost`` and the cloud is drawn again around the winning scouts (the cloud returned).
+
+        ``evidence``: the log of the cloud's predictive likelihood of the readings and the
+        share of its echoes that are short (something the map lacks, in front of it)."""
         sc, o = self._scouts, self.options
         rng = self._scout_rng
         moved = sample_odometry_motion(sc.poses, ref, odom, o.motion, rng)
         poses = np.concatenate([moved, sc.fresh(self._mean_ref, rng)])
         log_w = self._log_weights(self._field.score(poses, beams), sets)
-        verdict = sc.update(poses, log_w, moved.shape[0], self._mean_ref, predictive, rng)
+        verdict = sc.update(poses, log_w, moved.shape[0], self._mean_ref, evidence, rng)
         if not verdict.kidnapped:
             return cloud, weights
         self._tracker.declare_kidnap()

@@ -53,6 +53,9 @@ class ScoutOptions:
         jitter_m: σ of the roughening added to resampled scouts (a lineage near the true
             pose climbs onto it; the odometry's noise over 0.2 m is a few millimetres).
         jitter_rad: the same for the heading.
+        max_short_share: an update in which more than this share of the estimate's echoes
+            are short (a crowd around the robot) adds nothing to the sum: the estimate finds
+            no fault with a short echo, while some scout beside a wall always explains it.
     """
 
     count: int = 250
@@ -66,6 +69,7 @@ class ScoutOptions:
     tie_mass: float = 0.5
     jitter_m: float = 0.05
     jitter_rad: float = math.radians(3.0)
+    max_short_share: float = 0.5
 
     def __post_init__(self) -> None:
         if self.count < 0:
@@ -76,6 +80,10 @@ class ScoutOptions:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidParameter(f"scout option {name} must be a number > 0; got {value}")
+        if not 0.0 <= self.max_short_share <= 1.0:
+            raise InvalidParameter(
+                f"scout max_short_share must be in [0, 1]; got {self.max_short_share}"
+            )
         for name in ("drift", "jitter_m", "jitter_rad"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -131,7 +139,7 @@ class ScoutSet:
         log_lik: NDArray[np.float64],
         kept: int,
         estimate: Pose,
-        estimate_log_lik: float,
+        evidence: tuple[float, float],
         rng: np.random.Generator,
     ) -> ScoutVerdict:
         """Fold one update in and test.
@@ -141,7 +149,9 @@ class ScoutSet:
             log_lik: (S,) their tempered log-likelihoods of the readings.
             kept: how many of ``poses`` are kept scouts (the rest are fresh).
             estimate: the filter's mean after the update.
-            estimate_log_lik: log of the main cloud's predictive likelihood of the readings.
+            evidence: log of the main cloud's predictive likelihood of the readings, and the
+                share of its echoes that are short (an update with more than
+                ``max_short_share`` short adds nothing to the sum).
             rng: the filter's random draws (the resampling).
         """
         o = self.options
@@ -157,8 +167,10 @@ class ScoutSet:
         if np.all(near):
             return ScoutVerdict(self.cusum, False, False, np.zeros((0, 3)))
         top = float(np.max(log_post))
-        evidence = top + math.log(float(np.sum(np.exp(log_post - top))))
-        self.cusum = max(0.0, self.cusum + evidence - estimate_log_lik - o.drift)
+        scouted = top + math.log(float(np.sum(np.exp(log_post - top))))
+        estimate_log_lik, short_share = evidence
+        if short_share <= o.max_short_share:
+            self.cusum = max(0.0, self.cusum + scouted - estimate_log_lik - o.drift)
         weights = normalized(log_post)
         kidnapped = self.cusum >= o.threshold
         winners, ambiguous = np.zeros((0, 3)), False

@@ -46,7 +46,7 @@ def _feed(
     scouts: ScoutSet, poses: np.ndarray, log_lik: np.ndarray, estimate_ll: float, n: int
 ) -> list[ScoutVerdict]:
     rng = np.random.default_rng(0)
-    return [scouts.update(poses, log_lik, 0, ESTIMATE, estimate_ll, rng) for _ in range(n)]
+    return [scouts.update(poses, log_lik, 0, ESTIMATE, (estimate_ll, 0.0), rng) for _ in range(n)]
 
 
 def test_a_far_place_that_explains_the_readings_better_is_a_kidnap_at_the_threshold() -> None:
@@ -70,7 +70,7 @@ def test_places_that_tie_with_the_estimate_never_add_up() -> None:
     rng = np.random.default_rng(0)
     for k in range(200):
         ll = -3.0 + (2.0 if k % 4 == 0 else 0.0)
-        v = scouts.update(place, np.full(len(place), ll), 0, ESTIMATE, -3.0, rng)
+        v = scouts.update(place, np.full(len(place), ll), 0, ESTIMATE, (-3.0, 0.0), rng)
         assert not v.kidnapped
     assert scouts.cusum == 0.0
 
@@ -144,3 +144,14 @@ def test_unmapped_boxes_beside_the_loop_flag_no_kidnap() -> None:
 def test_bad_scout_options_are_refused_with_the_option_named(option: str, value: float) -> None:
     with pytest.raises(InvalidParameter, match=option):
         ScoutOptions(**{option: value})  # type: ignore[arg-type]
+
+
+def test_an_update_with_mostly_short_echoes_adds_nothing() -> None:
+    # a crowd all around: the estimate calls the echoes short (no fault of its pose), while
+    # some scout beside a rack explains them; such an update must not add to the sum
+    place = _cluster(5.0, 5.0)
+    scouts = _scouts()
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        scouts.update(place, np.full(len(place), -2.5), 0, ESTIMATE, (-11.0, 0.9), rng)
+    assert scouts.cusum == 0.0
