@@ -302,10 +302,12 @@ def bench_hybrid_sweep(
                     except (NoPath, PlanningTimeout) as e:
                         fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: {type(e).__name__}")
                         continue
-                    times.append(time.perf_counter() - t0)
-                    cpus.append(time.process_time() - c0)
-                    if not checker.polyline_free(r.poses):
+                    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                    if not checker.polyline_free(r.poses):  # a failure, not a solved plan
                         fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: path not free")
+                        continue
+                    times.append(wall)
+                    cpus.append(cpu)
     nan = math.nan
     return {
         "map": map_path.name,
