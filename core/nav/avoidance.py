@@ -15,18 +15,16 @@ whether it replans on blocked paths, the grid plans are made on, and its speed c
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from core.avoidance.costmap import CostmapOptions, ObstacleLayer
+from core.avoidance.costmap import ObstacleLayer
 from core.avoidance.impedance import ImpedanceFilter
 from core.avoidance.monitor import limit_speed
 from core.control.base import Controller
-from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.nav.clock import ClockView, lag_rate, lead_rate
@@ -39,12 +37,6 @@ from core.trajectory import ReferenceSample
 SonarPoses = Sequence[tuple[float, float, float]]
 #: Farthest range the map's predicted sonar ranges are cast to (m).
 EXPECTED_RANGE_M = 5.0
-#: The localized heading's error an echo's explanation allows for (rad): Monte Carlo
-#: localization on sonars holds the heading within a few degrees (its particles' spread), and
-#: the sonar cone's seven rays are 5° apart.
-HEADING_SLACK_RAD = math.radians(4.0)
-#: The headings tried, off the estimate's (rad).
-HEADING_SLACK_STEPS_RAD = tuple(f * HEADING_SLACK_RAD for f in (-1.0, -0.5, 0.5, 1.0))
 
 
 @runtime_checkable
@@ -188,22 +180,9 @@ class CostmapAvoidance(_Base):
     replans_when_blocked = True
 
     def observe(self, obs: Observation, sonar: SonarPoses) -> None:
-        """Mark (and clear) this cycle's echoes, leaving out those the map explains within the
-        estimate's heading error (see :func:`explained_nearby`)."""
-        ranges = obs.sonar_ranges_m
-        if not ranges:
-            return
-        n = min(len(ranges), len(sonar))
-        expected = self.layer.expected_ranges(obs.pose, sonar[:n], EXPECTED_RANGE_M)
-        keep = explained_nearby(self.layer, obs, sonar[:n], expected[0], self.config.costmap)
-        if keep.all():
-            self.layer.update(obs.t_s, obs.pose, ranges, sonar)
-            return
-        idx = [int(k) for k in np.flatnonzero(keep)]
-        self.layer.update(
-            obs.t_s, obs.pose, [ranges[k] for k in idx], [sonar[k] for k in idx],
-        )  # fmt: skip
-        self.layer.last_expected = expected  # the monitor reads the whole ring's prediction
+        """Mark (and clear) this cycle's echoes."""
+        if obs.sonar_ranges_m:
+            self.layer.update(obs.t_s, obs.pose, obs.sonar_ranges_m, sonar)
 
     def obstacles(self, margin_m: float = 0.0) -> OccupancyGrid:
         """The map plus the marked echoes grown by ``margin_m`` (shrunk if negative)."""
@@ -302,38 +281,6 @@ class ImpedanceAvoidance(_Base):
             return cmd, zone
         guarded, guard_zone = self.monitor(cmd, obs, ranges, sonar)
         return guarded, zone if guard_zone == "clear" else guard_zone
-
-
-def explained_nearby(
-    layer: ObstacleLayer,
-    obs: Observation,
-    sonar: SonarPoses,
-    expected_m: NDArray[np.float64],
-    options: CostmapOptions,
-) -> NDArray[np.bool_]:
-    """Per sonar, whether its reading may enter the obstacle layer: ``False`` for an echo that
-    would mark (nearer than the map predicts at the estimated pose) but that the map explains
-    with the robot turned by up to ``HEADING_SLACK_RAD``.
-
-    Where the predicted range jumps with the bearing (a door post, a rack's end, a box's
-    corner) a few degrees of heading error in the localized pose turn the mapped surface into
-    an unexplained echo, and its arc, marked across the doorway, blocks the door: a robot in
-    the randomized rooms turned back from an open door and swung between two routes until its
-    time ran out. Such a reading says nothing sure, so it neither marks nor clears; the
-    collision monitor still sees it.
-    """
-    ranges = np.asarray(obs.sonar_ranges_m[: len(expected_m)], dtype=np.float64)
-    tol = options.explain_tol_m
-    marks = np.isfinite(ranges) & (ranges <= options.mark_range_m) & (ranges < expected_m - tol)
-    keep = np.ones(len(ranges), dtype=bool)
-    if not marks.any():
-        return keep
-    p = obs.pose
-    for turn in HEADING_SLACK_STEPS_RAD:
-        turned = Pose(p.x, p.y, p.theta + turn)
-        nearby = layer.expected_ranges(turned, sonar, EXPECTED_RANGE_M)[0]
-        keep &= ~(marks & (ranges >= nearby - tol))
-    return keep
 
 
 STRATEGIES: dict[str, type[_Base]] = {

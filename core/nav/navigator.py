@@ -163,8 +163,7 @@ class Navigator(NavigatorParts):
             start_heading_rad=here if v0 == 0.0 and math.isfinite(here) else None,
         )
         # planned through shrunk echoes: check it against them too, or it is blocked at once
-        shrunk = result.stats.get("fallback") in self._shrunk_fallbacks
-        self._shrink_m = SHRINK_M if shrunk else 0.0
+        self._shrink_m = SHRINK_M if result.stats.get("fallback") == 1 else 0.0
         self.status = "moving"
         self.arrival = None
         self.replanning.braking = ""

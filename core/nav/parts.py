@@ -107,7 +107,6 @@ class NavigatorParts:
         self.progress = ProgressChecker(c.progress_window_s, c.progress_min_m, c.settle_s)
         self._zone = "clear"
         self._shrink_m = 0.0  # the echoes the current plan was made on were shrunk by this
-        self._shrunk_fallbacks = frozenset({1})  # which of a request's fallbacks are shrunk
         self._last: Observation | None = None
         self._hold_until = -math.inf
 
@@ -185,17 +184,7 @@ class NavigatorParts:
         if not math.isfinite(goal.theta):
             goal = Pose(goal.x, goal.y, math.atan2(goal.y - start.y, goal.x - start.x))
         grid = avoid.obstacles(c.replan_margin_m)
-        # last resorts: the echoes not grown, then shrunk; with what blocked a route before
-        # kept off while another way exists (BlockMemory), then without it
-        live = (avoid.obstacles(), avoid.obstacles(-SHRINK_M))
-        t_s = self._last.t_s if self._last is not None else 0.0
-        memory = self.replanning.memory
-        fallbacks: tuple[OccupancyGrid, ...] = live
-        if memory.held(t_s).any():
-            grid = memory.onto(grid, t_s)
-            fallbacks = (*(memory.onto(g, t_s) for g in live), *live)
-        # a plan on shrunk echoes is checked on them too
-        self._shrunk_fallbacks = frozenset(range(1, len(fallbacks), 2))
+        fallbacks = (avoid.obstacles(), avoid.obstacles(-SHRINK_M))
         options = planner_options(c)
         return ReplanRequest(
             grid, start, goal, c.planner, options, reason, c.clearance_m,

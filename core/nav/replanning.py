@@ -4,18 +4,8 @@ When echoes block the path within ``block_lookahead_m`` the new plan starts at a
 stopping distance ahead and is spliced onto the path being driven; a block too near for that
 brakes the robot and replans from rest; a robot held by the collision monitor backs off along
 its trail first; ``max_replans`` replans in a row without getting closer to the goal end the
-mission.
-
-The policy also remembers, for ``PIN_S``, the echoes that blocked a route (:class:`BlockMemory`),
-and new plans keep off them while another way exists. The obstacle layer pins them too, but a
-pin ends once a beam sees through the cell, and the cells an echo marks are a guess on its arc:
-a neighbouring beam that sees past the arc's end clears it while the object itself stands
-behind. A robot sent round a building by a blocked door then forgot the door, met something on
-its detour and swung back to the door, again and again, until its time ran out (5 of 200
-randomized missions).
-
-The policy decides and remembers (why it brakes or backs off, the junction of a replan in
-flight, the replans it counted, what blocked); the navigator carries its decisions out.
+mission. The policy decides and remembers (why it brakes or backs off, the junction of a replan
+in flight, the replans it counted); the navigator carries its decisions out.
 """
 
 from __future__ import annotations
@@ -23,15 +13,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
 from scipy import ndimage
 
 from core.avoidance.costmap import ObstacleLayer
 from core.avoidance.pathcheck import PathTracker
 from core.errors import CargaError, StartOccupied
 from core.geometry import Pose
-from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
+from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.nav.config import NavigatorConfig
 from core.nav.guards import stopping_distance_m
@@ -96,45 +84,6 @@ class BackOff:
 Action = Brake | Replan | ReplanAhead | BackOff
 
 
-class BlockMemory:
-    """The marked cells that blocked a route, each held for ``PIN_S`` from its last block.
-
-    Args:
-        shape: the navigation map's cell shape.
-    """
-
-    def __init__(self, shape: tuple[int, ...]) -> None:
-        self._until_s = np.full(shape, -np.inf)
-        self._t_s = 0.0
-
-    def remember(self, marked: NDArray[np.bool_], grid: OccupancyGrid, x_m: float, y_m: float,
-                 t_s: float) -> None:  # fmt: skip
-        """Hold the ``marked`` cells within ``PIN_RADIUS_M`` of (x, y), where a route was
-        blocked at robot time ``t_s``."""
-        n = math.ceil(PIN_RADIUS_M / grid.resolution_m)
-        cx, cy = grid.world_to_cell(x_m, y_m)
-        y0, y1 = max(cy - n, 0), min(cy + n + 1, grid.shape[0])
-        x0, x1 = max(cx - n, 0), min(cx + n + 1, grid.shape[1])
-        self._t_s = t_s
-        if y0 >= y1 or x0 >= x1:
-            return
-        ys, xs = np.mgrid[y0:y1, x0:x1]
-        near = np.hypot(xs - cx, ys - cy) * grid.resolution_m <= PIN_RADIUS_M
-        near &= marked[y0:y1, x0:x1]
-        self._until_s[y0:y1, x0:x1][near] = t_s + PIN_S
-
-    def held(self, t_s: float) -> NDArray[np.bool_]:
-        """The cells still held at robot time ``t_s``."""
-        return np.asarray(self._until_s > t_s)
-
-    def onto(self, grid: OccupancyGrid, t_s: float) -> OccupancyGrid:
-        """``grid`` with the held cells occupied."""
-        held = self.held(t_s)
-        cells = grid.cells.copy()
-        cells[held & (cells == FREE)] = OCCUPIED
-        return grid.with_cells(cells)
-
-
 class ReplanningPolicy:
     """Replanning decisions for one mission (see the module docstring).
 
@@ -155,7 +104,6 @@ class ReplanningPolicy:
         self.backing = ""  # why the robot is backing off along its trail before a replan
         self.splice: Splice | None = None
         self.trail = Trail()
-        self.memory = BlockMemory(grid.shape)
 
     @property
     def exhausted(self) -> bool:
@@ -205,7 +153,6 @@ class ReplanningPolicy:
         reason = f"an obstacle {blocked:.2f} m ahead on the path"
         bx, by = tracker.points[tracker.index_at(tracker.progress_m + blocked)]
         self.layer.pin(float(bx), float(by), PIN_RADIUS_M, PIN_S)  # remember what sent it away
-        self.memory.remember(marked, self.grid, float(bx), float(by), obs.t_s)
         v = max(0.0, obs.v_mps)
         ahead = stopping_distance_m(v, self.model.accel_mps2) + 0.1
         if v > STOPPED_MPS and blocked - ahead >= self.model.radius_m:
