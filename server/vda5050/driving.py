@@ -106,8 +106,7 @@ class Driver:
         if task is not None:
             return None  # still planning
         if self._turning:
-            await self._finish_at(target, self.runtime.state().pose)
-            return None
+            return await self._finish_at(target, self.runtime.state().pose)
         nav = self.runtime.state()
         if nav.goal is None or not _same(nav.goal, goal, ignore_theta=True):
             self.goal, self.interrupted = None, True  # another mission took the robot
@@ -122,23 +121,28 @@ class Driver:
                 return _leg_error(target, nav.reason or "navigation failed", "navigationError")
             self._resubmit()
         elif nav.status == "arrived":
-            await self._finish_at(target, nav.pose)
+            return await self._finish_at(target, nav.pose)
         return None
 
-    async def _finish_at(self, target: Node, pose: Pose | None) -> None:
-        """Arrived but the node is not yet traversed: turn to its heading, or try again."""
+    async def _finish_at(self, target: Node, pose: Pose | None) -> MessageRejected | None:
+        """Arrived but the node is not yet traversed: turn to its heading, or try again (an
+        error once the tries are used up: the order must not wait without saying why)."""
         p = target.position
         assert p is not None
         if pose is None:
-            return
+            return None
         xy = p.deviation_xy_m if p.deviation_xy_m is not None else self.settings.deviation_xy_m
-        if math.hypot(pose.x - p.x_m, pose.y - p.y_m) > xy:
+        off_m = math.hypot(pose.x - p.x_m, pose.y - p.y_m)
+        if off_m > xy:
             self._failures, self._turning = self._failures + 1, False
             if self._failures <= _LEG_RETRIES:
                 self._resubmit()
-            return
+                return None
+            self.goal, self._blocked = None, target.node_id
+            why = f"the navigator stopped {off_m:.2f} m from it, outside allowedDeviationXY {xy} m"
+            return _leg_error(target, why, "navigationError")
         if p.theta_rad is None:
-            return
+            return None
         err = angle_diff(p.theta_rad, pose.theta)
         omega = math.copysign(min(_TURN_MAX_RADPS, _TURN_GAIN * abs(err)), err)
         obs = self.runtime.observation
@@ -147,6 +151,7 @@ class Driver:
         with contextlib.suppress(CargaError, TimeoutError):
             await self.runtime.submit(Teleop(0.0, omega, _TURN_HOLD_S))
         self._turning = True  # a teleoperation ends the goal mission: the turn goes on from here
+        return None
 
     def _resubmit(self) -> None:
         goal = self.goal
