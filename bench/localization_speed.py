@@ -4,9 +4,10 @@ A simulated P3-DX drives the warehouse's outer aisles (1 % encoder and slip nois
 person and the low pallet of ``warehouse.world.yaml``) and its reports are recorded; then
 the localizer replays them, timed per report after a JIT warm-up. Two gates: the default
 (an update after 0.2 m or 5°) and an update at every SIP (the worst case). The target is
-≤ 2 ms per update on this 2-core machine.
+≤ 2 ms per SIP on average on this 2-core machine (the scouts of the kidnap test included;
+``--scouts 0`` measures the filter without them).
 
-Usage: .venv/bin/python bench/localization_speed.py [--reports 1500] [--particles 500] [--json]
+Usage: .venv/bin/python bench/localization_speed.py [--reports 1500] [--particles 500] [--scouts 250] [--json]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 
 from core.geometry import Pose, angle_diff
 from core.localization import MCLOptions, MonteCarloLocalizer
+from core.localization.scouts import ScoutOptions
 from core.maps import load_map, load_world
 from core.messages import DriveCommand, Observation
 from core.robot import P3DX
@@ -65,12 +67,13 @@ def replay(
     for obs in observations[:50]:  # compile (or load from the numba cache) every kernel
         warm.locate(obs)
     mcl = MonteCarloLocalizer(grid, P3DX, START, options, seed=0)
-    with_update, without, update_cpu, errors = [], [], [], []
+    with_update, without, update_cpu, errors, cpu_ms = [], [], [], [], []
     for obs, true_pose in zip(observations, truth, strict=True):
         before = mcl.updates
         c0, t0 = time.thread_time(), time.perf_counter()
         mcl.locate(obs)
         dt, dc = time.perf_counter() - t0, time.thread_time() - c0
+        cpu_ms.append(dc * 1e3)
         if mcl.updates > before:
             with_update.append(dt * 1e3)
             update_cpu.append(dc * 1e3)
@@ -88,6 +91,7 @@ def replay(
         "no_update_ms_p50": float(np.median(without)) if without else math.nan,
         "per_sip_ms_mean": float(np.mean(all_ms)),
         "per_sip_ms_p95": float(np.percentile(all_ms, 95)),
+        "per_sip_cpu_ms_mean": float(np.mean(cpu_ms)),
         "error_m_p50": float(np.median(errors)),
         "error_m_p95": float(np.percentile(errors, 95)),
     }
@@ -98,27 +102,42 @@ def main() -> None:
     parser.add_argument("--reports", type=int, default=1500, help="SIPs recorded (0.1 s each)")
     parser.add_argument("--particles", type=int, default=500)
     parser.add_argument("--seed", type=int, default=1, help="seed of the simulated robot")
+    parser.add_argument(
+        "--scouts",
+        type=int,
+        default=ScoutOptions().count,
+        help="scouts of the kidnap test (0: off)",
+    )
     parser.add_argument("--json", action="store_true", help="only JSON on stdout")
     args = parser.parse_args()
     observations, truth = record(args.reports, args.seed)
-    gated = MCLOptions(particle_count=args.particles)
+    gated = MCLOptions(particle_count=args.particles, scouts=ScoutOptions(count=args.scouts))
     every = replace(gated, update_min_d_m=0.0, update_min_a_rad=0.0)
     rows = {
         "gated": replay(observations, truth, gated),
         "every_sip": replay(observations, truth, every),
     }
-    result = {"particles": args.particles, "sonars": len(P3DX.sonar_poses), "gates": rows}
+    result = {
+        "particles": args.particles,
+        "scouts": args.scouts,
+        "sonars": len(P3DX.sonar_poses),
+        "gates": rows,
+    }
     if args.json:
         print(json.dumps(result))
         return
-    print(f"{args.particles} particles, {result['sonars']} sonars, warehouse, {args.reports} SIPs")
-    cols = ("updates", "upd p50", "upd p95", "cpu p50", "cpu p95", "SIP mean", "SIP p95")
+    print(
+        f"{args.particles} particles, {args.scouts} scouts, {result['sonars']} sonars, "
+        f"warehouse, {args.reports} SIPs"
+    )
+    cols = ("updates", "upd p50", "upd p95", "cpu p50", "cpu p95", "SIP mean", "SIP p95", "SIP cpu")
     print(f"{'gate':10s} " + " ".join(f"{c:>8s}" for c in cols) + "  err p50  err p95")
     for name, r in rows.items():
         print(
             f"{name:10s} {r['updates']:8d} {r['update_ms_p50']:6.3f}ms {r['update_ms_p95']:6.3f}ms "
             f"{r['update_cpu_ms_p50']:6.3f}ms {r['update_cpu_ms_p95']:6.3f}ms "
             f"{r['per_sip_ms_mean']:6.3f}ms {r['per_sip_ms_p95']:6.3f}ms "
+            f"{r['per_sip_cpu_ms_mean']:6.3f}ms "
             f"{r['error_m_p50']:7.3f}m {r['error_m_p95']:7.3f}m"
         )
     print(

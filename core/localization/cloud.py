@@ -82,6 +82,10 @@ def gaussian_cloud(
     return out
 
 
+#: :meth:`FreeCellSampler.sample_near` snaps its disc's centre to this grid (m).
+NEAR_SNAP_M = 0.5
+
+
 class FreeCellSampler:
     """Uniform random poses over a map's free cells (for recovery from a kidnapping).
 
@@ -105,6 +109,8 @@ class FreeCellSampler:
         self._iy = iy.astype(np.float64)
         self._res = grid.resolution_m
         self._origin = grid.origin_xy
+        self._near_key: tuple[int, int, float] | None = None
+        self._near = np.zeros(0, dtype=np.intp)
 
     def sample(self, count: int, rng: np.random.Generator) -> NDArray[np.float64]:
         """``count`` poses, each uniform within a uniformly chosen free cell, any heading."""
@@ -118,14 +124,26 @@ class FreeCellSampler:
         rng: np.random.Generator,
     ) -> NDArray[np.float64]:
         """``count`` poses as :meth:`sample`, from the free cells within ``radius_m`` of
-        ``centre_xy`` (the whole map's when none is that near)."""
-        cx = (centre_xy[0] - self._origin[0]) / self._res
-        cy = (centre_xy[1] - self._origin[1]) / self._res
-        r = radius_m / self._res
-        near = np.flatnonzero((self._ix - cx) ** 2 + (self._iy - cy) ** 2 <= r * r)
-        if near.size == 0:
+        ``centre_xy`` (the whole map's when none is that near).
+
+        The disc's centre is snapped to :data:`NEAR_SNAP_M` so that the cells found are
+        kept while the centre stays in one snap cell (finding them reads every free cell:
+        about 1 ms on the warehouse map, every update otherwise).
+        """
+        key = (
+            round(centre_xy[0] / NEAR_SNAP_M),
+            round(centre_xy[1] / NEAR_SNAP_M),
+            radius_m,
+        )
+        if self._near_key != key:
+            cx = (key[0] * NEAR_SNAP_M - self._origin[0]) / self._res
+            cy = (key[1] * NEAR_SNAP_M - self._origin[1]) / self._res
+            r = radius_m / self._res
+            self._near = np.flatnonzero((self._ix - cx) ** 2 + (self._iy - cy) ** 2 <= r * r)
+            self._near_key = key
+        if self._near.size == 0:
             return self.sample(count, rng)
-        return self._poses(near[rng.integers(0, near.size, count)], rng)
+        return self._poses(self._near[rng.integers(0, self._near.size, count)], rng)
 
     def _poses(self, cells: NDArray[np.intp], rng: np.random.Generator) -> NDArray[np.float64]:
         """One pose uniform within each of the free cells ``cells`` (indices), any heading."""
