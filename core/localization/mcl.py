@@ -11,8 +11,9 @@ injected when the short-term average weight drops below the long-term one (w_fas
 Thrun et al. *Probabilistic Robotics* §8.3.5) so that a robot carried away can relocalize. A
 ``localized`` filter injects none (beside unmapped pallets random particles in a look-alike
 aisle took 20–40 % of a right cloud's weight: a spurious ``lost``); a kidnap ends ``localized``
-through the strict score (see :mod:`core.localization.status`). While suspect, a small share
-of the cloud is always random, so a cloud on a look-alike pose keeps meeting the right one.
+through the scouts' test (below) or the strict score (see :mod:`core.localization.status`).
+While suspect, a small share of the cloud is always random, so a cloud on a look-alike pose
+keeps meeting the right one.
 
 A kidnap is found by comparison, not by a threshold on the score: a small second filter of
 scout poses around the estimate (:mod:`core.localization.scouts`) runs a CUSUM test of its
@@ -274,7 +275,7 @@ class MonteCarloLocalizer:
             w_avg = float(np.dot(weights, scores.judged_beam_likelihood()))
             inject = self._recovery(w_avg)
             if self._tracker.status == "localized":
-                inject = 0.0  # a kidnap shows in the strict score (see status), not here
+                inject = 0.0  # a kidnap shows in the scouts and the strict score, not here
             if self._tracker.suspect:
                 inject = max(inject, o.suspect_inject_frac)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)

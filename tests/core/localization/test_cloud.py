@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from core.localization.cloud import (
+    NEAR_SNAP_M,
     FreeCellSampler,
     effective_sample_size,
     low_variance_indices,
@@ -100,3 +101,16 @@ def test_main_mode_takes_the_heavier_of_two_clusters() -> None:
     assert mode[:300].all() and not mode[300:].any()
     with pytest.raises(ValueError, match="radius"):
         main_mode(cloud, weights, radius_m=0.0)
+
+
+def test_free_cell_sampler_near_keeps_within_the_disc_around_the_snapped_centre() -> None:
+    occ = np.zeros((200, 200), dtype=bool)  # 10 m x 10 m at 0.05 m
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    sampler = FreeCellSampler(OccupancyGrid.from_array(occ, 0.05))
+    rng = np.random.default_rng(3)
+    for centre in ((5.1, 4.9), (2.3, 7.7)):
+        poses = sampler.sample_near(centre, 2.0, 400, rng)
+        snapped = [NEAR_SNAP_M * round(c / NEAR_SNAP_M) for c in centre]
+        dist = np.hypot(poses[:, 0] - snapped[0], poses[:, 1] - snapped[1])
+        assert dist.max() <= 2.0 + 0.05 * math.sqrt(2)  # a cell's diagonal past the rim
+        assert dist.max() >= 1.8  # the whole disc, not its middle
