@@ -7,7 +7,8 @@ the localizer replays them, timed per report after a JIT warm-up. Two gates: the
 ≤ 2 ms per SIP on average on this 2-core machine (the scouts of the kidnap test included;
 ``--scouts 0`` measures the filter without them).
 
-Usage: .venv/bin/python bench/localization_speed.py [--reports 1500] [--particles 500] [--scouts 250] [--json]
+Usage: .venv/bin/python bench/localization_speed.py [--reports 1500] [--particles 500]
+       [--scouts 250] [--json]
 """
 
 from __future__ import annotations
