@@ -391,14 +391,23 @@ class Vehicle:
         return agv_position(nav.pose, self.runtime.grid.name, initialized, score)
 
     def _condition_errors(self) -> list[dict[str, Any]]:
-        """Errors that last as long as their cause."""
-        if self.runtime.link_ok:
-            return []
-        return [{
-            "errorType": "robotLinkError", "errorLevel": "FATAL",
-            "errorDescription": "the console lost its link to the robot's controller",
-            "errorHint": "check the robot's power and cable; the console reconnects by itself",
-        }]  # fmt: skip
+        """Errors that last as long as their cause: the robot link down, the robot lost on
+        its map (it stands still until localized again: the master must know why)."""
+        found: list[dict[str, Any]] = []
+        if not self.runtime.link_ok:
+            found.append({
+                "errorType": "robotLinkError", "errorLevel": "FATAL",
+                "errorDescription": "the console lost its link to the robot's controller",
+                "errorHint": "check the robot's power and cable; the console reconnects by itself",
+            })  # fmt: skip
+        est = self.runtime.state().localization
+        if est is not None and est.status == "lost":
+            found.append({
+                "errorType": "localizationError", "errorLevel": "WARNING",
+                "errorDescription": "the robot is lost on its map and waits where it stands",
+                "errorHint": "send initPosition with its pose; it drives on once localized",
+            })  # fmt: skip
+        return found
 
 
 def _decode(payload: bytes, topic: str) -> Any:

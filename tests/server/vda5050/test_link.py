@@ -349,3 +349,24 @@ async def test_a_lost_link_leaves_connectionbroken_and_a_clean_stop_offline(
         last = await late.wait_for("connection", lambda c: True, 5.0)
         assert last["connectionState"] == "OFFLINE"
     await relay.close()
+
+
+async def test_a_lost_robot_is_reported_as_a_localization_error(
+    rig: Rig, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from dataclasses import replace
+
+    state = rig.runtime.state
+    est = state().localization
+    assert est is not None
+
+    def lost() -> Any:
+        s = state()
+        return replace(s, localization=replace(s.localization or est, status="lost"))
+
+    monkeypatch.setattr(rig.runtime, "state", lost)
+    await rig.master.instant(action("stateRequest", "NONE"))
+    s = await rig.master.wait_for("state", lambda s: s["errors"] != [], 5.0)
+    assert error_types(s) == ["localizationError"]
+    assert s["agvPosition"]["positionInitialized"] is False
+    check_all_valid(rig.master)
