@@ -52,6 +52,10 @@ class CostmapOptions:
         free_logodds: evidence added to the cells a cone saw through (negative).
         occupied_logodds: a cell at or above this counts as an obstacle.
         clamp_logodds: evidence is kept within ± this, so the layer can change its mind.
+        unpin_range_m: a pinned cell is let go only by a ray that passes it within this of
+            the sonar ...
+        unpin_beyond_m: ... and sees free at least this far past it (a ray whose echo is
+            the pinned obstacle itself, just behind the marked cells, does not).
     """
 
     mark_range_m: float = 2.0
@@ -64,6 +68,8 @@ class CostmapOptions:
     free_logodds: float = -0.4
     occupied_logodds: float = 1.5
     clamp_logodds: float = 4.0
+    unpin_range_m: float = 1.5
+    unpin_beyond_m: float = 0.5
 
     def __post_init__(self) -> None:
         if self.clear_rays < 1:
@@ -108,18 +114,21 @@ def _see(
     seen: NDArray[np.bool_],
     seen_cells: NDArray[np.intp],
     beams: NDArray[np.float64],
+    unpins: NDArray[np.bool_],
 ) -> int:
     """The free-space half of :meth:`ObstacleLayer.update`, the numpy expressions it replaced
     element by element: set ``seen`` at the in-map cells under every sonar's rays (the beam
     axis plus ``offsets``) sampled every ``step`` from 0 up to its echo (or ``reach``) less
     the margin; the newly seen flat indices go to ``seen_cells``, their count is returned.
-    ``beams`` receives per sonar its origin x, y, heading, whether its echo marks (1.0) and
-    how far its cone is clear. ``geometry``: pose x, y, cos θ, sin θ, θ, max range, reach,
-    margin, step, mark range, explain tolerance. ``grid``: origin x, y, resolution, columns,
-    rows."""
+    ``unpins`` is set at the seen cells a ray passes near enough and sees far enough past to
+    let go of a pin. ``beams`` receives per sonar its origin x, y, heading, whether its echo
+    marks (1.0) and how far its cone is clear. ``geometry``: pose x, y, cos θ, sin θ, θ, max
+    range, reach, margin, step, mark range, explain tolerance, unpin range, unpin beyond.
+    ``grid``: origin x, y, resolution, columns, rows."""
     x, y, c, s, theta = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
     max_range, reach, margin, step = geometry[5], geometry[6], geometry[7], geometry[8]
     mark_range, tol = geometry[9], geometry[10]
+    unpin_range, unpin_beyond = geometry[11], geometry[12]
     x0, y0, res = grid[0], grid[1], grid[2]
     nx, ny = int(grid[3]), int(grid[4])
     n = sonar.shape[0]
@@ -151,6 +160,8 @@ def _see(
                         seen[i] = True
                         seen_cells[count] = i
                         count += 1
+                    if d <= unpin_range and beams[k, 4] - d >= unpin_beyond:
+                        unpins[i] = True
     return count
 
 
@@ -160,6 +171,7 @@ def _fold(
     pinned_until: NDArray[np.float64],
     marked: NDArray[np.bool_],
     seen: NDArray[np.bool_],
+    unpins: NDArray[np.bool_],
     seen_cells: NDArray[np.intp],
     n_seen: int,
     occ_cells: NDArray[np.intp],
@@ -167,7 +179,8 @@ def _fold(
     rule: NDArray[np.float64],
     row_span: NDArray[np.intp],
 ) -> bool:
-    """Add the free evidence to the seen cells (unpinning them, clearing ``seen``) and
+    """Add the free evidence to the seen cells (unpinning those in ``unpins``, clearing
+    ``seen`` and ``unpins``) and
     ``occ_add`` to ``occ_cells`` (disjoint from them), clamp, update ``marked`` and widen
     ``row_span`` (see :func:`_fade`) over them; whether any cell's mark changed. ``rule``:
     free log-odds, clamp, occupied threshold, time."""
@@ -184,9 +197,11 @@ def _fold(
         i = seen_cells[j]
         v = min(max(logodds[i] + free, -clamp), clamp)
         logodds[i] = v
-        pinned_until[i] = -math.inf
+        if unpins[i]:
+            pinned_until[i] = -math.inf
+            unpins[i] = False
         seen[i] = False
-        m = v >= occupied
+        m = v >= occupied or pinned_until[i] > t_s
         if m != marked[i]:
             marked[i] = m
             changed = True
@@ -220,6 +235,7 @@ class ObstacleLayer:
         self._t_s: float | None = None
         self._pinned_until = np.full(static.shape, -np.inf)  # see pin()
         self._scratch = np.zeros(static.cells.size, dtype=bool)  # cells seen free this reading
+        self._unpins = np.zeros(static.cells.size, dtype=bool)  # ... and seen past (see _see)
         self._marked = np.zeros(static.shape, dtype=bool)  # marked(), kept up to date
         # per row, the columns [start, end) that may hold evidence: starts, then ends
         self._row_span = np.zeros(2 * static.shape[0], dtype=np.intp)
@@ -254,7 +270,9 @@ class ObstacleLayer:
 
     def pin(self, x_m: float, y_m: float, radius_m: float, duration_s: float) -> None:
         """Keep the marked cells within ``radius_m`` of (x, y) marked for ``duration_s`` more,
-        however the evidence fades, until a beam sees through them.
+        however the evidence fades, until a ray sees through them from near by and well past
+        them (``unpin_range_m``, ``unpin_beyond_m``): a ray that merely crosses marked cells
+        may end on the very obstacle just behind them.
 
         For obstacles that blocked a route: a robot that detours round one side of a building
         must not forget, while it is away, the obstacle that sent it there, or it swings back
@@ -374,13 +392,14 @@ class ObstacleLayer:
         step = 0.5 * self.static.resolution_m  # free space sampled every half cell
         geometry = np.array([pose.x, pose.y, math.cos(pose.theta), math.sin(pose.theta),
                              pose.theta, max_range_m, o.mark_range_m + 0.5, o.clear_margin_m,
-                             step, o.mark_range_m, o.explain_tol_m])  # fmt: skip
+                             step, o.mark_range_m, o.explain_tol_m, o.unpin_range_m,
+                             o.unpin_beyond_m])  # fmt: skip
         seen = self._scratch
         samples = math.ceil((max(o.mark_range_m + 0.5, max_range_m, 0.0) + step) / step) + 1
         seen_cells = np.empty(min(seen.size, n * len(self._offsets) * samples), dtype=np.intp)
         beams = np.empty((n, 5))
         n_seen = _see(poses, rng, expected, self._offsets, geometry, self._grid, seen,
-                      seen_cells, beams)  # fmt: skip
+                      seen_cells, beams, self._unpins)  # fmt: skip
         occ: list[NDArray[np.intp]] = []
         occ_w: list[NDArray[np.float64]] = []
         for k in np.flatnonzero(beams[:, 3]):
@@ -400,8 +419,8 @@ class ObstacleLayer:
                 occ_add = o.occ_logodds * np.maximum.reduceat(w, first)
         rule = np.array([o.free_logodds, o.clamp_logodds, o.occupied_logodds, t_s])
         pinned = self._pinned_until.reshape(-1)
-        if _fold(flat, pinned, marked, seen, seen_cells, n_seen, occ_cells, occ_add, rule,
-                 self._row_span):  # fmt: skip
+        if _fold(flat, pinned, marked, seen, self._unpins, seen_cells, n_seen, occ_cells,
+                 occ_add, rule, self._row_span):  # fmt: skip
             self.version += 1
 
     def _hold_pins(self, t_s: float) -> None:

@@ -112,6 +112,24 @@ def test_a_pinned_obstacle_outlasts_the_fading_until_a_beam_sees_through_it() ->
     assert layer.combined().is_free(x, y)
 
 
+def test_a_pin_holds_against_rays_that_end_on_the_obstacle_just_behind_or_pass_far_off() -> None:
+    layer = ObstacleLayer(EMPTY)
+    pose = Pose(2.0, 5.0, 0.0)
+    for k in range(4):
+        layer.update(0.1 * k, pose, ranges_with(3, 1.0), FRONT)
+    x, y = hit_point(pose, 3, 1.0)
+    layer.pin(x, y, 0.5, duration_s=120.0)
+    # the echo 0.3 m farther: the ray crosses the marked cells and ends on what stands behind
+    layer.update(60.0, pose, ranges_with(3, 1.3), FRONT)
+    assert not layer.combined().is_free(x, y)
+    axis = FRONT[3][2]  # the ray sees 0.65 m past the cells, but from 1.7 m
+    back = Pose(2.0 - 0.7 * math.cos(axis), 5.0 - 0.7 * math.sin(axis), 0.0)
+    layer.update(60.1, back, ranges_with(3, 2.5), FRONT)
+    assert not layer.combined().is_free(x, y)
+    layer.update(60.2, pose, ranges_with(3, 1.0 + layer.options.unpin_beyond_m + 0.2), FRONT)
+    assert layer.combined().is_free(x, y)  # seen through from near by and well past it
+
+
 def test_shrinking_drops_an_arc_seen_from_one_place_but_keeps_the_map() -> None:
     occ = np.zeros((100, 100), dtype=bool)
     occ[:, 80:] = True
