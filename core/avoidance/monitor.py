@@ -215,7 +215,8 @@ def limit_speed(
     ``mapped`` is the map's prediction per sonar (range and ray angle, from
     :meth:`core.avoidance.costmap.ObstacleLayer.expected_ranges`): an echo it explains is that
     mapped surface point, which the plan already keeps clear of, instead of a whole arc of
-    possible points, and is checked against the bare footprint.
+    possible points, and is checked against the bare footprint; the point is taken at the
+    echo's range when that is nearer than the map's (the estimate's pose error).
     Reversing is checked against the sonars behind the axle; with none (the front ring
     alone) it is blind and capped at ``blind_reverse_mps``.
     """
@@ -337,9 +338,13 @@ def _echo_kernel(
     n_arcs = m
     for i in range(n):
         if known[i]:
+            # at the echo's range when nearer: the map's surface may be nearer than the pose
+            # estimate puts it (a localized heading a few degrees off turns a rack ahead into
+            # one beside the path)
             th = sonar[i, 2] + mapped_off[i]
-            out[m, 0] = sonar[i, 0] + mapped_r[i] * math.cos(th)
-            out[m, 1] = sonar[i, 1] + mapped_r[i] * math.sin(th)
+            r = min(ranges[i], mapped_r[i])
+            out[m, 0] = sonar[i, 0] + r * math.cos(th)
+            out[m, 1] = sonar[i, 1] + r * math.sin(th)
             m += 1
     return n_arcs, m - n_arcs
 

@@ -79,6 +79,24 @@ def test_an_echo_the_map_explains_is_checked_as_that_point_not_an_arc() -> None:
     assert arc.command.v_mps < mapped.command.v_mps
 
 
+def test_an_explained_echo_nearer_than_the_map_is_checked_at_its_own_range() -> None:
+    # sonar 3 (10° left) reads 0.30 m where the map, at the estimated pose, puts a surface
+    # 0.45 m away on the cone's left edge: within the explain tolerance, but nearer
+    cmd = DriveCommand(0.5, 0.0)
+    lim = SpeedLimits()
+    expected = (np.full(8, 5.0), np.zeros(8))
+    expected[0][3], expected[1][3] = 0.45, math.radians(15.0)
+    near = limit_speed(cmd, ranges_with(3, 0.30), FRONT, lim, mapped=expected)
+    sx, sy, th = FRONT[3]
+    ray = th + math.radians(15.0)
+    point = np.array([[sx + 0.30 * math.cos(ray), sy + 0.30 * math.sin(ray)]])
+    free = free_travel_m(point, 0.0, lim.radius_m)
+    assert math.isclose(near.free_m, free, rel_tol=1e-9) and 0.2 < free < 0.3
+    assert math.isclose(near.command.v_mps, lim.safe_speed(free), rel_tol=1e-9)
+    far = limit_speed(cmd, ranges_with(3, 0.45), FRONT, lim, mapped=expected)
+    assert far.free_m > free + 0.15 and near.command.v_mps < far.command.v_mps
+
+
 def test_reversing_is_capped_blind_and_checked_with_the_rear_ring() -> None:
     back = DriveCommand(-0.4, 0.0)
     blind = limit_speed(back, [math.inf] * 8, FRONT)
