@@ -99,8 +99,11 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
             verdict = judge(Pose(*grid.stations[name]), robot.true_pose, outcome.finished,
                             "; ".join(outcome.errors))  # fmt: skip
             if not verdict.reached:
+                nav, true, obs = runtime.state(), robot.true_pose, runtime.observation
                 truth_off.append({"order": outcome.order_id, "station": name,
-                                  "why": verdict.reason})  # fmt: skip
+                                  "why": verdict.reason, "nav": f"{nav.status}: {nav.reason}",
+                                  "zone": nav.zone, "true_xy": [round(true.x, 2), round(true.y, 2)],
+                                  "stalled": bool(obs and obs.stalled)})  # fmt: skip
             log = f"{outcome.order_id} -> {name}: finished={outcome.finished}, "
             log += f"{outcome.wall_s:.1f} s wall, truth {verdict.error_xy_m:.3f} m off"
             print(log, file=sys.stderr)
