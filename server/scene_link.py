@@ -45,6 +45,7 @@ from server.runtime import (
     SetPose,
     Stop,
 )
+from server.vda5050.work_source import WorkSource, check_jobs_source
 
 log = logging.getLogger("carga.scene")
 
@@ -77,6 +78,8 @@ class SceneView(Protocol):
     def notify(self, kind: str, detail: str) -> None: ...
 
     def set_map(self, grid: OccupancyGrid) -> None: ...
+
+    def set_vda5050(self, snapshot: Mapping[str, Any] | None) -> None: ...
 
     def set_jobs(self, rows: Sequence[Mapping[str, object]] | None) -> None: ...
 
@@ -113,17 +116,24 @@ class SceneLink:
 
     # -- scene → runtime ------------------------------------------------------------------
 
+    def _work_source(self) -> WorkSource:
+        """Who gives this console its work (``jobs`` unless the app says otherwise)."""
+        source: WorkSource = getattr(self.app.state, "work_source", "jobs")
+        return source
+
     def _call(self, request: Request) -> Any:
         """Submit from a foreign thread and wait for the answer (raises what the loop raised)."""
         future = asyncio.run_coroutine_threadsafe(self.runtime.submit(request), self.loop)
         return future.result(ANSWER_TIMEOUT_S)
 
     def go(self, request: GoalRequest) -> Any:
-        """Start a goal mission."""
+        """Start a goal mission (refused while a VDA 5050 master owns the robot)."""
+        check_jobs_source(self._work_source(), "a goal from the scene")
         return self._call(GoTo(request.goal, request.start, request.overrides()))
 
     def follow(self, request: TrajectoryRequest) -> Any:
-        """Start a formula trajectory."""
+        """Start a formula trajectory (refused while a VDA 5050 master owns the robot)."""
+        check_jobs_source(self._work_source(), "a trajectory from the scene")
         return self._call(Follow(request.reference(), request.overrides()))
 
     def cancel(self) -> Any:
@@ -198,7 +208,7 @@ class SceneLink:
     async def _feed(self, scene: SceneView) -> None:
         period = 1.0 / self.max_hz
         last_draw = -1.0
-        last_layer = last_cloud = -1.0
+        last_layer = last_cloud = last_vda = -1.0
         grid = self.runtime.grid
         reference: object = None
         async for message in self.runtime.subscribe():
@@ -223,6 +233,10 @@ class SceneLink:
                 if now - last_layer >= 0.5:  # the layer changes slowly; sending it is not free
                     last_layer = now
                     obstacles = nav.layer.marked()
+                if now - last_vda >= 0.5:  # the order changes slowly too
+                    last_vda = now
+                    bridge = getattr(self.app.state, "vda5050", None)
+                    scene.set_vda5050(bridge.snapshot() if bridge is not None else None)
                 particles = None
                 if now - last_cloud >= PARTICLES_EVERY_S:
                     last_cloud = now

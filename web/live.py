@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from core.nav.navigator import NavState
 from web.series import RollingSeries
+from web.vda5050_view import status_markdown
 
 #: The plots are resent at most this often (wall seconds): 4 Hz reads as live.
 PLOT_EVERY_S = 0.25
@@ -89,6 +90,7 @@ class LiveState:
         self.wheel_series = RollingSeries(2, plot_window_s)
         self.status = WAITING
         self.jobs = NO_JOBS_SERVICE
+        self.vda5050 = status_markdown(None)
         self.error_data: Columns = resting(1)
         self.wheel_data: Columns = resting(2)
         #: Bumped each time new columns of that plot are made.
@@ -145,7 +147,8 @@ class LiveView:
         self.error_plot: viser.GuiUplotHandle | None = None
         self.wheel_plot: viser.GuiUplotHandle | None = None
         self.jobs: viser.GuiMarkdownHandle | None = None
-        self._sent_status = self._sent_jobs = ""
+        self.vda5050: viser.GuiMarkdownHandle | None = None
+        self._sent_status = self._sent_jobs = self._sent_vda5050 = ""
         self._sent_error = self._sent_wheel = -1
 
     def add_status(self) -> viser.GuiMarkdownHandle:
@@ -153,6 +156,12 @@ class LiveView:
         self.status = self._gui.add_markdown(self._live.status)
         self._sent_status = self._live.status
         return self.status
+
+    def add_vda5050(self) -> viser.GuiMarkdownHandle:
+        """The VDA 5050 link and order line, at the current state."""
+        self.vda5050 = self._gui.add_markdown(self._live.vda5050)
+        self._sent_vda5050 = self._live.vda5050
+        return self.vda5050
 
     def add_plots(self) -> viser.GuiFolderHandle:
         """The error and wheel-speed plots in a folder, at the current data."""
@@ -196,6 +205,9 @@ class LiveView:
         if self.status is not None and live.status != self._sent_status:
             self._sent_status = live.status
             self.status.content = live.status
+        if self.vda5050 is not None and live.vda5050 != self._sent_vda5050:
+            self._sent_vda5050 = live.vda5050
+            self.vda5050.content = live.vda5050
         if self.jobs is not None and live.jobs != self._sent_jobs:
             self._sent_jobs = live.jobs
             self.jobs.content = live.jobs

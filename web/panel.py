@@ -96,6 +96,7 @@ class ClientPanel:
         gui = client.gui
         self.view = LiveView(gui, ctx.live)
         self._handles: list[Any] = [self.view.add_status()]
+        self._handles.append(self.view.add_vda5050())
         self.markers: ClientMarkers | None = None
         if "drive" in rights:
             self._add_mission(gui)

@@ -16,7 +16,7 @@ import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import viser
@@ -43,6 +43,7 @@ from web.panel import ClientPanel, PanelContext, SceneActions
 from web.picking import ARROW_HEAD_M, ARROW_LENGTH_M, Z_MARKER_M, arrow_segments
 from web.trail import ChunkedTrail, TrailView
 from web.uploads import guard_uploads
+from web.vda5050_view import OrderLayer, status_markdown
 
 __all__ = ["Scene", "SceneActions", "SceneOptions", "ScenePortBusy"]
 
@@ -138,6 +139,7 @@ class Scene:
         self._build_robot(o.model)
         self._build_markers()
         self.belief = BeliefLayer(self.server.scene)
+        self.order_layer = OrderLayer(self.server.scene)
         self.live = LiveState(o.plot_window_s)
         #: Each connected client's panel, by viser client id (none before it signed in).
         self.panels: dict[int, ClientPanel] = {}
@@ -318,6 +320,11 @@ class Scene:
     def _trail_gone(self, client: viser.ClientHandle) -> None:
         with self._trails_lock:
             self.trails.pop(client.client_id, None)  # its scene went with it
+
+    def set_vda5050(self, snapshot: Mapping[str, Any] | None) -> None:
+        """Draw the VDA 5050 order (None: no link) and its line in every panel."""
+        self.live.vda5050 = status_markdown(self.order_layer.show(snapshot))
+        self._refresh_panels()
 
     def clear_trail(self, client_id: int | None = None) -> None:
         """Forget the travelled trail on one client's screen (``client_id``), or on every

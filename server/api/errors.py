@@ -36,6 +36,7 @@ from server.api.problems import (
     problem_body,
 )
 from server.jobs.errors import InvalidJob, JobConflict, JobNotFound, JobStoreUnavailable
+from server.vda5050.work_source import WorkSourceBusy
 
 log = logging.getLogger("carga.api")
 
@@ -55,6 +56,7 @@ STATUS_BY_ERROR: tuple[tuple[type[CargaError], int], ...] = (
     (JobNotFound, 404),
     (JobConflict, 409),
     (JobStoreUnavailable, 503),
+    (WorkSourceBusy, 409),  # a VDA 5050 master owns the robot
 )
 
 #: The bound a validation error broke, from the validator's context: key → how it reads.

@@ -13,7 +13,10 @@ from typing import Any
 import httpx
 import pytest
 
+from core.geometry import Pose
+from core.requests import GoalRequest, TrajectoryRequest
 from server.app import create_app
+from server.scene_link import SceneLink
 from server.settings import Settings, SettingsError
 from server.vda5050.master import MasterControl, NodeSpec, action, order_message
 from server.vda5050.schemas import schema_errors
@@ -174,3 +177,16 @@ async def test_with_the_jobs_queue_orders_are_refused_with_an_order_error(
     # the REST API drives it as before
     r = await client.post("/api/v1/navigation/goal", json=GOAL)
     assert r.status_code == 200 and r.json()["status"] in ("moving", "planning")
+
+
+async def test_with_a_master_the_scenes_go_and_trajectory_are_refused_too(
+    vda_console: Console,
+) -> None:
+    app, _, _ = vda_console
+    link = SceneLink(app, asyncio.get_running_loop())
+    goal = GoalRequest(goal=Pose(1.0, 1.0, 0.0))
+    with pytest.raises(WorkSourceBusy, match=r"a goal from the scene.*CARGA_WORK_SOURCE=vda5050"):
+        link.go(goal)
+    with pytest.raises(WorkSourceBusy, match="a trajectory from the scene"):
+        link.follow(TrajectoryRequest(shape="circle", radius_m=1.0, duration_s=10.0))
+    assert app.state.runtime.state().status == "idle"
