@@ -8,8 +8,8 @@ from core.geometry import Pose
 from core.maps import OccupancyGrid
 from core.maps.world import Obstacle, World
 from core.messages import DriveCommand, Observation
-from core.scenarios.mission import run_mission
 from core.nav.navigator import Navigator, NavigatorConfig, compute_plan
+from core.scenarios.mission import run_mission
 from core.sim.robot import MapWorld, SimulatedRobot
 from core.trajectory import make_shape
 
