@@ -141,6 +141,7 @@ async def run(args: argparse.Namespace) -> dict[str, Any]:
         "rest": {
             "requests": int(len(lat)),
             "errors": len(errs),
+            "error_statuses": {str(c): errs.count(c) for c in sorted(set(errs))},
             "p50_ms": float(np.percentile(lat_ms, 50)),
             "p99_ms": float(np.percentile(lat_ms, 99)),
         },  # fmt: skip
