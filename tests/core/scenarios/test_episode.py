@@ -19,11 +19,14 @@ ROOT = Path(__file__).resolve().parents[3]
 #: What core/mission.py's and core/barn.py's own loops gave before the episode loop, measured
 #: at commit 338e798: (time_s, path_m, replans, end x, y) and BARN (time_s, end x, y). The two
 #: missions were re-measured at d368f67, when the navigator learnt to turn to the goal's
-#: heading before it arrives (a few seconds more, the end a few millimetres over).
+#: heading before it arrives (a few seconds more, the end a few millimetres over). Mission 3
+#: and BARN were re-measured at 635b717, when the collision monitor began to take an echo the
+#: map explains at its own range where that is nearer (mission 3's path 0.4 mm shorter; BARN
+#: world 12 0.1 s sooner, world 0 0.6 s later, both still reached without a contact).
 BEFORE_COURTYARD_ASTAR = (46.3, 9.3067, 4, 7.8742402568693315, 2.9748429218197994)
-BEFORE_MISSION_3 = (32.8, 9.83774, 0, 9.174563839137072, 2.0734779543691952)
-BEFORE_BARN = {12: (28.5, -2.0199086555328254, 12.054671753632322),
-               0: (50.5, -2.224399848757758, 12.00575238625339)}  # fmt: skip
+BEFORE_MISSION_3 = (32.8, 9.83734, 0, 9.17465974141187, 2.073504801125229)
+BEFORE_BARN = {12: (28.4, -2.021646092120968, 12.063420754897841),
+               0: (51.1, -2.2243716910917315, 12.01993582176376)}  # fmt: skip
 
 
 def test_courtyard_mission_is_the_one_the_old_loop_drove() -> None:
