@@ -67,6 +67,8 @@ class NavigatorConfig:
         stop_replan_s: standing this long in the collision monitor's stop zone forces a replan.
         off_path_m: a robot this far from its path (costmap avoidance) replans from where it is.
         settle_s: time allowed after the reference ends to come within the goal tolerance.
+        contact_keep_s: an obstacle the robot ran into unseen (a stall, :mod:`core.nav.contact`)
+            is kept on the planning grid this long (s), then forgotten (it may be moved).
         replan: ``inline`` (plan inside ``step``) or ``deferred`` (leave a request).
         lost_turn_rad: a robot the localizer loses during a mission turns this far on the spot
             (once per lost spell) so its sonars show the filter more of the map, then waits
@@ -107,6 +109,7 @@ class NavigatorConfig:
     stop_replan_s: float = 2.0
     off_path_m: float = 0.5
     settle_s: float = 10.0
+    contact_keep_s: float = 120.0
     replan: Literal["inline", "deferred"] = "inline"
     lost_turn_rad: float = 2.0 * math.pi
     lost_turn_rate_radps: float = LOST_TURN_RATE_RADPS
@@ -142,6 +145,11 @@ class NavigatorConfig:
         if not (math.isfinite(self.lost_turn_rate_radps) and self.lost_turn_rate_radps > 0):
             raise ValueError(
                 f"lost_turn_rate_radps must be a finite number > 0; got {self.lost_turn_rate_radps}"
+            )
+        if not (math.isfinite(self.contact_keep_s) and 0 < self.contact_keep_s <= 3600):
+            raise ValueError(
+                f"contact_keep_s must be in (0, 3600] s (120: two minutes); "
+                f"got {self.contact_keep_s}"
             )
         if self.max_speed_mps == 0:
             raise ValueError("max_speed_mps must be > 0")

@@ -49,6 +49,7 @@ from core.nav.config import (
     ReplanRequest,
     Status,
 )
+from core.nav.contact import Contact
 from core.nav.lost import LostTurn
 from core.nav.parts import ACTIVE, SHRINK_M, NavigatorParts
 from core.nav.paths import round_corners
@@ -298,6 +299,11 @@ class Navigator(NavigatorParts):
 
     def step(self, obs: Observation) -> DriveCommand:
         """The command for this cycle, given the robot's latest (odometric) report."""
+        cmd = self._cycle(obs)
+        self.contacts.sent(cmd)  # the next report tells whether it pushed against something
+        return cmd
+
+    def _cycle(self, obs: Observation) -> DriveCommand:
         odom, obs = obs, self.localizer.locate(obs)
         estimate = self.localizer.estimate
         self._localization = estimate
@@ -311,6 +317,9 @@ class Navigator(NavigatorParts):
             self._found(estimate, "localized again")
         sonar = self.sonar_poses(len(obs.sonar_ranges_m))
         self.avoidance.observe(obs, sonar)
+        contact = self.contacts.felt(obs, self.config.contact_keep_s)
+        if contact is not None and self.status == "moving" and self.reference is not None:
+            return self._contact(contact, obs)
         if self.status != "moving" or self.reference is None or self.controller is None:
             self._zone = "clear"
             return DriveCommand()
@@ -409,6 +418,17 @@ class Navigator(NavigatorParts):
             return DriveCommand()
         self.accept_plan(result, splice.junction)
         return None
+
+    def _contact(self, contact: Contact, obs: Observation) -> DriveCommand:
+        """The robot ran into something its sonars missed: stop pushing, back off and replan
+        round the felt cells (:mod:`core.nav.contact`); a formula trajectory cannot, it fails."""
+        if self.mode != "goal":
+            self.fail(f"{contact.detail}: a trajectory cannot drive round it")
+            return DriveCommand()
+        self._event("blocked", f"{contact.detail}: backing off and replanning")
+        if self.replanning.backing:  # felt while backing off: plan from where it stands
+            return self._replan(obs, contact.detail)
+        return self._back_off(obs, contact.detail)
 
     def _back_off(self, obs: Observation, reason: str) -> DriveCommand:
         """Reverse slowly along the trail by ``BACK_OFF_M``, then replan (pinned robots)."""

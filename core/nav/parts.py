@@ -34,6 +34,7 @@ from core.nav.config import (
     ReplanRequest,
     Status,
 )
+from core.nav.contact import ContactMemory
 from core.nav.follower import PathFollower
 from core.nav.guards import stopping_distance_m
 from core.nav.lost import LostTurn
@@ -88,6 +89,7 @@ class NavigatorParts:
         self._localization: PoseEstimate | None = None
         self._lost_since: float | None = None  # robot time the localizer became lost
         self.lost_turn: LostTurn | None = None  # a lost robot's turn on the spot
+        self.contacts = ContactMemory(grid, model)  # felt obstacles outlive a mission
         self._reset_mission("idle", "")
 
     # -- mission control -------------------------------------------------------------
@@ -183,8 +185,9 @@ class NavigatorParts:
         c, avoid = self.config, self.avoidance
         if not math.isfinite(goal.theta):
             goal = Pose(goal.x, goal.y, math.atan2(goal.y - start.y, goal.x - start.x))
-        grid = avoid.obstacles(c.replan_margin_m)
-        fallbacks = (avoid.obstacles(), avoid.obstacles(-SHRINK_M))
+        felt = self.contacts.mark  # what the robot ran into unseen is on every grid
+        grid = felt(avoid.obstacles(c.replan_margin_m))
+        fallbacks = (felt(avoid.obstacles()), felt(avoid.obstacles(-SHRINK_M)))
         options = planner_options(c)
         return ReplanRequest(
             grid, start, goal, c.planner, options, reason, c.clearance_m,

@@ -1,0 +1,134 @@
+"""A robot that runs into something its sonars cannot see (a motor stall) backs off, remembers
+the contact for ``contact_keep_s`` and drives round it (:mod:`core.nav.contact`)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from core.geometry import Pose
+from core.maps.grid import OCCUPIED, OccupancyGrid
+from core.maps.world import Obstacle, World
+from core.messages import DriveCommand, Observation
+from core.nav.contact import DEPTH_M, OVERLAP_M, SIDE_M, STILL_S, ContactMemory
+from core.nav.navigator import Navigator, NavigatorConfig
+from core.robot import P3DX
+from core.sim.robot import MapWorld, SimulatedRobot
+from core.sim.sonar import SONAR_MIN_VISIBLE_HEIGHT_M
+
+START, GOAL = Pose(2.0, 2.0, 0.0), Pose(10.0, 2.0, 0.0)
+#: A low box across the corridor's middle, under the sonar ring: felt, never seen.
+LOW_BOX = Obstacle("low", "box", 6.0, 2.0, height_m=0.1, size_m=(0.4, 1.6))
+
+
+def corridor(res: float = 0.05) -> OccupancyGrid:
+    """A 12 m x 4 m corridor with walls round it."""
+    occ = np.zeros((round(4.0 / res), round(12.0 / res)), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    return OccupancyGrid.from_array(occ, res)
+
+
+def drive_to_goal(
+    nav: Navigator, robot: SimulatedRobot, steps: int
+) -> tuple[int, list[str], float | None]:
+    """Step until the mission ends: the reports that said stalled, the events, and the robot
+    time of the first contact."""
+    stalls, first, events = 0, None, []
+    obs = robot.step(DriveCommand())
+    for _ in range(steps):
+        cmd = nav.step(obs)
+        if nav.contacts.contacts and first is None:
+            first = nav.contacts.contacts[0].t_s
+        events += [f"{e.kind}: {e.detail}" for e in nav.drain_events()]
+        if nav.status not in ("moving", "planning"):
+            break
+        obs = robot.step(cmd)
+        stalls += obs.stalled
+    return stalls, events, first
+
+
+def test_the_low_box_is_under_the_sonars() -> None:
+    assert LOW_BOX.height_m < SONAR_MIN_VISIBLE_HEIGHT_M
+
+
+def test_a_robot_that_runs_into_a_low_box_backs_off_and_reaches_the_goal_round_it() -> None:
+    grid = corridor()
+    robot = SimulatedRobot(MapWorld(grid, World((LOW_BOX,))), start=START, seed=3)
+    nav = Navigator(grid, config=NavigatorConfig(planner="astar"))
+    nav.go_to(START, GOAL)
+    stalls, events, first = drive_to_goal(nav, robot, 1500)
+    assert nav.status == "arrived", (nav.reason, events)
+    true = robot.true_pose
+    assert math.hypot(true.x - GOAL.x, true.y - GOAL.y) <= 0.15
+    # it felt the box (first on the straight path, at the box's near face x = 5.8) ...
+    contacts = [e for e in events if e.endswith(": backing off and replanning")]
+    assert 1 <= len(contacts) <= 3, events
+    assert contacts[0].startswith("blocked: contact ahead at (5.8"), contacts
+    assert any("; backing off 0.3" in e for e in events), events
+    assert first is not None and 7.0 <= first <= 10.0  # 3.55 m at 0.5 m/s after the start
+    # ... pushed against it at most two cycles a contact (the report, then the stop) ...
+    assert stalls <= 2 * len(contacts), (stalls, events)
+    assert robot.collisions.count == len(contacts)
+    # ... and each contact cost one replan (the plan round the felt cells)
+    assert nav.replans == len(contacts)
+
+
+def test_the_felt_cells_lie_just_ahead_of_the_footprint_and_expire_after_the_set_time() -> None:
+    grid = corridor()
+    memory = ContactMemory(grid, P3DX)
+    memory.sent(DriveCommand(0.3, 0.0))
+    pose = Pose(5.5, 2.0, 0.0)
+    contact = memory.felt(Observation(10.0, pose, stalled=True), keep_s=30.0)
+    assert contact is not None
+    assert contact.x_m == pytest.approx(5.5 + P3DX.radius_m) and contact.y_m == pytest.approx(2.0)
+    marked = memory.mark(grid, 39.9).cells == OCCUPIED
+    xs, ys = np.nonzero(marked.T)  # cell indices of everything occupied (walls too)
+    inner = (xs > 0) & (xs < grid.shape[1] - 1) & (ys > 0) & (ys < grid.shape[0] - 1)
+    cx = (xs[inner] + 0.5) * grid.resolution_m
+    cy = (ys[inner] + 0.5) * grid.resolution_m
+    r = P3DX.radius_m
+    assert cx.min() >= 5.5 + r - OVERLAP_M - 1e-9 and cx.max() <= 5.5 + r + DEPTH_M + 1e-9
+    assert np.abs(cy - 2.0).max() <= r + SIDE_M + 1e-9
+    assert cx.max() - cx.min() >= DEPTH_M + OVERLAP_M - grid.resolution_m
+    assert not memory.mark(grid, 40.1).cells[1:-1, 1:-1].any()  # forgotten after 30 s
+    assert memory.contacts == []
+
+
+def test_a_reverse_contact_is_marked_behind_the_robot() -> None:
+    memory = ContactMemory(corridor(), P3DX)
+    memory.sent(DriveCommand(-0.15, 0.0))
+    contact = memory.felt(Observation(1.0, Pose(5.5, 2.0, 0.0), stalled=True), keep_s=30.0)
+    assert contact is not None and contact.x_m == pytest.approx(5.5 - P3DX.radius_m)
+
+
+def test_a_stall_while_standing_still_records_nothing() -> None:
+    grid = corridor()
+    nav = Navigator(grid, config=NavigatorConfig(planner="astar"))
+    nav.go_to(START, GOAL)
+    nav.contacts.sent(DriveCommand())  # as if the last command was rest
+    assert nav.step(Observation(0.0, START, stalled=True)) is not None
+    assert nav.contacts.contacts == []
+    memory = ContactMemory(grid, P3DX)
+    memory.sent(DriveCommand(0.0, 0.5))  # turning on the spot is no push either
+    assert memory.felt(Observation(0.0, START, stalled=True), keep_s=30.0) is None
+
+
+def test_without_stall_bits_a_robot_that_does_not_move_although_driven_is_a_contact() -> None:
+    memory = ContactMemory(corridor(), P3DX)
+    cycles = 0
+    for k in range(30):
+        memory.sent(DriveCommand(0.3, 0.0))
+        if memory.felt(Observation(0.1 * k, START, v_mps=0.0), keep_s=30.0) is not None:
+            cycles = k
+            break
+    assert cycles == round(STILL_S / 0.1)
+    # moving as commanded is none
+    other = ContactMemory(corridor(), P3DX)
+    for k in range(30):
+        other.sent(DriveCommand(0.3, 0.0))
+        assert other.felt(Observation(0.1 * k, START, v_mps=0.3), keep_s=30.0) is None
+
+
+def test_the_keep_time_is_checked() -> None:
+    with pytest.raises(ValueError, match="contact_keep_s"):
+        NavigatorConfig(contact_keep_s=0.0)
