@@ -453,24 +453,3 @@ class ObstacleLayer:
         cells = self.static.cells.copy()
         cells[marked & (cells == FREE)] = OCCUPIED
         return self.static.with_cells(cells)
-
-
-def first_blocked_index(
-    inflated: OccupancyGrid, poses: NDArray[np.float64], start_index: int = 0
-) -> int | None:
-    """Index of the first pose from ``start_index`` in an occupied cell of ``inflated``.
-
-    ``inflated`` is the obstacle grid inflated by the robot's radius (its configuration
-    space), so a pose in a free cell is a footprint clear of obstacles. Off-map is blocked.
-    """
-    if start_index >= len(poses):
-        return None
-    g = inflated
-    ix = np.floor((poses[start_index:, 0] - g.origin_xy[0]) / g.resolution_m).astype(np.intp)
-    iy = np.floor((poses[start_index:, 1] - g.origin_xy[1]) / g.resolution_m).astype(np.intp)
-    ny, nx = g.shape
-    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    blocked = ~inside
-    blocked[inside] = g.cells[iy[inside], ix[inside]] != FREE
-    hits = np.flatnonzero(blocked)
-    return int(start_index + hits[0]) if hits.size else None

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from core.maps.grid import OccupancyGrid
+from core.maps.grid import FREE, OccupancyGrid
 
 #: How far ahead of its last progress (m of path) the robot's projection is searched for.
 SEARCH_AHEAD_M = 1.5
@@ -87,3 +87,24 @@ class PathTracker:
         gap = np.hypot(ahead[:, 0:1] - cx[None, :], ahead[:, 1:2] - cy[None, :]).min(axis=1)
         hit = np.flatnonzero(gap < clearance_m)
         return float(self.s[i0 + hit[0]] - self.s[i0]) if hit.size else math.inf
+
+
+def first_blocked_index(
+    inflated: OccupancyGrid, poses: NDArray[np.float64], start_index: int = 0
+) -> int | None:
+    """Index of the first pose from ``start_index`` in an occupied cell of ``inflated``.
+
+    ``inflated`` is the obstacle grid inflated by the robot's radius (its configuration
+    space), so a pose in a free cell is a footprint clear of obstacles. Off-map is blocked.
+    """
+    if start_index >= len(poses):
+        return None
+    g = inflated
+    ix = np.floor((poses[start_index:, 0] - g.origin_xy[0]) / g.resolution_m).astype(np.intp)
+    iy = np.floor((poses[start_index:, 1] - g.origin_xy[1]) / g.resolution_m).astype(np.intp)
+    ny, nx = g.shape
+    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+    blocked = ~inside
+    blocked[inside] = g.cells[iy[inside], ix[inside]] != FREE
+    hits = np.flatnonzero(blocked)
+    return int(start_index + hits[0]) if hits.size else None

@@ -2,7 +2,8 @@ import math
 
 import numpy as np
 
-from core.avoidance.costmap import ObstacleLayer, first_blocked_index
+from core.avoidance.costmap import ObstacleLayer
+from core.avoidance.pathcheck import first_blocked_index
 from core.geometry import Pose
 from core.maps import OccupancyGrid
 from core.robot import P3DX
