@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from core.geometry import Pose
 from core.maps.grid import OCCUPIED, OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.robot import RobotModel
@@ -129,13 +130,32 @@ class ContactMemory:
         self.contacts = [c for c in self.contacts if c.until_s > t_s]
         return self.contacts
 
-    def mark(self, grid: OccupancyGrid, t_s: float | None = None) -> OccupancyGrid:
+    def mark(
+        self,
+        grid: OccupancyGrid,
+        t_s: float | None = None,
+        clear_of: Pose | None = None,
+        clear_m: float = 0.0,
+    ) -> OccupancyGrid:
         """``grid`` (the navigation map's shape) with the contacts active at ``t_s`` (``None``:
-        the latest report's time) occupied."""
+        the latest report's time) occupied, except within ``clear_m`` of ``clear_of``.
+
+        The plan's start is kept clear that way: where the robot stands now is free by
+        definition, and a contact felt there (one it did not back off from, e.g. while it
+        turned at a station) must not make every plan from there fail as a start in an
+        obstacle."""
         contacts = self.active(self.now_s if t_s is None else t_s)
         if not contacts:
             return grid
         cells = grid.cells.copy()
         for c in contacts:
-            cells[c.cells[:, 0], c.cells[:, 1]] = OCCUPIED
+            rows, cols = c.cells[:, 0], c.cells[:, 1]
+            if clear_of is not None and clear_m > 0:
+                x0, y0 = grid.origin_xy
+                res = grid.resolution_m
+                dx = x0 + (cols + 0.5) * res - clear_of.x
+                dy = y0 + (rows + 0.5) * res - clear_of.y
+                keep = np.hypot(dx, dy) > clear_m
+                rows, cols = rows[keep], cols[keep]
+            cells[rows, cols] = OCCUPIED
         return grid.with_cells(cells)

@@ -185,7 +185,12 @@ class NavigatorParts:
         c, avoid = self.config, self.avoidance
         if not math.isfinite(goal.theta):
             goal = Pose(goal.x, goal.y, math.atan2(goal.y - start.y, goal.x - start.x))
-        felt = self.contacts.mark  # what the robot ran into unseen is on every grid
+        # what the robot ran into unseen is on every grid, except where the plan starts
+        clear_m = c.inflate_m + c.clearance_m + self.grid.resolution_m
+
+        def felt(grid: OccupancyGrid) -> OccupancyGrid:
+            return self.contacts.mark(grid, clear_of=start, clear_m=clear_m)
+
         grid = felt(avoid.obstacles(c.replan_margin_m))
         fallbacks = (felt(avoid.obstacles()), felt(avoid.obstacles(-SHRINK_M)))
         options = planner_options(c)

@@ -33,6 +33,7 @@ from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate, P
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.nav.navigator import Navigator, NavigatorConfig, NavState
+from core.nav.warmup import warm_up_navigation
 from core.planning import PlanResult
 from core.planning.base import check_pose_on_map
 from core.robot import P3DX, RobotModel
@@ -149,7 +150,9 @@ class Runtime:
     # -- lifecycle --------------------------------------------------------------------
 
     async def start(self) -> None:
-        """Start the planning worker, connect the robot, start the loop and the watchdog."""
+        """Compile the loop's kernels, start the planning worker, connect the robot, start the
+        loop and the watchdog (a first tick that compiled would stall past the watchdog)."""
+        await asyncio.to_thread(warm_up_navigation, self.model, self.nav.defaults, self.nav.cycle_s)
         await self.missions.planner.start()
         await self.robot.connect()
         self.link_ok, self.link_detail = True, ""

@@ -94,6 +94,27 @@ def test_the_felt_cells_lie_just_ahead_of_the_footprint_and_expire_after_the_set
     assert memory.contacts == []
 
 
+def test_a_plan_from_where_the_robot_stands_is_never_blocked_by_its_own_contact() -> None:
+    grid = corridor()
+    nav = Navigator(grid, P3DX, NavigatorConfig(), 0.1)
+    nav.contacts.sent(DriveCommand(0.3, 0.0))
+    here = Pose(5.5, 2.0, 0.0)
+    assert nav.contacts.felt(Observation(1.0, here, stalled=True), keep_s=30.0) is not None
+    # felt, but not backed off from (e.g. bumped while turning at a station): a plan from here
+    request = nav.plan_request(here, Pose(10.0, 2.0, 0.0))
+    assert not request.grid.occupied()[grid.world_to_cell(here.x, here.y)[::-1]]
+    clear_m = NavigatorConfig().inflate_m + NavigatorConfig().clearance_m + grid.resolution_m
+    marked = (request.grid.cells == OCCUPIED) & (grid.cells != OCCUPIED)
+    ys, xs = np.nonzero(marked)
+    dist = np.hypot(
+        (xs + 0.5) * grid.resolution_m - here.x, (ys + 0.5) * grid.resolution_m - here.y
+    )
+    assert dist.size == 0 or dist.min() > clear_m  # the start's surroundings are left clear
+    # from elsewhere the same contact is on the grid
+    away = nav.plan_request(Pose(2.0, 2.0, 0.0), Pose(10.0, 2.0, 0.0))
+    assert ((away.grid.cells == OCCUPIED) & (grid.cells != OCCUPIED)).sum() >= 20
+
+
 def test_a_reverse_contact_is_marked_behind_the_robot() -> None:
     memory = ContactMemory(corridor(), P3DX)
     memory.sent(DriveCommand(-0.15, 0.0))
