@@ -13,6 +13,7 @@ import pytest
 from core.geometry import Pose
 from core.localization.base import Localizer, OdometryLocalizer
 from core.maps.grid import OccupancyGrid
+from core.nav.parts import ACTIVE
 from server.arcos.sim_world import empty_room
 from server.runtime import Cancel, GoTo, Runtime, RuntimeOptions, SetMap
 from server.runtime import runs as runs_module
@@ -50,7 +51,11 @@ async def test_a_full_disk_turns_the_run_log_off_with_an_event_and_the_mission_g
     listener.cancel()
     (event,) = [e for e in events if e["kind"] == "runlog"]
     assert "No space left on device" in event["detail"] and "mission goes on" in event["detail"]
-    assert runtime.state().status == "moving"
+    # the mission goes on: still under way (the scripted robot never moves, so the navigator
+    # may be replanning round what it takes for a contact), never failed by the disk
+    state = runtime.state()
+    assert state.status in ACTIVE, (state.status, state.reason)
+    assert "log" not in state.reason
 
 
 async def test_the_runtime_keeps_the_runs_its_options_say(tmp_path: Path) -> None:
