@@ -95,8 +95,11 @@ def link_settings(broker_url: str, **overrides: object) -> Vda5050Settings:
     return Vda5050Settings.model_validate(values)
 
 
-async def start_runtime(tmp_path: Path, map_name: str = "courtyard") -> Runtime:
-    """A started runtime over the simulated robot on a map in maps/ (as the console's)."""
+async def start_runtime(
+    tmp_path: Path, map_name: str = "courtyard", sim_speed: float = SIM_SPEED
+) -> Runtime:
+    """A started runtime over the simulated robot on a map in maps/ (as the console's), the
+    simulation ``sim_speed`` times real time."""
     maps = Path(__file__).resolve().parents[3] / "maps"
     world = maps / f"{map_name}.world.yaml"
     loop_hz = 10.0
@@ -105,7 +108,7 @@ async def start_runtime(tmp_path: Path, map_name: str = "courtyard") -> Runtime:
         world if world.exists() else None,
         plant=PlantOptions(cycle_s=1.0 / loop_hz),
     )
-    robot = SimRobot(SimFirmware(body, start), speed=SIM_SPEED)
+    robot = SimRobot(SimFirmware(body, start), speed=sim_speed)
     runtime = Runtime(
         robot,
         load_map(maps / f"{map_name}.yaml"),

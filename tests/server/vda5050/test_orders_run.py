@@ -18,7 +18,9 @@ ROUTE = ["pickup_1", "dropoff_1", "pickup_2", "dropoff_2", "dock"]
 async def test_five_consecutive_orders_all_finish_with_a_valid_stream(
     broker: Broker, tmp_path: Path
 ) -> None:
-    runtime = await start_runtime(tmp_path, "warehouse")
+    # 10x real time, not the suite's 30x: five warehouse legs at 30x fell behind the simulated
+    # robot on a busy machine (the loop then reacts late: replans, a missed station)
+    runtime = await start_runtime(tmp_path, "warehouse", sim_speed=10.0)
     settings = link_settings(broker.url, serial_number="orders-1", pick_drop_s=1.0)
     bridge = Vda5050Bridge(runtime, settings)
     try:
