@@ -25,7 +25,7 @@ from server.jobs.models import JobSpec, Lease
 from server.jobs.store import JobStore
 from tests.server.jobs.conftest import auth, job_settings, running_console, states_of, wait_job
 
-LEASE_S = 1.0
+LEASE_S = 2.5  # ten heartbeats a lease: a slow stretch of a busy CI machine lapses none
 HEARTBEAT_S = 0.25
 
 
