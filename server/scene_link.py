@@ -45,7 +45,7 @@ from server.runtime import (
     SetPose,
     Stop,
 )
-from server.vda5050.work_source import WorkSource, check_jobs_source
+from server.vda5050.work_source import app_work_source, check_jobs_source
 
 log = logging.getLogger("carga.scene")
 
@@ -116,11 +116,6 @@ class SceneLink:
 
     # -- scene → runtime ------------------------------------------------------------------
 
-    def _work_source(self) -> WorkSource:
-        """Who gives this console its work (``jobs`` unless the app says otherwise)."""
-        source: WorkSource = getattr(self.app.state, "work_source", "jobs")
-        return source
-
     def _call(self, request: Request) -> Any:
         """Submit from a foreign thread and wait for the answer (raises what the loop raised)."""
         future = asyncio.run_coroutine_threadsafe(self.runtime.submit(request), self.loop)
@@ -128,12 +123,12 @@ class SceneLink:
 
     def go(self, request: GoalRequest) -> Any:
         """Start a goal mission (refused while a VDA 5050 master owns the robot)."""
-        check_jobs_source(self._work_source(), "a goal from the scene")
+        check_jobs_source(app_work_source(self.app), "a goal from the scene")
         return self._call(GoTo(request.goal, request.start, request.overrides()))
 
     def follow(self, request: TrajectoryRequest) -> Any:
         """Start a formula trajectory (refused while a VDA 5050 master owns the robot)."""
-        check_jobs_source(self._work_source(), "a trajectory from the scene")
+        check_jobs_source(app_work_source(self.app), "a trajectory from the scene")
         return self._call(Follow(request.reference(), request.overrides()))
 
     def cancel(self) -> Any:

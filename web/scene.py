@@ -323,8 +323,10 @@ class Scene:
 
     def set_vda5050(self, snapshot: Mapping[str, Any] | None) -> None:
         """Draw the VDA 5050 order (None: no link) and its line in every panel."""
-        self.live.vda5050 = status_markdown(self.order_layer.show(snapshot))
-        self._refresh_panels()
+        text = status_markdown(self.order_layer.show(snapshot))
+        if text != self.live.vda5050:  # called twice a second: panels only when it changed
+            self.live.vda5050 = text
+            self._refresh_panels()
 
     def clear_trail(self, client_id: int | None = None) -> None:
         """Forget the travelled trail on one client's screen (``client_id``), or on every

@@ -10,7 +10,7 @@ teleoperation are never refused: they are reported to the master instead
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from fastapi import HTTPException, Request, status
 
@@ -60,10 +60,15 @@ def owner_detail(source: WorkSource, refused: str) -> str:
     )
 
 
+def app_work_source(app: Any) -> WorkSource:
+    """The work source of ``app`` (``jobs`` if the app set none)."""
+    source: WorkSource = getattr(app.state, "work_source", "jobs")
+    return source
+
+
 def console_work_source(request: Request) -> WorkSource:
     """The work source of the app serving ``request`` (``jobs`` if the app set none)."""
-    source: WorkSource = getattr(request.app.state, "work_source", "jobs")
-    return source
+    return app_work_source(request.app)
 
 
 class WorkSourceBusy(CargaError, RuntimeError):
