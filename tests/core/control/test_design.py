@@ -75,7 +75,12 @@ def test_design_places_the_poles(
     p = 1.0 / tau
     want = np.sort_complex(np.roots(np.polymul([1, 2 * zeta * wn, wn * wn], [1, p])))
     got = _closed_loop_poles(model, g.kp, g.ti_s, g.td_s)
-    assert np.allclose(got, want, rtol=1e-6, atol=1e-6)
+    # the same poles in any order (sorting ties on the real part by float noise reorders them)
+    assert len(got) == len(want)
+    for w in want:
+        k = int(np.argmin(np.abs(got - w)))
+        assert np.isclose(got[k], w, rtol=1e-6, atol=1e-6), (got, want)
+        got = np.delete(got, k)
 
 
 def test_design_of_a_lag_is_a_pi_placing_both_poles() -> None:
