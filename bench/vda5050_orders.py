@@ -6,7 +6,10 @@ warehouse; a master control sends one order at a time from where the robot stand
 station of the route (pickup_1, dropoff_1, pickup_2, dropoff_2, …), with a ``pick`` at a
 pickup and a ``drop`` at a dropoff. The target (issue 15): every order finished, every state
 message schema-valid, headerId strictly increasing per topic. Each station reached is also
-judged on the simulator's true pose (``StationTolerance``: 0.15 m, 10°).
+judged on the simulator's true pose (``StationTolerance``: 0.15 m, 10°) once its order ended,
+and every node at the moment the vehicle marks it traversed: the true position and heading
+against the node's own ``allowedDeviationXY`` / ``allowedDeviationTheta`` (a node is traversed
+on the localized pose, as the standard says; the robot must really be there).
 
     .venv/bin/python bench/vda5050_orders.py [--orders 100] [--sim-speed 20] [--json]
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import math
 import sys
 import tempfile
 import time
@@ -26,7 +30,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.geometry import Pose  # noqa: E402
+from core.geometry import Pose, angle_diff  # noqa: E402
 from core.localization.registry import make_localizer  # noqa: E402
 from core.maps import load_map  # noqa: E402
 from core.robot import P3DX  # noqa: E402
@@ -43,6 +47,7 @@ from server.vda5050.master import (  # noqa: E402
     check_stream,
     run_station_orders,
 )
+from server.vda5050.order import Node  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "bench"))
 from vda5050_latency import mosquitto_broker  # noqa: E402
@@ -56,6 +61,34 @@ def station_route(stations: dict[str, Any], orders: int) -> list[str]:
     drops = sorted(n for n in stations if n.startswith("dropoff"))
     return [pickups[(k // 2) % len(pickups)] if k % 2 == 0 else drops[(k // 2) % len(drops)]
             for k in range(orders)]  # fmt: skip
+
+
+def node_truth(
+    node: Node, settings: Vda5050Settings, true: Pose, est: Pose | None
+) -> dict[str, Any]:
+    """One traversed node judged on the true pose: its errors (m, deg) and whether the truth
+    is outside the node's deviation (the settings' defaults where the order gives none)."""
+    p = node.position
+    assert p is not None
+    xy_m = p.deviation_xy_m if p.deviation_xy_m is not None else settings.deviation_xy_m
+    th = (
+        p.deviation_theta_rad if p.deviation_theta_rad is not None else settings.deviation_theta_rad
+    )
+    err_xy_m = math.hypot(true.x - p.x_m, true.y - p.y_m)
+    err_th = abs(angle_diff(true.theta, p.theta_rad)) if p.theta_rad is not None else 0.0
+    record: dict[str, Any] = {
+        "node": node.node_id,
+        "true_xy_error_m": round(err_xy_m, 3),
+        "true_theta_error_deg": round(math.degrees(err_th), 1) if p.theta_rad is not None else None,
+        "outside": err_xy_m > xy_m or err_th > abs(th) > 0.0,
+        "true": [round(true.x, 3), round(true.y, 3), round(math.degrees(true.theta), 1)],
+    }
+    if est is not None:  # how far the localized pose the node was judged on was from the truth
+        record["estimate_error_m"] = round(math.hypot(est.x - true.x, est.y - true.y), 3)
+        record["estimate_theta_error_deg"] = round(
+            math.degrees(angle_diff(est.theta, true.theta)), 1
+        )
+    return record
 
 
 def _robot_s(runtime: Runtime) -> float:
@@ -86,6 +119,12 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
     bridge = Vda5050Bridge(runtime, settings)
     route = station_route(grid.stations, args.orders)
     truth_off: list[dict[str, Any]] = []
+    nodes: list[dict[str, Any]] = []
+
+    def on_traverse(node: Node) -> None:
+        nodes.append(node_truth(node, settings, robot.true_pose, runtime.state().pose))
+
+    bridge.vehicle.on_traverse = on_traverse
     async with MasterControl(settings, "bench-orders-master") as master:
         await bridge.start()
         await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
@@ -106,6 +145,7 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
                                   "stalled": bool(obs and obs.stalled)})  # fmt: skip
             log = f"{outcome.order_id} -> {name}: finished={outcome.finished}, "
             log += f"{outcome.wall_s:.1f} s wall, truth {verdict.error_xy_m:.3f} m off"
+            log += f"; at traversal {nodes[-1] if nodes else None}"
             print(log, file=sys.stderr)
         wall_s, cpu_s = time.monotonic() - wall0, time.process_time() - cpu0
         robot_s = _robot_s(runtime) - robot0
@@ -122,6 +162,10 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
         "schema_failure_examples": list(stream.schema_failures[:5]),
         "header_breaks": dict(stream.header_breaks),
         "stations_off_on_truth": truth_off,
+        "nodes_traversed": len(nodes),
+        "nodes_outside_on_truth": sum(n["outside"] for n in nodes),
+        "node_truth_max": _worst(nodes),
+        "nodes_outside_examples": [n for n in nodes if n["outside"]][:20],
         "wall_s": round(wall_s, 1),
         "cpu_s": round(cpu_s, 1),
         "robot_s": round(robot_s, 1),
@@ -129,6 +173,15 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
         "plant": args.plant,
         "localization": args.localization,
         "loadavg": Path("/proc/loadavg").read_text().split()[:3],
+    }
+
+
+def _worst(nodes: list[dict[str, Any]]) -> dict[str, float]:
+    """The largest true position and heading errors over the traversed nodes."""
+    headings = [n["true_theta_error_deg"] for n in nodes if n["true_theta_error_deg"] is not None]
+    return {
+        "xy_m": max((n["true_xy_error_m"] for n in nodes), default=0.0),
+        "theta_deg": max(headings, default=0.0),
     }
 
 
@@ -150,10 +203,14 @@ def main() -> int:
         print(json.dumps(result, indent=2))
     else:
         print(f"VDA 5050: {result['orders']} consecutive orders on the {MAP} through Mosquitto")
-        print("| finished | schema failures | headerId breaks | off on truth | wall s | CPU s |")
-        print("|---:|---:|---:|---:|---:|---:|")
+        print(
+            "| finished | schema failures | headerId breaks | stations off on truth "
+            "| nodes outside on truth | wall s | CPU s |"
+        )
+        print("|---:|---:|---:|---:|---:|---:|---:|")
         print(f"| {result['finished']}/{result['orders']} | {result['schema_failures']} | "
               f"{sum(result['header_breaks'].values())} | {len(result['stations_off_on_truth'])} | "
+              f"{result['nodes_outside_on_truth']}/{result['nodes_traversed']} | "
               f"{result['wall_s']} | {result['cpu_s']} |")  # fmt: skip
     ok = result["finished"] == result["orders"] and not result["schema_failures"]
     return 0 if ok and not any(result["header_breaks"].values()) else 1

@@ -14,6 +14,7 @@ import inspect
 import json
 import logging
 import math
+from collections.abc import Callable
 from typing import Any, Literal
 
 from core.errors import CargaError
@@ -82,6 +83,8 @@ class Vehicle:
         self._last_t_s: float | None = None
         self._manual_until_s = -math.inf
         self._mode_seen: OperatingMode = "AUTOMATIC"
+        #: Called with each node as it is marked traversed (benchmarks judge it on the truth).
+        self.on_traverse: Callable[[Node], None] | None = None
 
     # -- incoming ---------------------------------------------------------------------
 
@@ -265,6 +268,8 @@ class Vehicle:
         self.last_node_id, self.last_node_sequence_id = node.node_id, node.sequence_id
         self.next_index += 1
         self.board.trigger(node.actions)
+        if self.on_traverse is not None:
+            self.on_traverse(node)
 
     def _enter(self, order: Order) -> bool:
         """Queue the actions of the released edge the vehicle is about to drive, once."""
