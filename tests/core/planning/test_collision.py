@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from core.maps.grid import OccupancyGrid
@@ -63,6 +63,7 @@ def test_cells_off_the_grid_are_blocked() -> None:
     length=st.floats(0.05, 6.0),
     cell=st.tuples(st.integers(0, 9), st.integers(0, 9)),
 )
+@example(x0=4.8, y0=2.0, th=0.0, kappa=0.0, length=5.2, cell=(0, 0))  # ends on the far edge
 def test_arc_check_matches_dense_sampling(
     x0: float, y0: float, th: float, kappa: float, length: float, cell: tuple[int, int]
 ) -> None:
@@ -81,7 +82,8 @@ def test_arc_check_matches_dense_sampling(
     dx = np.maximum.reduce([cell[0] - xs, xs - (cell[0] + 1), np.zeros_like(xs)])
     dy = np.maximum.reduce([cell[1] - ys, ys - (cell[1] + 1), np.zeros_like(ys)])
     gap = float(np.min(np.hypot(dx, dy)))
-    off_grid = bool(((xs < 0) | (xs > 10) | (ys < 0) | (ys > 10)).any())
+    # cells are half-open, [i, i + 1): a sample on the far edge (x = 10) lies in no cell
+    off_grid = bool(((xs < 0) | (xs >= 10) | (ys < 0) | (ys >= 10)).any())
     free = checker.piece_free(x0, y0, th, kappa, length)
     if gap == 0.0 or off_grid:
         assert not free
