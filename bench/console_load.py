@@ -2,10 +2,18 @@
 
 Starts ``carga serve`` (simulated robot, loop at ``--loop-hz``) as a child process on
 127.0.0.1, connects ``--clients`` telemetry WebSockets and sends ``--rps`` REST requests per
-second (a mix of reads and plans) for ``--seconds``, while the robot drives a goal.
-Reports the loop's tick interval (from the ticks' server timestamps), telemetry dropped per
-client (gaps in the tick sequence), and the REST latency. Every request goes to loopback and
-the run ends by itself.
+second (a mix of reads and, one in ten, ``POST /plan``) for ``--seconds``, while the robot
+drives a goal. Reports the loop's tick interval (from the ticks' server timestamps), telemetry
+dropped per client (gaps in the tick sequence), whether every client received the same bytes
+for a tick, and the REST latency of reads and plans apart (a plan's answer includes the
+planning, made in a worker process). It also reports the CPU time that the server (with its
+planning workers) and this generator spent over the load window and the load average, since
+both share the machine's cores. Every request goes to loopback and the run ends by itself.
+
+The generator is one process on one uvloop event loop: raw WebSocket clients (an asyncio
+protocol each, no compression, callbacks only) that read a tick's sequence number and wall time
+from the head of its text, and one HTTP/1.1 client; its own CPU is reported so that the
+server's numbers are not its limits.
 
 Usage: .venv/bin/python -m bench.console_load [--clients 20] [--rps 50] [--seconds 30]
        [--loop-hz 20] [--json]
@@ -15,20 +23,29 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import base64
 import json
 import os
+import resource
 import socket
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import httpx
 import numpy as np
-import websockets
+import uvloop
 
 TOKEN = "bench-operator-token"
+#: Clock ticks per second of /proc/<pid>/stat's CPU times.
+_CLK_TCK = os.sysconf("SC_CLK_TCK")
+#: How a tick's wire text begins (the runtime's dict puts seq and wall_s first).
+_TICK_HEAD = b'{"seq":'
+#: A REST answer slower than this is counted in the second of the window it was asked in.
+SLOW_S = 0.05
 
 
 def free_port() -> int:
@@ -37,38 +54,144 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-async def telemetry_client(url: str, stop: asyncio.Event, out: dict[str, Any]) -> None:
-    seqs: list[int] = []
-    walls: list[float] = []
-    async with websockets.connect(url, max_size=2**22) as ws:
-        while not stop.is_set():
-            try:
-                raw = await asyncio.wait_for(ws.recv(), 1.0)
-            except TimeoutError:
-                continue
-            msg = json.loads(raw)
-            if msg["type"] == "tick":
-                seqs.append(msg["seq"])
-                walls.append(msg["wall_s"])
-    out["seqs"], out["walls"] = seqs, walls
+def tree_cpu_s(pid: int) -> float:
+    """CPU time (user + system, s) of process ``pid`` and its live children (the planning
+    workers), plus what its finished children used."""
+    total = 0.0
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        ppid, utime, stime, cutime, cstime = (int(fields[k]) for k in (1, 11, 12, 13, 14))
+        if int(entry.name) == pid:
+            total += utime + stime + cutime + cstime
+        elif ppid == pid:
+            total += utime + stime
+    return total / _CLK_TCK
+
+
+def own_cpu_s() -> float:
+    """CPU time (user + system, s) of this generator."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def tick_head(payload: bytes) -> tuple[int, float] | None:
+    """The sequence number and wall time of a tick's wire text; ``None`` for other messages."""
+    if not payload.startswith(_TICK_HEAD):
+        return None
+    seq_text, rest = payload[len(_TICK_HEAD) :].split(b",", 1)
+    wall_text = rest.split(b":", 1)[1].split(b",", 1)[0]
+    return int(seq_text), float(wall_text)
+
+
+class TelemetryClient(asyncio.Protocol):
+    """A raw WebSocket client (RFC 6455, no extensions) that keeps each tick's sequence number,
+    wall time and a digest of its bytes, and answers pings; callbacks only, no task per
+    message, so a hundred of them cost the generator little."""
+
+    def __init__(self, path: str, host: str) -> None:
+        self.request = (
+            f"GET {path} HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\n"
+            "Connection: Upgrade\r\nSec-WebSocket-Version: 13\r\n"
+            f"Sec-WebSocket-Key: {base64.b64encode(os.urandom(16)).decode()}\r\n\r\n"
+        ).encode()
+        self.buffer = bytearray()
+        self.upgraded = asyncio.get_running_loop().create_future()
+        self.transport: Any = None  # uvloop's transports are not asyncio.Transport subclasses
+        self.seqs: list[int] = []
+        self.walls: list[float] = []
+        self.digests: dict[int, int] = {}
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = transport
+        self.transport.write(self.request)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        if not self.upgraded.done():
+            self.upgraded.set_exception(ConnectionError(f"telemetry closed: {exc}"))
+
+    def data_received(self, data: bytes) -> None:
+        self.buffer += data
+        if not self.upgraded.done():
+            head_end = self.buffer.find(b"\r\n\r\n")
+            if head_end < 0:
+                return
+            status_line = bytes(self.buffer[: self.buffer.find(b"\r\n")])
+            del self.buffer[: head_end + 4]
+            if b" 101 " not in status_line:
+                self.upgraded.set_exception(ConnectionError(status_line.decode()))
+                return
+            self.upgraded.set_result(None)
+        self._frames()
+
+    def _frames(self) -> None:
+        buf, at = self.buffer, 0
+        while len(buf) - at >= 2:
+            opcode, size, start = buf[at] & 0x0F, buf[at + 1] & 0x7F, at + 2
+            if size == 126:
+                size, start = int.from_bytes(buf[start : start + 2], "big"), start + 2
+            elif size == 127:
+                size, start = int.from_bytes(buf[start : start + 8], "big"), start + 8
+            if len(buf) < start + size:
+                break
+            payload = bytes(buf[start : start + size])
+            at = start + size
+            if opcode == 0x1:
+                head = tick_head(payload)
+                if head is not None:
+                    self.seqs.append(head[0])
+                    self.walls.append(head[1])
+                    self.digests[head[0]] = hash(payload)
+            elif opcode == 0x9:
+                self._send(0xA, payload)
+        del buf[:at]
+
+    def _send(self, opcode: int, payload: bytes) -> None:
+        """One masked frame (a client's frames are masked; the mask is zero, so the payload
+        goes as it is)."""
+        assert self.transport is not None and len(payload) < 126
+        self.transport.write(bytes([0x80 | opcode, 0x80 | len(payload)]) + b"\0\0\0\0" + payload)
+
+    def close(self) -> None:
+        if self.transport is not None and not self.transport.is_closing():
+            self._send(0x8, (1000).to_bytes(2, "big"))
+            self.transport.close()
 
 
 async def rest_load(
-    base: str, rps: float, stop: asyncio.Event, lat: list[float], errs: list[int]
+    base: str,
+    rps: float,
+    stop: asyncio.Event,
+    lat: dict[str, list[float]],
+    errs: list[int],
+    slow: list[int],
 ) -> None:
     headers = {"Authorization": f"Bearer {TOKEN}"}
     paths = ["/api/v1/robot", "/api/v1/navigation", "/api/v1/maps", "/api/v1/runs"]
-    async with httpx.AsyncClient(base_url=base, headers=headers, timeout=10) as client:
+    limits = httpx.Limits(max_connections=200, max_keepalive_connections=200)
+    async with httpx.AsyncClient(
+        base_url=base, headers=headers, timeout=10, limits=limits
+    ) as client:
         period, k, next_t = 1.0 / rps, 0, time.perf_counter()
+        start = next_t
 
         async def one(i: int) -> None:
             t0 = time.perf_counter()
             if i % 10 == 9:
-                r = await client.post("/api/v1/plan", json={"goal": {"x": 7.87, "y": 2.98},
-                                                           "planner": "astar"})  # fmt: skip
+                path = "/api/v1/plan"
+                r = await client.post(path, json={"goal": {"x": 7.87, "y": 2.98},
+                                                  "planner": "astar"})  # fmt: skip
             else:
-                r = await client.get(paths[i % len(paths)])
-            lat.append(time.perf_counter() - t0)
+                path = paths[i % len(paths)]
+                r = await client.get(path)
+            t1 = time.perf_counter()
+            lat.setdefault(path, []).append(t1 - t0)
+            if t1 - t0 > SLOW_S:
+                slow.append(int(t0 - start))
             if r.status_code >= 400:
                 errs.append(r.status_code)
 
@@ -81,6 +204,121 @@ async def rest_load(
         await asyncio.gather(*tasks, return_exceptions=True)
 
 
+async def wait_healthy(base: str) -> None:
+    async with httpx.AsyncClient(base_url=base) as c:
+        for _ in range(600):
+            try:
+                if (await c.get("/api/v1/health")).status_code == 200:
+                    return
+            except httpx.TransportError:
+                pass
+            await asyncio.sleep(0.1)
+    raise RuntimeError("the console did not answer /api/v1/health within 60 s")
+
+
+async def load(args: argparse.Namespace, base: str, pid: int) -> dict[str, Any]:
+    """Drive a goal, then the load for ``args.seconds``; the raw observations."""
+    headers = {"Authorization": f"Bearer {TOKEN}"}
+    goal = {"goal": {"x": 7.87, "y": 2.98}, "planner": "hybrid_astar"}
+    async with httpx.AsyncClient(base_url=base, headers=headers, timeout=30) as c:
+        await c.post("/api/v1/navigation/goal", json=goal)
+    stop = asyncio.Event()
+    host, port = base.rsplit("/", 1)[1].split(":")
+    path = f"/api/v1/telemetry?token={TOKEN}&rate_hz={args.loop_hz}"
+    loop = asyncio.get_running_loop()
+    clients = []
+    for _ in range(args.clients):
+        _, client = await loop.create_connection(
+            lambda: TelemetryClient(path, f"{host}:{port}"), host, int(port)
+        )
+        await asyncio.wait_for(client.upgraded, 10.0)
+        clients.append(client)
+    lat: dict[str, list[float]] = {}
+    errs: list[int] = []
+    slow: list[int] = []
+    print(f"load: {args.clients} WebSockets + {args.rps} req/s for {args.seconds} s",
+          file=sys.stderr)  # fmt: skip
+    await asyncio.sleep(1.0)  # every WebSocket connected before the window opens
+    cpu0 = (tree_cpu_s(pid), own_cpu_s(), time.perf_counter(), os.getloadavg()[0])
+    rest = asyncio.create_task(rest_load(base, args.rps, stop, lat, errs, slow))
+    await asyncio.sleep(args.seconds)
+    stop.set()
+    cpu1 = (tree_cpu_s(pid), own_cpu_s(), time.perf_counter(), os.getloadavg()[0])
+    await rest
+    for client in clients:
+        client.close()
+    outs = [{"seqs": c.seqs, "walls": c.walls, "digests": c.digests} for c in clients]
+    return {"outs": outs, "lat": lat, "errs": errs, "slow": slow, "cpu": (cpu0, cpu1)}
+
+
+def percentiles_ms(samples_s: list[float]) -> dict[str, float | int]:
+    if not samples_s:
+        return {"requests": 0}
+    ms = np.array(samples_s) * 1000.0
+    return {
+        "requests": len(samples_s),
+        "p50_ms": float(np.percentile(ms, 50)),
+        "p99_ms": float(np.percentile(ms, 99)),
+        "max_ms": float(ms.max()),
+    }
+
+
+def byte_identical(outs: list[dict[str, Any]]) -> dict[str, int]:
+    """Ticks every client received, and of those how many differed in their bytes."""
+    seen: dict[int, set[int]] = {}
+    for o in outs:
+        for seq, digest in o.get("digests", {}).items():
+            seen.setdefault(seq, set()).add(digest)
+    differing = sum(1 for d in seen.values() if len(d) > 1)
+    return {"ticks_compared": len(seen), "ticks_differing": differing}
+
+
+def summarise(args: argparse.Namespace, raw: dict[str, Any]) -> dict[str, Any]:
+    outs, lat, errs = raw["outs"], raw["lat"], raw["errs"]
+    longest = max(outs, key=lambda o: len(o.get("walls", [])))
+    intervals_ms = np.diff(np.array(longest["walls"])) * 1000.0
+    dropped = []
+    for o in outs:
+        seqs = o.get("seqs", [])
+        if len(seqs) > 1:
+            dropped.append((seqs[-1] - seqs[0] + 1) - len(seqs))
+    (srv0, gen0, wall0, load0), (srv1, gen1, wall1, load1) = raw["cpu"]
+    plans = lat.get("/api/v1/plan", [])
+    reads = [s for path, samples in lat.items() if path != "/api/v1/plan" for s in samples]
+    return {
+        "clients": args.clients,
+        "rps": args.rps,
+        "seconds": args.seconds,
+        "loop_hz": args.loop_hz,
+        "ticks_seen": int(len(longest["walls"])),
+        "tick_interval_ms": {
+            "p50": float(np.percentile(intervals_ms, 50)),
+            "p99": float(np.percentile(intervals_ms, 99)),
+            "max": float(intervals_ms.max()),
+        },  # fmt: skip
+        "telemetry_dropped": {"total": int(sum(dropped)), "max_per_client": int(max(dropped))},
+        "telemetry_bytes": byte_identical(outs),
+        "rest": {
+            **percentiles_ms(reads + plans),
+            "errors": len(errs),
+            "error_statuses": {str(c): n for c, n in sorted(Counter(errs).items())},
+            "reads": percentiles_ms(reads),
+            "plans": percentiles_ms(plans),
+            "by_path_p99_ms": {
+                path: round(float(np.percentile(np.array(s) * 1000.0, 99)), 1)
+                for path, s in sorted(lat.items())
+            },
+            "slow_by_second": dict(sorted(Counter(raw["slow"]).items())),
+        },  # fmt: skip
+        "cpu_s": {
+            "window_s": wall1 - wall0,
+            "server": srv1 - srv0,
+            "generator": gen1 - gen0,
+            "loadavg_1min": [load0, load1],
+        },
+    }
+
+
 async def run(args: argparse.Namespace) -> dict[str, Any]:
     port = free_port()
     env = {**os.environ, "CARGA_TOKENS": f"operator:{TOKEN}", "CARGA_LOOP_HZ": str(args.loop_hz),
@@ -91,61 +329,14 @@ async def run(args: argparse.Namespace) -> dict[str, Any]:
     )  # fmt: skip
     base = f"http://127.0.0.1:{port}"
     try:
-        async with httpx.AsyncClient(base_url=base) as c:
-            for _ in range(300):
-                try:
-                    if (await c.get("/api/v1/health")).status_code == 200:
-                        break
-                except httpx.TransportError:
-                    pass
-                await asyncio.sleep(0.1)
-            headers = {"Authorization": f"Bearer {TOKEN}"}
-            goal = {"goal": {"x": 7.87, "y": 2.98}, "planner": "hybrid_astar"}
-            await c.post("/api/v1/navigation/goal", headers=headers, timeout=30, json=goal)
-        stop = asyncio.Event()
-        outs: list[dict[str, Any]] = [{} for _ in range(args.clients)]
-        ws_url = f"ws://127.0.0.1:{port}/api/v1/telemetry?token={TOKEN}&rate_hz={args.loop_hz}"
-        lat: list[float] = []
-        errs: list[int] = []
-        tasks = [asyncio.create_task(telemetry_client(ws_url, stop, o)) for o in outs]
-        tasks.append(asyncio.create_task(rest_load(base, args.rps, stop, lat, errs)))
-        print(f"load: {args.clients} WebSockets + {args.rps} req/s for {args.seconds} s",
-              file=sys.stderr)  # fmt: skip
-        await asyncio.sleep(args.seconds)
-        stop.set()
-        await asyncio.gather(*tasks)
+        await wait_healthy(base)
+        if args.pid_file:
+            Path(args.pid_file).write_text(str(proc.pid))
+        raw = await load(args, base, proc.pid)
     finally:
         proc.terminate()
         proc.wait(10)
-    longest = max(outs, key=lambda o: len(o.get("walls", [])))
-    walls = np.array(longest["walls"])
-    intervals_ms = np.diff(walls) * 1000.0
-    dropped = []
-    for o in outs:
-        seqs = o.get("seqs", [])
-        if len(seqs) > 1:
-            dropped.append((seqs[-1] - seqs[0] + 1) - len(seqs))
-    lat_ms = np.array(lat) * 1000.0
-    return {
-        "clients": args.clients,
-        "rps": args.rps,
-        "seconds": args.seconds,
-        "loop_hz": args.loop_hz,
-        "ticks_seen": int(len(walls)),
-        "tick_interval_ms": {
-            "p50": float(np.percentile(intervals_ms, 50)),
-            "p99": float(np.percentile(intervals_ms, 99)),
-            "max": float(intervals_ms.max()),
-        },  # fmt: skip
-        "telemetry_dropped": {"total": int(sum(dropped)), "max_per_client": int(max(dropped))},
-        "rest": {
-            "requests": int(len(lat)),
-            "errors": len(errs),
-            "error_statuses": {str(c): errs.count(c) for c in sorted(set(errs))},
-            "p50_ms": float(np.percentile(lat_ms, 50)),
-            "p99_ms": float(np.percentile(lat_ms, 99)),
-        },  # fmt: skip
-    }
+    return summarise(args, raw)
 
 
 def main() -> None:
@@ -157,19 +348,28 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--loop-hz", type=float, default=20.0)
     parser.add_argument("--data-dir", default="/tmp/carga-bench-load")
+    parser.add_argument("--pid-file", default="", help="write the server's pid here (to profile)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    result = asyncio.run(run(args))
+    with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
+        result = runner.run(run(args))
     if args.json:
         print(json.dumps(result))
-    else:
-        t, d, r = result["tick_interval_ms"], result["telemetry_dropped"], result["rest"]
-        print(
-            f"tick interval p50 {t['p50']:.1f} ms, p99 {t['p99']:.1f} ms, max {t['max']:.1f} ms "
-            f"(loop {args.loop_hz:g} Hz); telemetry dropped {d['total']} in all, "
-            f"{d['max_per_client']} at most per client; REST {r['requests']} requests, "
-            f"{r['errors']} errors, p50 {r['p50_ms']:.1f} ms, p99 {r['p99_ms']:.1f} ms"
-        )
+        return
+    t, d, r, c = (
+        result["tick_interval_ms"],
+        result["telemetry_dropped"],
+        result["rest"],
+        result["cpu_s"],
+    )
+    print(
+        f"tick interval p50 {t['p50']:.1f} ms, p99 {t['p99']:.1f} ms, max {t['max']:.1f} ms "
+        f"(loop {args.loop_hz:g} Hz); telemetry dropped {d['total']} in all, "
+        f"{d['max_per_client']} at most per client; REST {r['requests']} requests, "
+        f"{r['errors']} errors, p50 {r['p50_ms']:.1f} ms, p99 {r['p99_ms']:.1f} ms "
+        f"(reads p99 {r['reads']['p99_ms']:.1f} ms); CPU over {c['window_s']:.1f} s: server "
+        f"{c['server']:.1f} s, generator {c['generator']:.1f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -1,4 +1,9 @@
-"""Typed FastAPI dependencies: who is calling and what they may do."""
+"""Typed FastAPI dependencies: who is calling and what they may do.
+
+Every dependency is a coroutine function although none waits: FastAPI runs a plain function
+dependency in its thread pool, and two such hops per request (each a thread wake-up and a
+fight for the interpreter lock with the loop) were much of a REST answer's cost and tail.
+"""
 
 from __future__ import annotations
 
@@ -15,13 +20,13 @@ from server.settings import Settings
 _bearer = HTTPBearer(auto_error=False)
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     """The app's settings."""
     settings: Settings = request.app.state.settings
     return settings
 
 
-def get_runtime(request: Request) -> Runtime:
+async def get_runtime(request: Request) -> Runtime:
     """The navigation runtime."""
     runtime: Runtime = request.app.state.runtime
     return runtime
@@ -35,7 +40,7 @@ def _principal_for(token: str | None, settings: Settings, tokens: TokenStore) ->
     return tokens.authenticate(token)
 
 
-def get_principal(
+async def get_principal(
     request: Request,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> Principal:

@@ -150,10 +150,14 @@ class Runtime:
     # -- lifecycle --------------------------------------------------------------------
 
     async def start(self) -> None:
-        """Compile the loop's kernels, start the planning worker, connect the robot, start the
-        loop and the watchdog (a first tick that compiled would stall past the watchdog)."""
-        await asyncio.to_thread(warm_up_navigation, self.model, self.nav.defaults, self.nav.cycle_s)
-        await self.missions.planner.start()
+        """Compile the loop's kernels, start the planning workers (the mission's and the one-off
+        plans'), connect the robot, start the loop and the watchdog (a first tick that compiled
+        would stall past the watchdog)."""
+        await asyncio.gather(
+            asyncio.to_thread(warm_up_navigation, self.model, self.nav.defaults, self.nav.cycle_s),
+            self.missions.planner.start(),
+            self.one_off.start(),
+        )
         await self.robot.connect()
         self.link_ok, self.link_detail = True, ""
         self._task = asyncio.create_task(self._loop(), name="carga-runtime")

@@ -9,7 +9,10 @@ process (a new one starts), so the next goal does not queue behind an abandoned 
 
 One-off plans (``POST /plan``, :class:`OneOffPlans`) run in worker processes of their own,
 at most :data:`PLAN_SLOTS` at once, so a dry run never delays a mission's plan; the same
-rules hold for them (every failure a planning error, a cancelled plan ends its process).
+rules hold for them (every failure a planning error, a cancelled plan ends its process). Their
+workers start and load the planners with the runtime, and a worker that was ended is replaced
+and warmed at once: a worker that starts imports and loads compiled code for seconds of CPU,
+which on a small machine starved the loop and the REST answers while the console served.
 """
 
 from __future__ import annotations
@@ -101,6 +104,16 @@ def _end_pool(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
+async def _warm(pool: ProcessPoolExecutor) -> None:
+    """Load the planners in ``pool``'s worker (a no-op if it is ended first)."""
+    try:
+        await asyncio.get_running_loop().run_in_executor(pool, warm_up_planners)
+    except (BrokenProcessPool, RuntimeError):
+        pass  # ended or shut down before it was warm: the next plan replaces it
+    except Exception:
+        log.exception("warming up a planning worker failed")
+
+
 def _pids(pool: ProcessPoolExecutor | None) -> tuple[int, ...]:
     return () if pool is None else tuple((pool._processes or {}).keys())
 
@@ -184,15 +197,7 @@ class PlanWorker:
             _end_pool(old)
         pool = self._pool
         loop = asyncio.get_running_loop()
-        self._warm = loop.create_task(self._warm_up(pool), name="carga-plan-warm-up")
-
-    async def _warm_up(self, pool: ProcessPoolExecutor) -> None:
-        try:
-            await asyncio.get_running_loop().run_in_executor(pool, warm_up_planners)
-        except (BrokenProcessPool, RuntimeError):
-            pass  # replaced or shut down again before it was warm: nothing to load
-        except Exception:
-            log.exception("warming up the planning worker failed")
+        self._warm = loop.create_task(_warm(pool), name="carga-plan-warm-up")
 
     async def close(self) -> None:
         """Cancel any plan and stop the worker."""
@@ -255,6 +260,36 @@ class OneOffPlans:
         self._lanes: list[ProcessPoolExecutor | None] = [None] * slots
         self._free: list[int] = list(range(slots))
         self._threads = 0  # thread-mode plans still running
+        self._warming: set[asyncio.Task[None]] = set()
+        self._started = False
+
+    async def start(self) -> None:
+        """Start every worker and load the planners in it (process mode), so the first plans
+        and the console's answers meanwhile do not wait for a worker's start."""
+        self._started = True
+        if self.mode == "process":
+            pools = [self._new_lane(lane) for lane in range(self.slots)]
+            await asyncio.gather(*(_warm(pool) for pool in pools))
+
+    def _new_lane(self, lane: int) -> ProcessPoolExecutor:
+        pool = self._lanes[lane] = _new_pool()
+        return pool
+
+    def _replace_lane(self, lane: int) -> None:
+        """Give ``lane`` (whose worker was ended) a fresh worker, warmed off the loop."""
+        if not self._started:
+            return  # never started: the next plan starts its worker
+        task = asyncio.get_running_loop().create_task(
+            _warm(self._new_lane(lane)), name="carga-one-off-warm-up"
+        )
+        self._warming.add(task)
+        task.add_done_callback(self._warming.discard)
+
+    @property
+    def busy_pids(self) -> tuple[int, ...]:
+        """Process ids of the workers making a plan now (empty in thread mode)."""
+        busy = set(range(self.slots)) - set(self._free)
+        return tuple(pid for k in sorted(busy) for pid in _pids(self._lanes[k]))
 
     @property
     def running(self) -> int:
@@ -315,16 +350,22 @@ class OneOffPlans:
         try:
             return await asyncio.get_running_loop().run_in_executor(pool, plan_query, query)
         except (asyncio.CancelledError, BrokenProcessPool):
-            # cancelled, past the deadline or crashed: the worker is ended (and replaced with
-            # the next plan), so no abandoned search holds a core or a slot
+            # cancelled, past the deadline or crashed: the worker is ended (and replaced), so
+            # no abandoned search holds a core or a slot
             self._lanes[lane] = None
             _end_pool(pool)
+            self._replace_lane(lane)
             raise
         finally:
             self._free.append(lane)
 
     async def close(self) -> None:
         """End every worker (plans being made are dropped)."""
+        self._started = False
+        for task in list(self._warming):
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
         for k, pool in enumerate(self._lanes):
             if pool is not None:
                 _end_pool(pool)

@@ -27,8 +27,8 @@ JobId = Annotated[int, Path(ge=1, le=2**63 - 1, description="the job's id")]
 StationName = Annotated[str, Field(min_length=1, max_length=64)]
 
 
-def get_jobs(request: Request) -> Jobs:
-    """The console's jobs service."""
+async def get_jobs(request: Request) -> Jobs:
+    """The console's jobs service (a coroutine: FastAPI runs plain functions in threads)."""
     jobs: Jobs = request.app.state.jobs
     return jobs
 

@@ -1,7 +1,7 @@
 """``POST /plan`` in the planning workers, with its own right (issue 12 item 2): a viewer may
 not plan, an operator's plan comes from a worker process, a budget over its limit is refused
-before any worker starts, the loop keeps its tick period while a long plan runs, and a plan
-whose caller goes away ends its worker's search."""
+before any worker plans, the loop keeps its tick period while a long plan runs, and a plan
+whose caller goes away ends its worker's search (a fresh worker, warm, takes its place)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from typing import Any
 import httpx
 import pytest
 
+from server.runtime import PLAN_SLOTS
 from tests.server.api.conftest import TOKENS, auth
 from tests.server.api.test_runtime_rate import ticks_per_s
 from tests.server.runtime.conftest import until
@@ -45,25 +46,29 @@ async def test_a_viewer_may_not_plan_and_an_operators_plan_comes_from_a_worker(
     refused = await client.post("/api/v1/plan", json=BODY, headers=auth("viewer"))
     assert refused.status_code == 403, refused.text
     assert "role 'viewer' may not plan" in refused.json()["detail"]
-    assert runtime.one_off.worker_pids == ()  # refused before any work
+    assert runtime.one_off.running == 0  # refused before any work
 
+    workers = runtime.one_off.worker_pids  # started with the console, warm
+    assert len(workers) == PLAN_SLOTS and os.getpid() not in workers
+    assert not set(workers) & set(runtime.missions.planner.worker_pids)
     r = await client.post("/api/v1/plan", json=BODY, headers=auth("operator"))
     assert r.status_code == 200, r.text
     assert STRAIGHT_M <= r.json()["length_m"] <= 1.2 * STRAIGHT_M
-    (worker,) = runtime.one_off.worker_pids
-    assert worker != os.getpid() and worker not in runtime.missions.planner.worker_pids
+    assert runtime.one_off.worker_pids == workers  # the plan was made in one of them
 
 
-async def test_a_huge_budget_is_refused_naming_its_limit_before_a_worker_starts(
+async def test_a_huge_budget_is_refused_naming_its_limit_before_a_worker_plans(
     console: tuple[Any, httpx.AsyncClient],
 ) -> None:
     app, client = console
+    workers = app.state.runtime.one_off.worker_pids
     body = {**BODY, "planner": "rrt", "options": {"iterations": 300_000_000}}
     r = await client.post("/api/v1/plan", json=body, headers=auth("operator"))
     assert r.status_code == 422, r.text
     assert r.json()["kind"] == "InvalidOption"
     assert "iterations must be ≥ 1 and ≤ 200000 (its limit); got 300000000" in r.json()["detail"]
-    assert app.state.runtime.one_off.worker_pids == ()
+    assert app.state.runtime.one_off.running == 0
+    assert app.state.runtime.one_off.worker_pids == workers  # none ended, none started
 
 
 async def test_the_loop_keeps_its_tick_period_while_a_long_plan_runs(
@@ -119,16 +124,19 @@ async def test_a_plan_whose_caller_goes_away_ends_its_workers_search(
                     (b"authorization", f"Bearer {TOKENS['operator']}".encode())],
     }  # fmt: skip
     call = asyncio.ensure_future(app(scope, receive, send))
-    await until(lambda: runtime.one_off.worker_pids, "the plan's worker", polls=30_000)
-    (searching,) = runtime.one_off.worker_pids
-    await asyncio.sleep(1.0)  # the worker imports the planners and searches
+    await until(lambda: runtime.one_off.busy_pids, "the plan's worker", polls=30_000)
+    (searching,) = runtime.one_off.busy_pids
+    idle = set(runtime.one_off.worker_pids) - {searching}
+    await asyncio.sleep(1.0)  # the worker searches
     assert alive(searching) and runtime.one_off.running == 1 and not call.done()
     leave.set()
     await asyncio.wait_for(call, 10.0)
     await until(lambda: not alive(searching), "the searching process to end", polls=5000)
-    assert runtime.one_off.running == 0 and runtime.one_off.worker_pids == ()
+    assert runtime.one_off.running == 0 and runtime.one_off.busy_pids == ()
     assert all(m.get("status") != 200 for m in sent)
+    fresh = set(runtime.one_off.worker_pids)
+    assert len(fresh) == PLAN_SLOTS and searching not in fresh and idle <= fresh  # replaced
 
     again = await client.post("/api/v1/plan", json=BODY, headers=auth("operator"))
-    assert again.status_code == 200, again.text  # a fresh worker plans the next one
+    assert again.status_code == 200, again.text  # the workers plan the next one
     assert searching not in runtime.one_off.worker_pids
