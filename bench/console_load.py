@@ -46,6 +46,8 @@ _CLK_TCK = os.sysconf("SC_CLK_TCK")
 _TICK_HEAD = b'{"seq":'
 #: A REST answer slower than this is counted in the second of the window it was asked in.
 SLOW_S = 0.05
+#: A tick interval longer than this many loop periods is counted as late, by second.
+LATE_TICK = 1.5
 
 
 def free_port() -> int:
@@ -220,8 +222,9 @@ async def load(args: argparse.Namespace, base: str, pid: int) -> dict[str, Any]:
     """Drive a goal, then the load for ``args.seconds``; the raw observations."""
     headers = {"Authorization": f"Bearer {TOKEN}"}
     goal = {"goal": {"x": 7.87, "y": 2.98}, "planner": "hybrid_astar"}
-    async with httpx.AsyncClient(base_url=base, headers=headers, timeout=30) as c:
-        await c.post("/api/v1/navigation/goal", json=goal)
+    if not args.idle_robot:
+        async with httpx.AsyncClient(base_url=base, headers=headers, timeout=30) as c:
+            await c.post("/api/v1/navigation/goal", json=goal)
     stop = asyncio.Event()
     host, port = base.rsplit("/", 1)[1].split(":")
     path = f"/api/v1/telemetry?token={TOKEN}&rate_hz={args.loop_hz}"
@@ -276,7 +279,11 @@ def byte_identical(outs: list[dict[str, Any]]) -> dict[str, int]:
 def summarise(args: argparse.Namespace, raw: dict[str, Any]) -> dict[str, Any]:
     outs, lat, errs = raw["outs"], raw["lat"], raw["errs"]
     longest = max(outs, key=lambda o: len(o.get("walls", [])))
-    intervals_ms = np.diff(np.array(longest["walls"])) * 1000.0
+    walls = np.array(longest["walls"])
+    intervals_ms = np.diff(walls) * 1000.0
+    # the ticks' wall times and this generator's clock are both CLOCK_MONOTONIC (Linux)
+    window_start = raw["cpu"][0][2]
+    late = walls[1:][intervals_ms > LATE_TICK * 1000.0 / args.loop_hz] - window_start
     dropped = []
     for o in outs:
         seqs = o.get("seqs", [])
@@ -309,6 +316,7 @@ def summarise(args: argparse.Namespace, raw: dict[str, Any]) -> dict[str, Any]:
                 for path, s in sorted(lat.items())
             },
             "slow_by_second": dict(sorted(Counter(raw["slow"]).items())),
+            "late_ticks_by_second": dict(sorted(Counter(int(t) for t in late if t >= 0).items())),
         },  # fmt: skip
         "cpu_s": {
             "window_s": wall1 - wall0,
@@ -347,6 +355,7 @@ def main() -> None:
     parser.add_argument("--rps", type=float, default=50.0)
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--loop-hz", type=float, default=20.0)
+    parser.add_argument("--idle-robot", action="store_true", help="no goal: the robot stands")
     parser.add_argument("--data-dir", default="/tmp/carga-bench-load")
     parser.add_argument("--pid-file", default="", help="write the server's pid here (to profile)")
     parser.add_argument("--json", action="store_true")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
@@ -98,6 +99,19 @@ def mask_tokens_in_logs() -> None:
             target.addFilter(TokenMaskFilter())
 
 
+def freeze_startup_heap() -> None:
+    """Collect once, then keep every object that exists now out of later collections.
+
+    After start-up (numba's compiled kernels, scipy, the planners, the app) the heap holds
+    about 200,000 tracked objects, and each full collection walked them all on the loop:
+    about 80 ms of CPU (110-130 ms wall on the loaded 2-core machine), a stall of the control
+    tick and of every REST answer, whenever the objects a busy console makes triggered one.
+    Frozen, they are skipped; the lifespan's end unfreezes them.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def check_open_auth(settings: Settings, api_host: str | None) -> None:
     """``CARGA_AUTH=open`` makes every caller an admin: refuse it unless every listener is
     on the loopback address (the API's ``--host`` and, with the scene, ``CARGA_VISER_HOST``).
@@ -190,9 +204,11 @@ def create_app(
         if app.state.vda5050 is not None:
             await app.state.vda5050.start()
         stop_scene = start_scene(app, settings) if settings.scene else None
+        freeze_startup_heap()
         try:
             yield
         finally:
+            gc.unfreeze()
             if stop_scene is not None:
                 await stop_scene()
             if app.state.vda5050 is not None:

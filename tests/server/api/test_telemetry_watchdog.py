@@ -144,6 +144,27 @@ def test_a_message_is_encoded_once_for_every_client() -> None:
     assert encoded(twin) == first and encoded(twin) is not first
 
 
+def test_every_client_receives_the_same_bytes_for_a_tick(tmp_path: Path) -> None:
+    # 20 ticks/s: the three connect within the 64 ticks a subscriber may fall behind
+    app = create_app(settings(tmp_path).model_copy(update={"sim_speed": 2.0}))
+    url = f"/api/v1/telemetry?token={TOKENS['viewer']}&rate_hz=100"  # every tick of the loop
+    with TestClient(app) as client:
+        with (
+            client.websocket_connect(url) as a,
+            client.websocket_connect(url) as b,
+            client.websocket_connect(url) as c,
+        ):
+            texts = [[ws.receive_text() for _ in range(40)] for ws in (a, b, c)]
+    by_seq = [
+        {json.loads(t)["seq"]: t for t in client_texts if t.startswith('{"seq"')}
+        for client_texts in texts
+    ]
+    common = set(by_seq[0]) & set(by_seq[1]) & set(by_seq[2])
+    assert len(common) >= 20  # the clients connected within a second of each other
+    for seq in common:
+        assert by_seq[0][seq] == by_seq[1][seq] == by_seq[2][seq]
+
+
 def big_map_png(side_px: int) -> bytes:
     """A ``side_px`` square PNG map with a wall every 50 px (compresses to a few kB)."""
     import io
