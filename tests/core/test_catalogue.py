@@ -77,7 +77,10 @@ def test_an_option_over_its_bound_is_refused_naming_the_limit(
     over = limit * 1500 if option == "iterations" else limit + 1
     with pytest.raises(InvalidOption, match=rf"{option} must be .*≤ {int(limit)}.*its limit"):
         plan(OPEN, START, GOAL, planner, **{option: over})
-    plan(OPEN, START, GOAL, planner, seed=1, **{option: limit})  # the bound itself is allowed
+    # the bound itself is allowed (an anytime planner's search is cut by its time limit: using
+    # every one of RRT*'s 100,000 iterations would take half a minute and show nothing more)
+    cut = {"time_limit_s": 1.0} if option == "iterations" else {}
+    plan(OPEN, START, GOAL, planner, seed=1, **{option: limit}, **cut)
 
 
 def test_the_rest_example_of_the_issue_is_refused_before_any_work() -> None:
