@@ -9,7 +9,8 @@ compile time down):
   (+1 forward, -1 reverse, 0 root) and ``seg`` (cap, 2) float64 the arc from the parent
   (curvature, signed length);
 * the queue: the indexed binary heap of :mod:`core.planning._heap` over node ids;
-* the (cell, heading bin) table: open addressing on int64 keys, the node holding the best g
+* the (search cell, heading bin) table (search cells ``key_res`` wide, coarser than the map's
+  when steps are long): open addressing on int64 keys, the node holding the best g
   of that cell and whether the cell is closed;
 * ``ctr`` int64: node count, queue size, expansions, analytic tries, table entries, the node
   the analytic shot leaves from; ``shot`` (3, 2) float64: that shot's segments.
@@ -216,8 +217,8 @@ def heuristic(
 @njit(cache=True)
 def search(
     blocked: NDArray[np.uint8], ox: float, oy: float, res: float, h2d: Floats, goal: Floats,
-    prims: Floats, step: float, r: float, reverse: bool, bins: int, weight: float,
-    switch_penalty: float, max_expansions: int, chunk: int,
+    prims: Floats, step: float, r: float, reverse: bool, key_res: float, bins: int,
+    weight: float, switch_penalty: float, max_expansions: int, chunk: int,
     nf: Floats, ni: Ints, seg: Floats, hf: Floats, hg: Floats, hn: Ints, pos: Ints,
     keys: Ints, best: Ints, closed: NDArray[np.uint8], ctr: Ints, shot: Floats,
     signs: Ints, params: Floats, lengths: Floats,
@@ -243,7 +244,7 @@ def search(
         i = hn[0]
         ctr[QUEUED] = heap_pop(hf, hg, hn, pos, ctr[QUEUED])
         x, y, th, g = nf[i, 0], nf[i, 1], nf[i, 2], nf[i, 3]
-        s = _slot(keys, _cell_key(x, y, th, ox, oy, res, nx, bins))
+        s = _slot(keys, _cell_key(x, y, th, ox, oy, key_res, nx, bins))
         if closed[s]:
             continue
         closed[s] = 1
@@ -275,7 +276,7 @@ def search(
                 x1 = x + d * step * math.cos(th)
                 y1 = y + d * step * math.sin(th)
             th1 = (th1 + math.pi) % _TWO_PI - math.pi
-            key = _cell_key(x1, y1, th1, ox, oy, res, nx, bins)
+            key = _cell_key(x1, y1, th1, ox, oy, key_res, nx, bins)
             s1 = _slot(keys, key)
             fresh = keys[s1] == -1
             if not fresh and closed[s1]:

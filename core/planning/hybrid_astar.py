@@ -1,8 +1,13 @@
 """Hybrid A* (Dolgov, Thrun, Montemerlo & Diebel 2008): search over (x, y, θ) with arcs.
 
-* States are continuous; the search keeps one per cell of (x, y, heading bin), the cheapest.
+* States are continuous; the search keeps one per search cell of (x, y, heading bin), the
+  cheapest. A search cell is step/√2 wide (at least one map cell), so every step leaves it.
 * Primitives: arcs of one step length at five curvatures in [-κ, κ] (κ = 1/turning radius,
   capped so one step turns at most 90° on coarse maps), forward and, if ``reverse``, backward.
+  A step is half the turning radius (at least 1.5 map cells): on the warehouse at 0.05 m,
+  r = 0.5 m, steps of 1.5 cells over cells of one needed up to 130,000 expansions for a
+  heading pair, steps of 0.25 m at most ~4,000 (``bench.planners --sweep-only``); the arcs
+  stay exact, so nothing narrower is passed than before, only fewer states are tried.
   Costs: length × (1 + steer_penalty·|κ_i|/κ) × (reverse_penalty when reversing), plus
   ``switch_penalty_m`` at each change of direction.
 * Heuristic: max(the Dubins / Reeds–Shepp length ignoring obstacles, the 2-D shortest path
@@ -42,6 +47,9 @@ _DEFAULT_TIME_LIMIT_S = MAX_TIME_LIMIT_S
 _T = TypeVar("_T", bound=np.generic)
 _STEER_FRACTIONS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 _FREE_START_HEADINGS = 16
+#: a primitive's length: this share of the turning radius, at least this many map cells
+_STEP_PER_RADIUS = 0.5
+_MIN_STEP_CELLS = 1.5
 #: expansions between two looks at the wall clock (~10 ms of search)
 _CHUNK = 2_000
 #: the 2-D heuristics kept (per inflated map and goal cell); one per console map and station
@@ -133,7 +141,8 @@ class _Search:
         self.blocked = GridChecker(grid).blocked
         self.r = opts.turning_radius_m
         self.cell = grid.resolution_m
-        self.step = 1.5 * self.cell
+        self.step = max(_MIN_STEP_CELLS * self.cell, _STEP_PER_RADIUS * self.r)
+        self.key_res = max(self.cell, self.step / math.sqrt(2.0))
         kappa = min(1.0 / self.r, 0.5 * math.pi / self.step)
         self.deadline = self.t0 + (opts.time_limit_s or _DEFAULT_TIME_LIMIT_S)
         free_cells = int(self.blocked.size - np.count_nonzero(self.blocked))
@@ -178,9 +187,10 @@ class _Search:
         while True:
             status = int(kernel.search(
                 self.blocked, ox, oy, self.cell, self.h2d, self.goal_arr, self.prims, self.step,
-                self.r, o.reverse, o.heading_bins, o.heuristic_weight, o.switch_penalty_m,
-                self.max_expansions, _CHUNK, st.nf, st.ni, st.seg, st.hf, st.hg, st.hn, st.pos,
-                st.keys, st.best, st.closed, st.ctr, st.shot, *self.scratch,
+                self.r, o.reverse, self.key_res, o.heading_bins, o.heuristic_weight,
+                o.switch_penalty_m, self.max_expansions, _CHUNK, st.nf, st.ni, st.seg, st.hf,
+                st.hg, st.hn, st.pos, st.keys, st.best, st.closed, st.ctr, st.shot,
+                *self.scratch,
             ))  # fmt: skip
             if status == kernel.GROW:
                 st.grow(len(self.prims))
