@@ -145,6 +145,22 @@ def _pieces_free(
     return out
 
 
+@njit(cache=True)
+def _chords_free(
+    blocked: NDArray[np.uint8], ox: float, oy: float, res: float, pts: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    out = np.empty(max(pts.shape[0] - 1, 0), dtype=np.bool_)
+    for i in range(out.shape[0]):
+        out[i] = _segment_free(
+            blocked,
+            (pts[i, 0] - ox) / res,
+            (pts[i, 1] - oy) / res,
+            (pts[i + 1, 0] - ox) / res,
+            (pts[i + 1, 1] - oy) / res,
+        )
+    return out
+
+
 class GridChecker:
     """Collision checks against one grid; ``blocked`` is taken once (unknown counts as blocked).
 
@@ -200,15 +216,17 @@ class GridChecker:
         p = np.ascontiguousarray(pieces, dtype=np.float64).reshape(-1, 5)
         return np.asarray(_pieces_free(self.blocked, self._ox, self._oy, self._res, p))
 
+    def chords_free(self, points_m: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Per segment of the (N, 2+) polyline (N - 1 of them), whether it is free."""
+        pts = np.ascontiguousarray(np.asarray(points_m, dtype=np.float64)[:, :2])
+        return np.asarray(_chords_free(self.blocked, self._ox, self._oy, self._res, pts))
+
     def polyline_free(self, points_m: NDArray[np.float64]) -> bool:
         """Whether every segment of the (N, 2+) polyline is free."""
         pts = np.asarray(points_m, dtype=np.float64)
         if len(pts) == 1:
             return self.point_free(float(pts[0, 0]), float(pts[0, 1]))
-        return all(
-            self.segment_free(float(a[0]), float(a[1]), float(b[0]), float(b[1]))
-            for a, b in zip(pts[:-1], pts[1:], strict=True)
-        )
+        return bool(self.chords_free(pts).all())
 
 
 def swept_cells(dx: int, dy: int) -> list[tuple[int, int]]:

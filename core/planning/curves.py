@@ -8,7 +8,7 @@ Dubins, Reeds–Shepp and Hybrid A* paths are lists of such segments from a star
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,20 +47,71 @@ def curve_length_m(segments: Sequence[Segment]) -> float:
     return float(sum(abs(length) for _, length in segments))
 
 
-def sample_segments(start: Pose, segments: Sequence[Segment], step_m: float) -> NDArray[np.float64]:
-    """(N, 3) poses (robot heading) at most ``step_m`` apart, including both ends exactly."""
-    rows = [np.array([[start.x, start.y, start.theta]])]
-    x, y, th = start.x, start.y, start.theta
-    for kappa, length in segments:
-        if length == 0.0:
-            continue
-        n = max(1, math.ceil(abs(length) / step_m))
-        s = np.linspace(0.0, length, n + 1)[1:]
-        xs, ys, ts = _advance(x, y, th, kappa, s)
-        rows.append(np.column_stack((xs, ys, ts)))
-        x, y, th = float(xs[-1]), float(ys[-1]), float(ts[-1])
-    out = np.concatenate(rows)
+#: halvings of a chord that touches a blocked cell its arc does not (each cuts the chord's
+#: sagitta ℓ²/8r by 4; 30 take 0.04 m chords on r = 0.5 m below 1e-21 m)
+_MAX_HALVINGS = 30
+
+
+def sample_segments(
+    start: Pose,
+    segments: Sequence[Segment],
+    step_m: float,
+    chords_free: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
+) -> NDArray[np.float64]:
+    """(N, 3) poses (robot heading) at most ``step_m`` apart, including both ends exactly.
+
+    Args:
+        start: the pose the segments leave from.
+        segments: (curvature 1/m, signed length m) pieces.
+        step_m: the largest distance along the curve between two samples.
+        chords_free: per chord of an (N, 2+) polyline, whether it is free (e.g.
+            :meth:`core.planning.collision.GridChecker.chords_free`). A chord cuts inside its
+            arc by up to ℓ²/8r, so an arc that passes a blocked corner closer than that has a
+            chord that touches it; each such chord is halved until it is free (the arc's own
+            clearance is positive when it is free, so this ends), and a follower that takes
+            the poses as a polyline stays as free as the arcs. A chord still touching after
+            ``_MAX_HALVINGS`` stays: the caller checks the result.
+    """
+    moving = [(kappa, length) for kappa, length in segments if length != 0.0]
+    starts = [(start.x, start.y, start.theta)]
+    for kappa, length in moving:
+        xs, ys, ts = _advance(*starts[-1], kappa, np.array([length]))
+        starts.append((float(xs[0]), float(ys[0]), float(ts[0])))
+    params = [
+        np.linspace(0.0, length, max(1, math.ceil(abs(length) / step_m)) + 1)[1:]
+        for _, length in moving
+    ]
+    for _ in range(_MAX_HALVINGS + 1):
+        rows = [np.array([[start.x, start.y, start.theta]])]
+        for (kappa, _), s0, s in zip(moving, starts[:-1], params, strict=True):
+            rows.append(np.column_stack(_advance(*s0, kappa, s)))
+        out = np.concatenate(rows)
+        if chords_free is None:
+            break
+        bad = np.flatnonzero(~chords_free(out))
+        if bad.size == 0:
+            break
+        params = _halved(params, bad)
     out[:, 2] = wrap_angles(out[:, 2])
+    return out
+
+
+def _halved(
+    params: list[NDArray[np.float64]], chords: NDArray[np.intp]
+) -> list[NDArray[np.float64]]:
+    """The arc-length samples per segment with a midpoint added inside each chord listed
+    (chord j ends at sample j + 1 of the concatenated samples after the start pose)."""
+    ends = np.cumsum([len(s) for s in params])
+    out = []
+    for k, s in enumerate(params):
+        first = ends[k] - len(s)  # index of this segment's first sample among all
+        local = chords[(chords >= first) & (chords < ends[k])] - first
+        if local.size == 0:
+            out.append(s)
+            continue
+        prev = np.concatenate(([0.0], s))  # the sample each chord leaves from
+        merged = np.concatenate((s, 0.5 * (prev[local] + s[local])))
+        out.append(merged[np.argsort(np.abs(merged))])  # along the drive (s < 0 reversing)
     return out
 
 

@@ -138,7 +138,8 @@ class _Search:
     def __init__(self, grid: OccupancyGrid, goal: Pose, opts: HybridAStarParams) -> None:
         self.t0 = time.perf_counter()
         self.grid, self.goal, self.opts = grid, goal, opts
-        self.blocked = GridChecker(grid).blocked
+        self.checker = GridChecker(grid)
+        self.blocked = self.checker.blocked
         self.r = opts.turning_radius_m
         self.cell = grid.resolution_m
         self.step = max(_MIN_STEP_CELLS * self.cell, _STEP_PER_RADIUS * self.r)
@@ -199,6 +200,21 @@ class _Search:
             elif time.perf_counter() > self.deadline:
                 return kernel.BUDGET
 
+    def _poses(self, root: Pose, pieces: list[Segment]) -> NDArray[np.float64]:
+        """The path's samples, whose chords are as free as its arcs (checked exactly)."""
+        poses = sample_segments(
+            root, pieces, min(0.25 * self.r, self.cell), self.checker.chords_free
+        )
+        poses[-1, :2] = self.goal.x, self.goal.y  # the shot ends there up to rounding
+        if math.isfinite(self.goal.theta):
+            poses[-1, 2] = self.goal.theta
+        if not self.checker.polyline_free(poses):  # the arcs were checked exactly: a bug
+            raise NoPath(
+                "Hybrid A* found arcs clear of every blocked cell but their samples touch "
+                "one; report this problem (map, start, goal) as a bug"
+            )
+        return poses
+
     def run(self, start: Pose) -> PlanResult:
         o = self.opts
         st = self._roots(start)
@@ -222,10 +238,7 @@ class _Search:
         root = Pose(*(float(v) for v in nf[chain[0], :3]))
         pieces: list[Segment] = [(float(seg[j, 0]), float(seg[j, 1])) for j in chain[1:]]
         pieces += [(float(a), float(b)) for a, b in shot if b != 0.0]
-        poses = sample_segments(root, pieces, min(0.25 * self.r, self.cell))
-        poses[-1, :2] = self.goal.x, self.goal.y  # the shot ends there up to rounding
-        if math.isfinite(self.goal.theta):
-            poses[-1, 2] = self.goal.theta
+        poses = self._poses(root, pieces)
         return PlanResult(
             poses=poses,
             length_m=path_length_m(poses),
