@@ -104,13 +104,14 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
     )
     robot = SimRobot(SimFirmware(body, start), speed=args.sim_speed)
     grid = load_map(maps / f"{MAP}.yaml")
+    localizer = make_localizer(args.localization, grid, P3DX, start)
     runtime = Runtime(
         robot,
         grid,
         workdir,
         options=RuntimeOptions(loop_hz=10.0, planning=args.planning),
         initial_pose=start,
-        localizer=make_localizer(args.localization, grid, P3DX, start),
+        localizer=localizer,
     )
     await runtime.start()
     settings = Vda5050Settings(
@@ -122,7 +123,19 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
     nodes: list[dict[str, Any]] = []
 
     def on_traverse(node: Node) -> None:
-        nodes.append(node_truth(node, settings, robot.true_pose, runtime.state().pose))
+        record = node_truth(node, settings, robot.true_pose, runtime.state().pose)
+        obs, mean = runtime.observation, getattr(localizer, "mean_pose", None)
+        if obs is not None:  # how it moved then, and where the filter's own mean was
+            record["v_mps"], record["omega_radps"] = round(obs.v_mps, 3), round(obs.omega_radps, 3)
+        if mean is not None:
+            true = robot.true_pose
+            record["mean_error_m"] = round(math.hypot(mean.x - true.x, mean.y - true.y), 3)
+            record["mean_theta_error_deg"] = round(
+                math.degrees(angle_diff(mean.theta, true.theta)), 1
+            )
+        record["nav"] = runtime.state().status
+        record["driver_turning"] = bridge.vehicle.driver.turning(obs.t_s if obs else 0.0)
+        nodes.append(record)
 
     bridge.vehicle.on_traverse = on_traverse
     async with MasterControl(settings, "bench-orders-master") as master:

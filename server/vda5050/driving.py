@@ -1,6 +1,12 @@
 """Drives the robot along an order one node at a time: a ``GoTo`` to the next released node,
-planned by carga's own planner (the order's edges carry no trajectory carga must follow), and
-a turn on the spot when the node asks for a heading the plan did not end on."""
+planned by carga's own planner (the order's edges carry no trajectory carga must follow).
+
+The navigator ends the leg itself: in position, it turns on the spot to the node's heading and
+waits for the localization to settle (:mod:`core.nav.arrival`), aiming at half the node's
+heading deviation (and within its position deviation) so that an estimate a few degrees off
+still leaves the robot inside it. Only when the estimate moved out of the deviation after the
+navigator arrived does the driver turn the robot itself, with the navigator's turn law, back
+to that aim."""
 
 from __future__ import annotations
 
@@ -10,16 +16,21 @@ import math
 
 from core.errors import CargaError
 from core.geometry import Pose, angle_diff
+from core.nav.arrival import TurnLaw
 from core.nav.follower import CATCH_UP
 from server.runtime import GoTo, Runtime, Stop, Teleop
 from server.vda5050.order import MessageRejected, Node
 from server.vda5050.settings import Vda5050Settings
+from server.vda5050.traversal import deviations
 
 #: Legs tried again after the navigator failed on them before the order reports an error.
 _LEG_RETRIES = 3
-#: Turn-on-the-spot gain (rad/s per rad of heading error) and cap, and how long each turn
-#: command holds (the runtime's teleoperation is a dead-man; the next step renews it).
-_TURN_GAIN, _TURN_MAX_RADPS, _TURN_HOLD_S = 1.0, 0.6, 0.2
+#: The navigator aims at this part of a node's heading deviation (the rest is the margin for
+#: the estimate's error: the README's station tolerance is 10°, the navigator's aim 5°).
+AIM_FRACTION = 0.5
+#: How long each of the driver's own turn commands holds (the runtime's teleoperation is a
+#: dead-man; the next step renews it).
+_TURN_HOLD_S = 0.2
 _SAME_GOAL_M = 1e-6
 
 
@@ -42,11 +53,25 @@ class Driver:
         self._turning = False
         self._blocked = ""  # a node whose leg failed: held until :meth:`unblock`
         self._turn_until_s = -math.inf  # robot time the last turn command holds until
+        self._turn_rate_radps, self._turn_t_s = 0.0, -math.inf  # the last turn command
+        self._law = TurnLaw.for_robot(runtime.model)
         self._overrides: dict[str, object] = {}  # the leg's GoTo overrides (retries keep them)
 
     def turning(self, t_s: float) -> bool:
         """Whether a turn command of this driver still holds at robot time ``t_s``."""
         return t_s <= self._turn_until_s
+
+    def busy(self, t_s: float) -> bool:
+        """Whether a leg of this driver is still under way at robot time ``t_s``: being
+        planned, driven or ended by the navigator (its final turn and settling), or turned by
+        the driver itself."""
+        if self._task is not None or self.turning(t_s):
+            return True
+        if self.goal is None or self._turning:
+            return False
+        nav = self.runtime.state()
+        same = nav.goal is not None and _same(nav.goal, self.goal, ignore_theta=True)
+        return same and nav.status in ("planning", "moving")
 
     def unblock(self) -> None:
         """Try a failed leg again (the master resumed the vehicle)."""
@@ -74,13 +99,14 @@ class Driver:
 
     def _start(self, target: Node, goal: Pose, max_speed_mps: float | None) -> None:
         d = self.runtime.defaults
-        p = target.position
-        assert p is not None
-        xy = p.deviation_xy_m if p.deviation_xy_m is not None else self.settings.deviation_xy_m
+        xy_m, th_rad = deviations(target, self.settings)
         overrides: dict[str, object] = {
             "planner": self.settings.planner,
-            "goal_tolerance_m": min(d.goal_tolerance_m, 0.8 * xy),
+            "goal_tolerance_m": min(d.goal_tolerance_m, 0.8 * xy_m),
         }
+        if th_rad > 0.0:
+            aim_rad = min(d.goal_heading_tolerance_rad, AIM_FRACTION * th_rad)
+            overrides["goal_heading_tolerance_rad"] = aim_rad
         if max_speed_mps is not None:
             # maxSpeed is a hard limit on the edge; the navigator lets its commands run up to
             # CATCH_UP x the mission's speed to catch up on the reference, so it gets less
@@ -125,29 +151,39 @@ class Driver:
         return None
 
     async def _finish_at(self, target: Node, pose: Pose | None) -> MessageRejected | None:
-        """Arrived but the node is not yet traversed: turn to its heading, or try again (an
-        error once the tries are used up: the order must not wait without saying why)."""
+        """The navigator arrived (or the driver turned): try again if the estimate is off the
+        node's position (an error once the tries are used up: the order must not wait without
+        saying why); turn back to the aim if its heading left the node's deviation; else
+        stand, and the vehicle marks the node once the robot settled."""
         p = target.position
         assert p is not None
         if pose is None:
             return None
-        xy = p.deviation_xy_m if p.deviation_xy_m is not None else self.settings.deviation_xy_m
+        xy_m, th_rad = deviations(target, self.settings)
         off_m = math.hypot(pose.x - p.x_m, pose.y - p.y_m)
-        if off_m > xy:
+        if off_m > xy_m:
             self._failures, self._turning = self._failures + 1, False
             if self._failures <= _LEG_RETRIES:
                 self._resubmit()
                 return None
             self.goal, self._blocked = None, target.node_id
-            why = f"the navigator stopped {off_m:.2f} m from it, outside allowedDeviationXY {xy} m"
+            why = f"the navigator stopped {off_m:.2f} m from it, outside allowedDeviationXY "
+            why += f"{xy_m} m"
             return _leg_error(target, why, "navigationError")
-        if p.theta_rad is None:
+        if p.theta_rad is None or th_rad == 0.0:
             return None
         err = angle_diff(p.theta_rad, pose.theta)
-        omega = math.copysign(min(_TURN_MAX_RADPS, _TURN_GAIN * abs(err)), err)
+        aim = min(self.runtime.defaults.goal_heading_tolerance_rad, AIM_FRACTION * th_rad)
+        if abs(err) <= (aim if self._turning else th_rad):
+            self._turn_rate_radps = 0.0  # inside: no command (the last one runs out)
+            return None
         obs = self.runtime.observation
+        t_s = obs.t_s if obs else 0.0
+        dt_s = min(max(t_s - self._turn_t_s, 0.0), _TURN_HOLD_S)
+        omega = self._law.rate_radps(err, self._turn_rate_radps, dt_s)
+        self._turn_rate_radps, self._turn_t_s = omega, t_s
         # a little longer than the hold: the runtime measures it from the report it applies at
-        self._turn_until_s = (obs.t_s if obs else 0.0) + 2 * _TURN_HOLD_S
+        self._turn_until_s = t_s + 2 * _TURN_HOLD_S
         with contextlib.suppress(CargaError, TimeoutError):
             await self.runtime.submit(Teleop(0.0, omega, _TURN_HOLD_S))
         self._turning = True  # a teleoperation ends the goal mission: the turn goes on from here

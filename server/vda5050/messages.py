@@ -7,12 +7,15 @@ import datetime as dt
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from core.geometry import Pose
 from core.robot import RobotModel
 from server.vda5050.schemas import Topic
 from server.vda5050.settings import Vda5050Settings
+
+if TYPE_CHECKING:  # order.py imports this module
+    from server.vda5050.order import Node
 
 #: The protocol version carga speaks; orders whose header has the same major version are read.
 PROTOCOL_VERSION = "2.1.0"
@@ -212,3 +215,30 @@ def factsheet_message(
         },
         "loadSpecification": {"loadPositions": ["top"]},
     }
+
+
+#: Battery voltages read as empty and full: a P3-DX runs on 12 V sealed lead-acid batteries;
+#: 11.0 V empty and 12.8 V full is an assumption (carga has no discharge curve of them).
+_BATTERY_EMPTY_V, _BATTERY_FULL_V = 11.0, 12.8
+
+
+def node_state(node: Node) -> dict[str, Any]:
+    """A ``nodeState`` of ``state.nodeStates`` (its position, when the node has one)."""
+    state: dict[str, Any] = {
+        "nodeId": node.node_id, "sequenceId": node.sequence_id, "released": node.released,
+    }  # fmt: skip
+    p = node.position
+    if p is not None:
+        state["nodePosition"] = {"x": p.x_m, "y": p.y_m, "mapId": p.map_id}
+        if p.theta_rad is not None:
+            state["nodePosition"]["theta"] = p.theta_rad
+    return state
+
+
+def battery_state(volts: float) -> dict[str, Any]:
+    """``state.batteryState`` from the battery voltage (``nan``: not reported)."""
+    if not math.isfinite(volts):
+        return {"batteryCharge": 0.0, "charging": False}
+    span = _BATTERY_FULL_V - _BATTERY_EMPTY_V
+    charge = 100.0 * min(1.0, max(0.0, (volts - _BATTERY_EMPTY_V) / span))
+    return {"batteryCharge": charge, "batteryVoltage": volts, "charging": False}

@@ -18,11 +18,17 @@ from collections.abc import Callable
 from typing import Any, Literal
 
 from core.errors import CargaError
-from core.geometry import Pose, angle_diff
+from core.geometry import Pose
 from server.runtime import Runtime
 from server.vda5050.actions import ActionBoard, ActionRun, Loads, Scope, pick_drop_duration
 from server.vda5050.driving import Driver
-from server.vda5050.messages import Headers, agv_position, velocity
+from server.vda5050.messages import (
+    Headers,
+    agv_position,
+    battery_state,
+    node_state,
+    velocity,
+)
 from server.vda5050.order import (
     Action,
     MessageRejected,
@@ -33,13 +39,11 @@ from server.vda5050.order import (
     stitch,
 )
 from server.vda5050.settings import Vda5050Settings
+from server.vda5050.traversal import Settling, inside, stops_at
 from server.vda5050.work_source import WorkSource, owner_detail
 
 log = logging.getLogger("carga.vda5050")
 
-#: Battery voltages read as empty and full: a P3-DX runs on 12 V sealed lead-acid batteries;
-#: 11.0 V empty and 12.8 V full is an assumption (carga has no discharge curve of them).
-_BATTERY_EMPTY_V, _BATTERY_FULL_V = 11.0, 12.8
 #: Robot seconds an operator's teleoperation is still reported as ``MANUAL`` after the robot
 #: stopped (a dead-man teleoperation stops between commands; the mode must not flicker).
 _MANUAL_HOLD_S = 2.0
@@ -69,6 +73,7 @@ class Vehicle:
         self.work_source: WorkSource = work_source
         self.board = ActionBoard()
         self.driver = Driver(runtime, settings)
+        self.settling = Settling()
         self.order: Order | None = None
         self.next_index = 0  # the next node of ``order`` to traverse
         self.last_node_id = ""
@@ -246,18 +251,20 @@ class Vehicle:
         return not remaining and self.board.order_idle()
 
     def _at(self, node: Node, for_start: bool = False) -> bool:
-        """Whether the robot's map pose is inside ``node``'s allowed deviation."""
-        pose, s = self.runtime.state().pose, self.settings
+        """Whether the robot's map pose is inside ``node``'s allowed deviation (the first node
+        on its position alone: turning there is a leg's job)."""
+        pose = self.runtime.state().pose
         if pose is None or node.position is None:
             return False
-        p = node.position
-        xy = p.deviation_xy_m if p.deviation_xy_m is not None else s.deviation_xy_m
-        if math.hypot(pose.x - p.x_m, pose.y - p.y_m) > xy:
+        return inside(pose, node, self.settings, position_only=for_start)
+
+    def _reached(self, order: Order, index: int, t_s: float) -> bool:
+        """Whether node ``index`` counts as traversed now (see :mod:`.traversal`)."""
+        if not self._at(order.nodes[index]):
             return False
-        if for_start or p.theta_rad is None:
-            return True  # the first node is reached as it is; turning there is a leg's job
-        th = p.deviation_theta_rad if p.deviation_theta_rad is not None else s.deviation_theta_rad
-        return abs(angle_diff(pose.theta, p.theta_rad)) <= abs(th) or th == 0.0
+        if not stops_at(order, index):
+            return True  # driven through: marked on the way
+        return self.settling.settled and not self.driver.busy(t_s)
 
     def _traverse(self) -> None:
         """Mark the next node traversed: its incoming edge's actions end, its own are queued."""
@@ -287,6 +294,7 @@ class Vehicle:
         t_s = obs.t_s if obs is not None else 0.0
         dt_s = 0.0 if self._last_t_s is None else max(0.0, t_s - self._last_t_s)
         self._last_t_s = t_s
+        self.settling.update(obs, self.runtime.localization().map_from_odom)
         changed = self.board.step(dt_s, self.paused, self._start_action)
         order = self.order
         target: Node | None = None
@@ -294,7 +302,7 @@ class Vehicle:
             while (
                 self.next_index < len(order.nodes)
                 and order.nodes[self.next_index].released
-                and self._at(order.nodes[self.next_index])
+                and self._reached(order, self.next_index, t_s)
                 and not self.board.holds_vehicle()
             ):
                 self._traverse()
@@ -340,7 +348,7 @@ class Vehicle:
             "orderUpdateId": order.update_id if order else 0,
             "lastNodeId": self.last_node_id,
             "lastNodeSequenceId": self.last_node_sequence_id,
-            "nodeStates": [_node_state(n) for n in nodes],
+            "nodeStates": [node_state(n) for n in nodes],
             "edgeStates": [
                 {"edgeId": e.edge_id, "sequenceId": e.sequence_id, "released": e.released}
                 for e in edges
@@ -349,7 +357,7 @@ class Vehicle:
             "paused": self.paused,
             "newBaseRequest": bool(order and nodes and not nodes[0].released),
             "actionStates": self.board.states(),
-            "batteryState": _battery(obs.battery_v if obs else math.nan),
+            "batteryState": battery_state(obs.battery_v if obs else math.nan),
             "operatingMode": self.operating_mode(),
             "errors": self.errors + self._condition_errors(),
             "safetyState": {
@@ -431,23 +439,3 @@ def _scope_in(order: Order) -> Any:
         return "node" if action.action_id in node_ids else "edge"
 
     return scope
-
-
-def _node_state(node: Node) -> dict[str, Any]:
-    state: dict[str, Any] = {
-        "nodeId": node.node_id, "sequenceId": node.sequence_id, "released": node.released,
-    }  # fmt: skip
-    p = node.position
-    if p is not None:
-        state["nodePosition"] = {"x": p.x_m, "y": p.y_m, "mapId": p.map_id}
-        if p.theta_rad is not None:
-            state["nodePosition"]["theta"] = p.theta_rad
-    return state
-
-
-def _battery(volts: float) -> dict[str, Any]:
-    if not math.isfinite(volts):
-        return {"batteryCharge": 0.0, "charging": False}
-    span = _BATTERY_FULL_V - _BATTERY_EMPTY_V
-    charge = 100.0 * min(1.0, max(0.0, (volts - _BATTERY_EMPTY_V) / span))
-    return {"batteryCharge": charge, "batteryVoltage": volts, "charging": False}

@@ -9,13 +9,16 @@ import socket
 import subprocess
 import time
 from collections.abc import AsyncIterator, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pytest
 
+from core.geometry import Pose
+from core.localization.registry import LocalizerName, make_localizer
 from core.maps import load_map
-from core.sim.plant import PlantOptions
+from core.robot import P3DX
+from core.sim.plant import PlantOptions, with_profile
 from server.arcos.firmware import SimFirmware
 from server.arcos.sim_world import build_simulated_robot
 from server.robots import SimRobot
@@ -96,29 +99,41 @@ def link_settings(broker_url: str, **overrides: object) -> Vda5050Settings:
 
 
 async def start_runtime(
-    tmp_path: Path, map_name: str = "courtyard", sim_speed: float = SIM_SPEED
+    tmp_path: Path,
+    map_name: str = "courtyard",
+    sim_speed: float = SIM_SPEED,
+    plant_profile: str = "ideal",
+    localization: LocalizerName | None = None,
 ) -> Runtime:
     """A started runtime over the simulated robot on a map in maps/ (as the console's), the
-    simulation ``sim_speed`` times real time."""
+    simulation ``sim_speed`` times real time, the plant of ``plant_profile`` and the runtime's
+    own localizer unless ``localization`` names one."""
     maps = Path(__file__).resolve().parents[3] / "maps"
     world = maps / f"{map_name}.world.yaml"
     loop_hz = 10.0
     body, start = build_simulated_robot(
         maps / f"{map_name}.yaml",
         world if world.exists() else None,
-        plant=PlantOptions(cycle_s=1.0 / loop_hz),
+        plant=replace(with_profile(PlantOptions(), plant_profile), cycle_s=1.0 / loop_hz),
     )
     robot = SimRobot(SimFirmware(body, start), speed=sim_speed)
+    grid = load_map(maps / f"{map_name}.yaml")
     runtime = Runtime(
         robot,
-        load_map(maps / f"{map_name}.yaml"),
+        grid,
         tmp_path,
         options=RuntimeOptions(loop_hz=loop_hz, planning="thread"),
         initial_pose=start,
+        localizer=make_localizer(localization, grid, P3DX, start) if localization else None,
     )
     await runtime.start()
     await robot.next_observation(5.0)
     return runtime
+
+
+def true_pose(runtime: Runtime) -> Pose:
+    """Where the simulated robot really is (the simulator's truth, never the localized pose)."""
+    return runtime.robot.true_pose  # type: ignore[attr-defined]
 
 
 @dataclass

@@ -50,10 +50,9 @@ async def test_edge_actions_run_while_on_their_edge_under_their_blocking_type(ri
     assert {u for _, c, u, _ in seen if c == "RUNNING"} == {"WAITING"}
     unloading = [(v, off) for v, _, u, off in seen if u == "RUNNING"]
     assert len(unloading) >= 25  # 3 robot seconds at 10 Hz (less the first ticks' start-up)
-    # the node counts as traversed inside its deviation, where the robot may still roll at up
-    # to sqrt(2 a d) = 0.3 m/s (0.3 m/s², 0.15 m): the drop holds it, at rest after 1 s of
-    # braking (10 ticks; 12 with the command's cycle of latency), at the node throughout
-    assert max(v for v, _ in unloading[12:]) <= 0.02 and max(o for _, o in unloading) <= 0.15
+    # the vehicle must not drive the SOFT drop's edge, so it stops at mid: mid counts as
+    # traversed (and the drop starts) only once the robot stands there, at rest throughout
+    assert max(v for v, _ in unloading) <= 0.02 and max(o for _, o in unloading) <= 0.15
     assert [status_of(final, a["actionId"]) for a in (carry, unload, bad)] == [
         "FINISHED", "FINISHED", "FAILED",
     ]  # fmt: skip

@@ -8,9 +8,10 @@ import asyncio
 import math
 from pathlib import Path
 
+from core.geometry import Pose, angle_diff
 from server.vda5050 import Vda5050Bridge
 from server.vda5050.master import MasterControl, check_stream, run_station_orders
-from tests.server.vda5050.conftest import Broker, link_settings, start_runtime
+from tests.server.vda5050.conftest import Broker, link_settings, start_runtime, true_pose
 
 ROUTE = ["pickup_1", "dropoff_1", "pickup_2", "dropoff_2", "dock"]
 
@@ -23,6 +24,8 @@ async def test_five_consecutive_orders_all_finish_with_a_valid_stream(
     runtime = await start_runtime(tmp_path, "warehouse", sim_speed=10.0)
     settings = link_settings(broker.url, serial_number="orders-1", pick_drop_s=1.0)
     bridge = Vda5050Bridge(runtime, settings)
+    marked: list[tuple[str, Pose]] = []  # each node as it is marked, with the true pose then
+    bridge.vehicle.on_traverse = lambda node: marked.append((node.node_id, true_pose(runtime)))
     try:
         async with MasterControl(settings, "orders-master") as master:
             await bridge.start()
@@ -35,6 +38,13 @@ async def test_five_consecutive_orders_all_finish_with_a_valid_stream(
             pose = runtime.state().pose
             assert pose is not None
             assert math.hypot(pose.x - stations["dock"][0], pose.y - stations["dock"][1]) <= 0.15
+            # every station marked with the robot truly inside its deviation (0.15 m, 10 deg)
+            truth = {name: pose for name, pose in marked if name in ROUTE}
+            assert sorted(truth) == sorted(ROUTE)
+            for name, true in truth.items():
+                x, y, theta = stations[name]
+                assert math.hypot(true.x - x, true.y - y) <= 0.15, (name, true)
+                assert abs(angle_diff(true.theta, theta)) <= math.radians(10.0), (name, true)
             await asyncio.sleep(0.3)  # the last visualization messages arrive
             stream = check_stream(master.received)
             assert stream.schema_failures == ()
