@@ -1,15 +1,19 @@
-"""The swept-cells rule: exact segment and arc checks against cells."""
+"""The swept-cells rule: exact segment and arc checks against cells; samples of an arc whose
+chords are as free as the arc."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.planning.collision import GridChecker, move_offsets, swept_cells
+from core.planning.curves import sample_segments
 
 
 def _single_blocked(nx: int, ny: int, cell: tuple[int, int]) -> GridChecker:
@@ -90,3 +94,41 @@ def test_arc_check_matches_dense_sampling(
     elif not free:
         step = length / 4000
         assert gap <= step or off_grid  # blocked only by a touch between samples
+
+
+def test_chords_that_graze_a_corner_their_arc_passes_are_halved_until_free() -> None:
+    # an arc of radius 10 passes 0.01 cells outside the far corner (20, 20) of blocked cell
+    # (19, 19), which lies on its inner side; one chord over 0.2 rad cuts in by its sagitta
+    # 10 (1 - cos 0.1) = 0.05 cells and so enters the cell the arc never touches
+    checker = _single_blocked(30, 30, (19, 19))
+    radius, sweep_rad, gap = 10.0, 0.2, 0.01
+    centre = np.array([20.0, 20.0]) - (radius - gap) / math.sqrt(2.0) * np.ones(2)
+    a0 = math.pi / 4 - sweep_rad / 2
+    x0, y0 = centre + radius * np.array([math.cos(a0), math.sin(a0)])
+    start = Pose(float(x0), float(y0), a0 + math.pi / 2)
+    arc = [(1.0 / radius, radius * sweep_rad)]
+    assert checker.piece_free(start.x, start.y, start.theta, *arc[0])
+    plain = sample_segments(start, arc, radius * sweep_rad)
+    assert len(plain) == 2 and not checker.polyline_free(plain)
+    refined = sample_segments(start, arc, radius * sweep_rad, checker.chords_free)
+    assert checker.polyline_free(refined)
+    # still samples of the same arc, in order, ending where it ends
+    assert np.hypot(*(refined[:, :2] - centre).T) == pytest.approx(radius, abs=1e-9)
+    assert np.all(np.diff(np.arctan2(*(refined[:, 1::-1] - centre[::-1]).T)) > 0)
+    assert refined[-1] == pytest.approx(plain[-1], abs=1e-12)
+    # a chord of length l cuts in by l^2 / 8r: halving stops once that is under the 0.01 gap
+    assert 3 <= len(refined) <= 9
+
+
+def test_reversing_chords_are_halved_along_the_drive() -> None:
+    checker = _single_blocked(30, 30, (19, 19))
+    radius, sweep_rad, gap = 10.0, 0.2, 0.01
+    centre = np.array([20.0, 20.0]) - (radius - gap) / math.sqrt(2.0) * np.ones(2)
+    a1 = math.pi / 4 + sweep_rad / 2  # the same arc driven backwards from its far end
+    x1, y1 = centre + radius * np.array([math.cos(a1), math.sin(a1)])
+    start = Pose(float(x1), float(y1), a1 + math.pi / 2)
+    refined = sample_segments(
+        start, [(1.0 / radius, -radius * sweep_rad)], 2.0, checker.chords_free
+    )
+    assert checker.polyline_free(refined) and len(refined) >= 3
+    assert np.all(np.diff(np.arctan2(*(refined[:, 1::-1] - centre[::-1]).T)) < 0)
