@@ -105,8 +105,7 @@ class Driver:
             "goal_tolerance_m": min(d.goal_tolerance_m, 0.8 * xy_m),
         }
         if th_rad > 0.0:
-            aim_rad = min(d.goal_heading_tolerance_rad, AIM_FRACTION * th_rad)
-            overrides["goal_heading_tolerance_rad"] = aim_rad
+            overrides["goal_heading_tolerance_rad"] = self._aim_rad(th_rad)
         if max_speed_mps is not None:
             # maxSpeed is a hard limit on the edge; the navigator lets its commands run up to
             # CATCH_UP x the mission's speed to catch up on the reference, so it gets less
@@ -173,8 +172,7 @@ class Driver:
         if p.theta_rad is None or th_rad == 0.0:
             return None
         err = angle_diff(p.theta_rad, pose.theta)
-        aim = min(self.runtime.defaults.goal_heading_tolerance_rad, AIM_FRACTION * th_rad)
-        if abs(err) <= (aim if self._turning else th_rad):
+        if abs(err) <= (self._aim_rad(th_rad) if self._turning else th_rad):
             self._turn_rate_radps = 0.0  # inside: no command (the last one runs out)
             return None
         obs = self.runtime.observation
@@ -188,6 +186,13 @@ class Driver:
             await self.runtime.submit(Teleop(0.0, omega, _TURN_HOLD_S))
         self._turning = True  # a teleoperation ends the goal mission: the turn goes on from here
         return None
+
+    def _aim_rad(self, deviation_theta_rad: float) -> float:
+        """The heading error (rad) a leg ends within: the navigator's own tolerance, or less
+        for a node whose deviation is tighter than twice that."""
+        return min(
+            self.runtime.defaults.goal_heading_tolerance_rad, AIM_FRACTION * deviation_theta_rad
+        )
 
     def _resubmit(self) -> None:
         goal = self.goal
