@@ -15,6 +15,11 @@ memory touched stays the size of the queue, not of the map. ``rq`` (int64) holds
 bucket heads (slot + 1, 0 = empty), then the last key, the mask of non-empty buckets (0 when
 the queue is empty), the free-list head (slot + 1) and the slots used so far, which only
 grows when every used slot is live: the caller keeps it below the pool's size.
+
+Editing this file: the JPS kernel inlines these functions and numba caches it on disk keyed
+on jps.py alone (numba does not track the files a cached function calls into: its pull
+requests 8396 and 9563 to do so were never merged), so touch jps.py after a change here, or
+the cached kernel keeps the old queue code and its old ``rq`` layout.
 """
 
 from __future__ import annotations
