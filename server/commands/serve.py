@@ -101,5 +101,8 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     log.info("console on %s (API docs at /docs)", url)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    # no permessage-deflate: a browser offers it, and the server would then compress every
+    # telemetry message once per client (the same bytes are sent to all; see routes/telemetry)
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning",
+                ws_per_message_deflate=False)  # fmt: skip
     return 0
