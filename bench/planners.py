@@ -267,23 +267,46 @@ def bench_hybrid_issue(reps: int) -> dict[str, Any]:
 SWEEP_BUDGET_S = 0.25
 
 
+def _warm_hybrid() -> None:
+    """Load Hybrid A*'s compiled kernels on a small map of its own, so the first plan of a sweep
+    times planning, not numba's cache (its 2-D heuristic cache is keyed by map: untouched)."""
+    grid = rectangles_map(0.1)
+    plan(grid, (1.0, 1.0, 0.0), (2.5, 1.0, math.pi), planner="hybrid_astar", reverse=True)
+
+
+def _percentiles(xs: list[float]) -> dict[str, float]:
+    if not xs:
+        return {"median": math.nan, "p95": math.nan, "worst": math.nan}
+    return {
+        "median": statistics.median(xs),
+        "p95": float(np.percentile(xs, 95)),
+        "worst": max(xs),
+    }
+
+
 def bench_hybrid_sweep(
     map_path: Path, headings: int = 8, reverse: bool = True, budget_s: float = SWEEP_BUDGET_S
 ) -> dict[str, Any]:
     """Every ordered pair of the map's stations × ``headings`` start × ``headings`` goal
     headings, planned with Hybrid A* (robot circle 0.30 m, r = 0.5 m, reverse allowed as a
-    P3-DX can back up, ``budget_s`` each): how many fail (a mission would fall back to A*),
-    worst and median time of the solved ones, wall and CPU."""
+    P3-DX can back up, ``budget_s`` each) through ``plan()`` (its inflation included): how many
+    run out of the budget or find no path (a mission would fall back to A*) and how many
+    return samples whose polyline touches an inflated cell (exact segment check), and median,
+    p95 and worst time of the solved ones, wall and CPU (the first plan to each goal builds
+    its 2-D heuristic, as the console's first plan to a station does)."""
     from core.maps import load_map
 
     grid = load_map(map_path)
     names = sorted(grid.stations)
     angles = [2 * math.pi * k / headings for k in range(headings)]
     times, cpus, fails = [], [], []
+    kinds = {"out_of_budget": 0, "no_path": 0, "not_free": 0}
+    worst = ("", -1.0)
     err.log(
         f"Hybrid A* sweep: {map_path.name}, {len(names)} stations x {headings} headings, "
         f"reverse={reverse}, budget {budget_s:g} s"
     )
+    _warm_hybrid()
     checker = GridChecker(grid.inflate(HYBRID_ROBOT_M))
     c_all, t_all = time.process_time(), time.perf_counter()
     for a in names:
@@ -293,6 +316,7 @@ def bench_hybrid_sweep(
             (ax, ay, _), (bx, by, _) = grid.stations[a], grid.stations[b]
             for ta in angles:
                 for tb in angles:
+                    case = f"{a}@{ta:.2f} -> {b}@{tb:.2f}"
                     c0, t0 = time.process_time(), time.perf_counter()
                     try:
                         r = plan(
@@ -300,15 +324,19 @@ def bench_hybrid_sweep(
                             inflate_m=HYBRID_ROBOT_M, time_limit_s=budget_s, reverse=reverse,
                         )  # fmt: skip
                     except (NoPath, PlanningTimeout) as e:
-                        fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: {type(e).__name__}")
+                        timeout = isinstance(e, PlanningTimeout)
+                        kinds["out_of_budget" if timeout else "no_path"] += 1
+                        fails.append(f"{case}: {type(e).__name__}")
                         continue
                     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                     if not checker.polyline_free(r.poses):  # a failure, not a solved plan
-                        fails.append(f"{a}@{ta:.2f} -> {b}@{tb:.2f}: path not free")
+                        kinds["not_free"] += 1
+                        fails.append(f"{case}: path not free")
                         continue
                     times.append(wall)
                     cpus.append(cpu)
-    nan = math.nan
+                    worst = max(worst, (case, wall), key=lambda w: w[1])
+    wall_p, cpu_p = _percentiles(times), _percentiles(cpus)
     return {
         "map": map_path.name,
         "reverse": reverse,
@@ -316,13 +344,18 @@ def bench_hybrid_sweep(
         "plans": len(times) + len(fails),
         "solved": len(times),
         "fallbacks": len(fails),
+        **kinds,
         "failed": fails[:20],
-        "worst_s": max(times) if times else nan,
-        "worst_cpu_s": max(cpus) if cpus else nan,
-        "median_s": statistics.median(times) if times else nan,
-        "p95_s": float(np.percentile(times, 95)) if times else nan,
+        "worst_s": wall_p["worst"],
+        "worst_cpu_s": cpu_p["worst"],
+        "worst_case": worst[0],
+        "median_s": wall_p["median"],
+        "median_cpu_s": cpu_p["median"],
+        "p95_s": wall_p["p95"],
+        "p95_cpu_s": cpu_p["p95"],
         "total_s": time.perf_counter() - t_all,
         "total_cpu_s": time.process_time() - c_all,
+        "loadavg": Path("/proc/loadavg").read_text().split()[:3],
     }
 
 
@@ -390,9 +423,12 @@ def _table(results: dict[str, Any]) -> Table:
     for sw in results["hybrid_sweep"].values():
         t.add_row(
             f"hybrid A* sweep {sw['map']}",
-            f"{sw['solved']}/{sw['plans']} solved, worst {sw['worst_s'] * 1e3:.0f} ms",
+            f"{sw['solved']}/{sw['plans']} solved, median {sw['median_s'] * 1e3:.0f} ms "
+            f"(CPU {sw['median_cpu_s'] * 1e3:.0f}), worst {sw['worst_s'] * 1e3:.0f} ms "
+            f"(CPU {sw['worst_cpu_s'] * 1e3:.0f})",
             "",
-            f"{sw['fallbacks']} fallbacks (budget {sw['budget_s']:g} s, reverse {sw['reverse']})",
+            f"{sw['out_of_budget']} out of budget {sw['budget_s']:g} s, {sw['no_path']} no path, "
+            f"{sw['not_free']} not free (reverse {sw['reverse']})",
         )
     c = results["cli"]
     t.add_row("carga plan (fresh)", f"{c.get('fresh_process_s', math.nan):.2f} s", "", "")

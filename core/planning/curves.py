@@ -73,46 +73,64 @@ def sample_segments(
             ``_MAX_HALVINGS`` stays: the caller checks the result.
     """
     moving = [(kappa, length) for kappa, length in segments if length != 0.0]
-    starts = [(start.x, start.y, start.theta)]
-    for kappa, length in moving:
-        xs, ys, ts = _advance(*starts[-1], kappa, np.array([length]))
-        starts.append((float(xs[0]), float(ys[0]), float(ts[0])))
-    params = [
-        np.linspace(0.0, length, max(1, math.ceil(abs(length) / step_m)) + 1)[1:]
-        for _, length in moving
-    ]
+    x0, y0, th0 = _starts(start, moving)
+    kappas = np.array([k for k, _ in moving], dtype=np.float64)
+    lengths = np.array([length for _, length in moving], dtype=np.float64)
+    counts = np.maximum(1, np.ceil(np.abs(lengths) / step_m)).astype(np.int64)
+    seg = np.repeat(np.arange(len(moving)), counts)
+    first = np.repeat(np.cumsum(counts) - counts, counts)
+    s = (np.arange(len(seg)) - first + 1) / counts[seg] * lengths[seg]  # the last one is exact
+    straight = np.abs(kappas * lengths) < 1e-9  # as in _advance
     for _ in range(_MAX_HALVINGS + 1):
-        rows = [np.array([[start.x, start.y, start.theta]])]
-        for (kappa, _), s0, s in zip(moving, starts[:-1], params, strict=True):
-            rows.append(np.column_stack(_advance(*s0, kappa, s)))
-        out = np.concatenate(rows)
+        out = np.empty((len(s) + 1, 3))
+        out[0] = start.x, start.y, start.theta
+        out[1:] = _along(x0[seg], y0[seg], th0[seg], kappas[seg], straight[seg], s)
         if chords_free is None:
             break
-        bad = np.flatnonzero(~chords_free(out))
+        bad = np.flatnonzero(~chords_free(out))  # chord j ends at sample j
         if bad.size == 0:
             break
-        params = _halved(params, bad)
+        prev = np.where((bad > 0) & (seg[bad - 1] == seg[bad]), s[bad - 1], 0.0)
+        seg = np.concatenate((seg, seg[bad]))
+        s = np.concatenate((s, 0.5 * (prev + s[bad])))
+        order = np.lexsort((np.abs(s), seg))  # along the drive (s < 0 when reversing)
+        seg, s = seg[order], s[order]
     out[:, 2] = wrap_angles(out[:, 2])
     return out
 
 
-def _halved(
-    params: list[NDArray[np.float64]], chords: NDArray[np.intp]
-) -> list[NDArray[np.float64]]:
-    """The arc-length samples per segment with a midpoint added inside each chord listed
-    (chord j ends at sample j + 1 of the concatenated samples after the start pose)."""
-    ends = np.cumsum([len(s) for s in params])
-    out = []
-    for k, s in enumerate(params):
-        first = ends[k] - len(s)  # index of this segment's first sample among all
-        local = chords[(chords >= first) & (chords < ends[k])] - first
-        if local.size == 0:
-            out.append(s)
-            continue
-        prev = np.concatenate(([0.0], s))  # the sample each chord leaves from
-        merged = np.concatenate((s, 0.5 * (prev[local] + s[local])))
-        out.append(merged[np.argsort(np.abs(merged))])  # along the drive (s < 0 reversing)
-    return out
+def _starts(
+    start: Pose, segments: Sequence[Segment]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The pose each segment leaves from (the end of the one before), as x, y, θ arrays."""
+    x, y, th = [start.x], [start.y], [start.theta]
+    for kappa, length in segments[:-1] if segments else ():
+        xs, ys, ts = _advance(x[-1], y[-1], th[-1], kappa, np.array([length]))
+        x.append(float(xs[0]))
+        y.append(float(ys[0]))
+        th.append(float(ts[0]))
+    return np.array(x), np.array(y), np.array(th)
+
+
+def _along(
+    x0: NDArray[np.float64],
+    y0: NDArray[np.float64],
+    th0: NDArray[np.float64],
+    kappa: NDArray[np.float64],
+    straight: NDArray[np.bool_],
+    s: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """(N, 3) poses after arc length ``s`` from each (x0, y0, th0) at curvature ``kappa``, as a
+    line where ``straight`` (element-wise: :func:`_advance` for many segments at once)."""
+    th = th0 + kappa * s
+    k = np.where(straight, 1.0, kappa)
+    return np.column_stack(
+        (
+            np.where(straight, x0 + s * np.cos(th0), x0 + (np.sin(th) - np.sin(th0)) / k),
+            np.where(straight, y0 + s * np.sin(th0), y0 - (np.cos(th) - np.cos(th0)) / k),
+            np.where(straight, th0, th),
+        )
+    )
 
 
 def collision_pieces(start: Pose, segments: Sequence[Segment]) -> NDArray[np.float64]:

@@ -68,6 +68,7 @@ def test_cells_off_the_grid_are_blocked() -> None:
     cell=st.tuples(st.integers(0, 9), st.integers(0, 9)),
 )
 @example(x0=4.8, y0=2.0, th=0.0, kappa=0.0, length=5.2, cell=(0, 0))  # ends on the far edge
+@example(x0=2.0, y0=2.0, th=3.1415926535897927, kappa=0.0, length=2.0, cell=(0, 0))  # near edge
 def test_arc_check_matches_dense_sampling(
     x0: float, y0: float, th: float, kappa: float, length: float, cell: tuple[int, int]
 ) -> None:
@@ -86,8 +87,9 @@ def test_arc_check_matches_dense_sampling(
     dx = np.maximum.reduce([cell[0] - xs, xs - (cell[0] + 1), np.zeros_like(xs)])
     dy = np.maximum.reduce([cell[1] - ys, ys - (cell[1] + 1), np.zeros_like(ys)])
     gap = float(np.min(np.hypot(dx, dy)))
-    # cells are half-open, [i, i + 1): a sample on the far edge (x = 10) lies in no cell
-    off_grid = bool(((xs < 0) | (xs >= 10) | (ys < 0) | (ys >= 10)).any())
+    # a sample on the grid's edge (x = 0 or x = 10) touches the closed square of the cell off
+    # the grid beside it, which counts as blocked
+    off_grid = bool(((xs <= 0) | (xs >= 10) | (ys <= 0) | (ys >= 10)).any())
     free = checker.piece_free(x0, y0, th, kappa, length)
     if gap == 0.0 or off_grid:
         assert not free
