@@ -35,8 +35,10 @@ from core.planning.reeds_shepp import MAX_WORDS, _mod_pi, csc_ccc_words
 
 RUNNING, FOUND, EXHAUSTED, BUDGET, GROW = 0, 1, 2, 3, 4
 NODES, QUEUED, EXPANSIONS, TRIES, ENTRIES, END = 0, 1, 2, 3, 4, 5
-#: shots tried per analytic expansion (the shortest obstacle-blind curves first)
-_SHOTS = 3
+#: shots tried per analytic expansion (the shortest obstacle-blind curves first); 6 rather
+#: than 3 took the warehouse's hardest heading pair (dock -> dropoff_2 facing the box beside
+#: it) from 8,163 expansions to under 5,600, and no pair of 700 sampled needed more
+_SHOTS = 6
 #: headings tried for a free-heading goal's shot: the bearing and this many around the turn
 _FREE_GOAL_HEADINGS = 8
 _TWO_PI = 2.0 * math.pi
