@@ -16,6 +16,8 @@ from numpy.typing import NDArray
 from core.geometry import Pose, wrap_angle, wrap_angles
 
 Segment = tuple[float, float]
+#: per chord of an (N, 2+) polyline, whether it is free (``GridChecker.chords_free``)
+ChordCheck = Callable[[NDArray[np.float64]], NDArray[np.bool_]]
 
 
 def _advance(
@@ -56,7 +58,7 @@ def sample_segments(
     start: Pose,
     segments: Sequence[Segment],
     step_m: float,
-    chords_free: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
+    chords_free: ChordCheck | None = None,
 ) -> NDArray[np.float64]:
     """(N, 3) poses (robot heading) at most ``step_m`` apart, including both ends exactly.
 

@@ -18,7 +18,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from core.geometry import Pose
-from core.planning.curves import Segment, end_pose, sample_segments
+from core.planning.curves import ChordCheck, Segment, end_pose, sample_segments
 
 Word = Literal["LSL", "RSR", "LSR", "RSL", "RLR", "LRL"]
 WORDS: tuple[Word, ...] = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
@@ -65,9 +65,11 @@ class DubinsPath:
         """Pose at the end (equals the goal up to rounding)."""
         return end_pose(self.start, self.segments)
 
-    def sample(self, step_m: float) -> NDArray[np.float64]:
-        """(N, 3) poses at most ``step_m`` apart, both ends included."""
-        return sample_segments(self.start, self.segments, step_m)
+    def sample(self, step_m: float, chords_free: ChordCheck | None = None) -> NDArray[np.float64]:
+        """(N, 3) poses at most ``step_m`` apart, both ends included; with ``chords_free`` (e.g.
+        ``GridChecker.chords_free``) no chord touches what the curve does not
+        (:func:`core.planning.curves.sample_segments`)."""
+        return sample_segments(self.start, self.segments, step_m, chords_free)
 
     def truncated(self, length_m: float) -> DubinsPath:
         """The first ``length_m`` metres of the path (all of it if longer)."""

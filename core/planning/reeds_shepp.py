@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from core.geometry import Pose
 from core.planning import dubins
-from core.planning.curves import Segment, curve_length_m, end_pose, sample_segments
+from core.planning.curves import ChordCheck, Segment, curve_length_m, end_pose, sample_segments
 
 _PI = math.pi
 _ZERO = -1e-10
@@ -166,9 +166,11 @@ class ReedsSheppPath:
         """Pose at the end (equals the goal up to rounding)."""
         return end_pose(self.start, self.segments)
 
-    def sample(self, step_m: float) -> NDArray[np.float64]:
-        """(N, 3) poses at most ``step_m`` apart, both ends included."""
-        return sample_segments(self.start, self.segments, step_m)
+    def sample(self, step_m: float, chords_free: ChordCheck | None = None) -> NDArray[np.float64]:
+        """(N, 3) poses at most ``step_m`` apart, both ends included; with ``chords_free`` (e.g.
+        ``GridChecker.chords_free``) no chord touches what the curve does not
+        (:func:`core.planning.curves.sample_segments`)."""
+        return sample_segments(self.start, self.segments, step_m, chords_free)
 
 
 def all_paths(start: Pose, goal: Pose, radius_m: float) -> list[ReedsSheppPath]:
