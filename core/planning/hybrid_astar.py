@@ -5,9 +5,11 @@
 * Primitives: arcs of one step length at five curvatures in [-κ, κ] (κ = 1/turning radius,
   capped so one step turns at most 90° on coarse maps), forward and, if ``reverse``, backward.
   A step is half the turning radius (at least 1.5 map cells): on the warehouse at 0.05 m,
-  r = 0.5 m, steps of 1.5 cells over cells of one needed up to 130,000 expansions for a
-  heading pair, steps of 0.25 m at most ~4,000 (``bench.planners --sweep-only``); the arcs
-  stay exact, so nothing narrower is passed than before, only fewer states are tried.
+  r = 0.5 m, steps of 1.5 cells over one-cell states flooded a band of near-equal f a metre
+  wide (up to 130,000 expansions for one heading pair; 1,228 of the 7,040 pairs of
+  ``bench.planners --sweep-only`` ran out of 0.25 s); with 0.25 m steps every pair solves,
+  the hardest in ~5,600 expansions. The arcs stay exact, so no narrower gap is passed than
+  before; fewer states are tried.
   Costs: length × (1 + steer_penalty·|κ_i|/κ) × (reverse_penalty when reversing), plus
   ``switch_penalty_m`` at each change of direction.
 * Heuristic: max(the Dubins / Reeds–Shepp length ignoring obstacles, the 2-D shortest path
