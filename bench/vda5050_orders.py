@@ -48,6 +48,7 @@ from server.vda5050.master import (  # noqa: E402
     run_station_orders,
 )
 from server.vda5050.order import Node  # noqa: E402
+from server.vda5050.traversal import inside  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "bench"))
 from vda5050_latency import mosquitto_broker  # noqa: E402
@@ -70,17 +71,13 @@ def node_truth(
     is outside the node's deviation (the settings' defaults where the order gives none)."""
     p = node.position
     assert p is not None
-    xy_m = p.deviation_xy_m if p.deviation_xy_m is not None else settings.deviation_xy_m
-    th = (
-        p.deviation_theta_rad if p.deviation_theta_rad is not None else settings.deviation_theta_rad
-    )
     err_xy_m = math.hypot(true.x - p.x_m, true.y - p.y_m)
     err_th = abs(angle_diff(true.theta, p.theta_rad)) if p.theta_rad is not None else 0.0
     record: dict[str, Any] = {
         "node": node.node_id,
         "true_xy_error_m": round(err_xy_m, 3),
         "true_theta_error_deg": round(math.degrees(err_th), 1) if p.theta_rad is not None else None,
-        "outside": err_xy_m > xy_m or err_th > abs(th) > 0.0,
+        "outside": not inside(true, node, settings),
         "true": [round(true.x, 3), round(true.y, 3), round(math.degrees(true.theta), 1)],
     }
     if est is not None:  # how far the localized pose the node was judged on was from the truth
@@ -133,6 +130,7 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
             record["mean_theta_error_deg"] = round(
                 math.degrees(angle_diff(mean.theta, true.theta)), 1
             )
+        record["std_xy_m"] = round(runtime.localization().std_xy_m, 3)  # the filter's own doubt
         record["nav"] = runtime.state().status
         record["driver_turning"] = bridge.vehicle.driver.turning(obs.t_s if obs else 0.0)
         nodes.append(record)
