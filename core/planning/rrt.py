@@ -376,7 +376,8 @@ class _DubinsRun:
         for i in chain[1:]:
             edge = t.edge[i]
             assert edge is not None
-            parts.append(edge.sample(step)[1:])
+            # chords halved where they would cut a corner the arc clears (the poses are a polyline)
+            parts.append(edge.sample(step, self.checker.chords_free)[1:])
         poses = np.concatenate(parts)
         return PlanResult(
             poses=poses,

@@ -70,6 +70,8 @@ def test_dubins_steering_respects_the_turning_radius(name: str) -> None:
     assert np.all(2 * 0.5 * np.sin(dth[moving] / 2) <= ds[moving] + 1e-9)
     assert p[-1].tolist() == pytest.approx([9.0, 9.0, math.pi / 2], abs=1e-9)
     assert poses_in_free_cells(FLOOR.inflate(0.2), p)
+    # and as a polyline: no chord between two samples cuts an inflated corner
+    assert GridChecker(FLOOR.inflate(0.2)).polyline_free(p)
 
 
 def test_budget_exhausted_is_a_timeout_with_advice() -> None:
