@@ -93,7 +93,7 @@ async def _bench(orders: int, planning: str, workdir: Path, port: int) -> list[f
     goal = runtime.grid.stations["goal"]
     async with MasterControl(settings, "bench-master") as master:
         await bridge.start()
-        await _first_position(master)
+        await master.position_state()
         for k in range(orders):
             here = master.states[-1]["agvPosition"]
             nodes = [NodeSpec(f"s{k}", here["x"], here["y"], None, (), 0.5),
@@ -112,19 +112,6 @@ async def _bench(orders: int, planning: str, workdir: Path, port: int) -> list[f
     await bridge.stop()
     await runtime.stop()
     return latencies
-
-
-async def _first_position(master: MasterControl) -> None:
-    """Wait until a state carries the robot's position: the first states may go out before
-    the robot's first report, and an idle vehicle reports only every 30 s, so ask for one
-    every half second (10 s at most)."""
-    await master.wait_for("connection", lambda m: m["connectionState"] == "ONLINE", 10.0)
-    for _ in range(19):
-        await master.instant(action("stateRequest", "NONE"))
-        with contextlib.suppress(TimeoutError):
-            await master.wait_for("state", lambda s: "agvPosition" in s, 0.5)
-            return
-    await master.wait_for("state", lambda s: "agvPosition" in s, 0.5)
 
 
 def _finished(action_id: str) -> Callable[[dict[str, Any]], bool]:

@@ -138,7 +138,7 @@ async def _bench(args: argparse.Namespace, workdir: Path, port: int) -> dict[str
     bridge.vehicle.on_traverse = on_traverse
     async with MasterControl(settings, "bench-orders-master") as master:
         await bridge.start()
-        await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
+        await master.position_state()
         wall0, cpu0, robot0 = time.monotonic(), time.process_time(), _robot_s(runtime)
         outcomes: list[OrderOutcome] = []
         for k, name in enumerate(route):  # one at a time, to judge each on the truth

@@ -201,6 +201,24 @@ class MasterControl:
                 async with asyncio.timeout(left):
                     await self._changed.wait()
 
+    async def position_state(self, timeout_s: float = 10.0) -> dict[str, Any]:
+        """A state that carries the vehicle's ``agvPosition``, asking for one every half second
+        (the first states may go out before the robot's first report, and an idle vehicle
+        reports only every 30 s).
+
+        Raises:
+            TimeoutError: none came within ``timeout_s`` wall seconds.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            await self.instant(action("stateRequest", "NONE"))
+            left = deadline - time.monotonic()
+            try:
+                return await self.wait_for("state", _has_position, min(0.5, max(left, 0.0)))
+            except TimeoutError:
+                if time.monotonic() >= deadline:
+                    raise
+
 
 @dataclass(frozen=True)
 class OrderOutcome:
@@ -246,8 +264,7 @@ async def run_station_orders(
     """
     outcomes: list[OrderOutcome] = []
     for k, name in enumerate(route):
-        await master.instant(action("stateRequest", "NONE"))
-        state = await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
+        state = await master.position_state()
         here = state["agvPosition"]
         x, y, theta = stations[name]
         nodes = [NodeSpec(f"{prefix}-{k}-start", here["x"], here["y"], None, (), 0.5),
@@ -269,6 +286,10 @@ async def run_station_orders(
                 cancelled = _action_is_done(cancel["actionId"])
                 await master.wait_for("state", cancelled, 30.0)
     return outcomes
+
+
+def _has_position(state: dict[str, Any]) -> bool:
+    return "agvPosition" in state
 
 
 def _ended(order_id: str) -> Callable[[dict[str, Any]], bool]:

@@ -29,7 +29,7 @@ async def test_five_consecutive_orders_all_finish_with_a_valid_stream(
     try:
         async with MasterControl(settings, "orders-master") as master:
             await bridge.start()
-            await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
+            await master.position_state()
             stations = runtime.grid.stations
             outcomes = await run_station_orders(master, stations, ROUTE, "warehouse", 60.0)
             assert [(o.station, o.finished, o.errors) for o in outcomes] == [

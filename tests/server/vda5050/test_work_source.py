@@ -74,8 +74,7 @@ async def _console(
             transport = httpx.ASGITransport(app=app)
             async with httpx.AsyncClient(transport=transport, base_url="http://localhost") as c:
                 await app.state.runtime.robot.next_observation(5.0)
-                await master.instant(action("stateRequest", "NONE"))  # idle: else every 30 s
-                await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
+                await master.position_state()
                 yield app, c, master
 
 
