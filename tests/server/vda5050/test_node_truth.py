@@ -8,6 +8,8 @@ import asyncio
 import math
 
 from core.geometry import Pose, angle_diff
+from core.nav.checkers import ARRIVED_SPEED_MPS, TURNING_RADPS
+from core.nav.guards import REACTION_S
 from server.vda5050.master import NodeSpec, action, order_message
 from server.vda5050.order import Node
 from tests.server.vda5050.conftest import Rig, true_pose
@@ -48,6 +50,10 @@ async def test_a_node_with_a_heading_is_traversed_only_with_the_true_heading_ins
         off_deg = abs(math.degrees(angle_diff(pose.theta, theta)))
         assert off_deg <= math.degrees(DEVIATION_THETA_RAD), (when_marked, at_report, at_rest)
         assert math.hypot(pose.x - x, pose.y - y) <= DEVIATION_XY_M
-    # marked where it stands: the robot did not move on after the node was reported
-    assert math.hypot(at_rest.x - when_marked.x, at_rest.y - when_marked.y) <= 0.01
-    assert abs(math.degrees(angle_diff(at_rest.theta, when_marked.theta))) <= 0.5
+    # marked where it stands: after the node was reported the robot moved on at most what "at
+    # rest" allows through the drive's reaction time (7 mm, 1.0 deg); marked while it still
+    # turned, the robot went on 3.5-4.5 deg
+    moved_m = math.hypot(at_rest.x - when_marked.x, at_rest.y - when_marked.y)
+    turned_rad = abs(angle_diff(at_rest.theta, when_marked.theta))
+    assert moved_m <= ARRIVED_SPEED_MPS * REACTION_S, moved_m
+    assert turned_rad <= TURNING_RADPS * REACTION_S, math.degrees(turned_rad)
