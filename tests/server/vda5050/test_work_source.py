@@ -184,8 +184,11 @@ async def test_with_a_master_the_scenes_go_and_trajectory_are_refused_too(
     app, _, _ = vda_console
     link = SceneLink(app, asyncio.get_running_loop())
     goal = GoalRequest(goal=Pose(1.0, 1.0, 0.0))
+    # from another thread, as viser calls the link: were the call let through, it would wait
+    # for the loop, and on the loop's own thread that wait would block it
     with pytest.raises(WorkSourceBusy, match=r"a goal from the scene.*CARGA_WORK_SOURCE=vda5050"):
-        link.go(goal)
+        await asyncio.to_thread(link.go, goal)
+    trajectory = TrajectoryRequest(shape="circle", radius_m=1.0, duration_s=10.0)
     with pytest.raises(WorkSourceBusy, match="a trajectory from the scene"):
-        link.follow(TrajectoryRequest(shape="circle", radius_m=1.0, duration_s=10.0))
+        await asyncio.to_thread(link.follow, trajectory)
     assert app.state.runtime.state().status == "idle"
