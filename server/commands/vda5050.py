@@ -119,8 +119,7 @@ async def _send_order(master: Any, args: argparse.Namespace) -> dict[str, Any]:
             f"unknown stations {unknown} on map {grid.name!r}; it has "
             f"{', '.join(sorted(grid.stations))}"
         )
-    await master.instant(action("stateRequest", "NONE"))  # idle vehicles report every 30 s
-    state = await master.wait_for("state", lambda s: "agvPosition" in s, 10.0)
+    state = await master.position_state(10.0)  # asks again: idle vehicles report every 30 s
     here = state["agvPosition"]
     if here["mapId"] != grid.name:
         raise MasterError(f"the vehicle is on map {here['mapId']!r}, not {grid.name!r}")
