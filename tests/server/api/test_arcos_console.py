@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import math
 from pathlib import Path
 
@@ -31,6 +32,11 @@ async def test_the_console_reaches_a_goal_through_the_arcos_sim_server(tmp_path:
             async with httpx.AsyncClient(
                 transport=transport, base_url="http://localhost"
             ) as client:
+                # the link is up; its first SIP (the pose) may still be on the way
+                for _ in range(500):
+                    if app.state.runtime.observation is not None:
+                        break
+                    await asyncio.sleep(0.01)
                 robot = (await client.get("/api/v1/robot")).json()
                 assert robot["connected"] and math.isclose(
                     robot["pose"]["x"], start.x, abs_tol=0.01
