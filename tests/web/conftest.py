@@ -39,9 +39,12 @@ def with_panel(
     count = len(panels(console))
     probe = probes(scene_port(console), f"?token={token}" if token else "")
     probe.wait_for(lambda: len(panels(console)) > count, why="the client's panel")
-    gui = panels(console)[-1].client.gui  # the newest client's (viser counts ids up)
-    built = len(gui._gui_input_handle_from_uuid)  # the panel is complete on the server
+    panel = panels(console)[-1]  # the newest client's (viser counts ids up)
+    built = len(panel.client.gui._gui_input_handle_from_uuid)  # complete on the server
     probe.wait_for(lambda: len(probe.input_ids()) == built, why="the whole panel to arrive")
+    # the display-only parts (folders, text) come after the last input: wait for them too
+    shown = {h._impl.uuid for h in panel._handles}
+    probe.wait_for(lambda: shown <= probe.gui.keys(), why="the panel's folders and text")
     return probe
 
 
