@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import gc
 import logging
+import sys
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
 from dataclasses import replace
@@ -112,6 +113,26 @@ def freeze_startup_heap() -> None:
     gc.freeze()
 
 
+#: the interpreter's GIL switch interval while a console runs (Python's default is 5 ms)
+GIL_SWITCH_INTERVAL_S = 0.0005
+
+
+def shorten_gil_switch() -> float:
+    """Let a thread that waits for the GIL get it within 0.5 ms instead of 5 ms; the old
+    interval (to restore at the end).
+
+    The console's loop hands the job store, the run log and planning to threads. While the
+    loop is busy (a fast simulated robot, a hundred telemetry clients), a thread that dropped
+    the GIL for a SQLite step or a socket read waited Python's 5 ms switch interval to get it
+    back, at every such step: a jobs listing of 100 jobs (one history query each) took over a
+    second, and two consoles sharing a queue at 1000x simulated time ran 100 jobs in 150-310 s
+    (the fleet test). With 0.5 ms: 37 s. Switching ten times as often costs microseconds each.
+    """
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    return old
+
+
 def check_open_auth(settings: Settings, api_host: str | None) -> None:
     """``CARGA_AUTH=open`` makes every caller an admin: refuse it unless every listener is
     on the loopback address (the API's ``--host`` and, with the scene, ``CARGA_VISER_HOST``).
@@ -205,9 +226,11 @@ def create_app(
             await app.state.vda5050.start()
         stop_scene = start_scene(app, settings) if settings.scene else None
         freeze_startup_heap()
+        switch_s = shorten_gil_switch()
         try:
             yield
         finally:
+            sys.setswitchinterval(switch_s)
             gc.unfreeze()
             if stop_scene is not None:
                 await stop_scene()
