@@ -24,6 +24,15 @@ def normalized(log_weights: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(w / w.sum(), dtype=np.float64)
 
 
+def log_sum_exp(log_values: NDArray[np.float64]) -> float:
+    """log Σ exp(v), computed without overflow (``-inf`` when every value is): the log of a
+    cloud's predictive likelihood from log(prior weight) + log p."""
+    top = float(np.max(log_values))
+    if not math.isfinite(top):
+        return top
+    return top + math.log(float(np.sum(np.exp(log_values - top))))
+
+
 def effective_sample_size(weights: NDArray[np.float64]) -> float:
     """1 / Σ wᵢ² of normalized weights: N when all are equal, 1 when one holds all."""
     return float(1.0 / np.sum(weights * weights))

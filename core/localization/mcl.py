@@ -49,6 +49,7 @@ from core.localization.cloud import (
     FreeCellSampler,
     effective_sample_size,
     gaussian_cloud,
+    log_sum_exp,
     low_variance_indices,
     main_mode,
     normalized,
@@ -268,7 +269,7 @@ class MonteCarloLocalizer:
             self.updates += 1
             scores = self._field.score(cloud, beams)
             log_w = self._log_weights(scores, sets)
-            predictive = _log_sum_exp(np.log(np.maximum(weights, 1e-300)) + log_w)
+            predictive = log_sum_exp(np.log(np.maximum(weights, 1e-300)) + log_w)
             short = float(np.dot(weights, scores.short)) / max(scores.echo_count, 1)
             # the average judged beam's likelihood: short (unmapped-obstacle) echoes left out,
             # or every pallet beside the route would look like a kidnap to the recovery
@@ -326,8 +327,12 @@ class MonteCarloLocalizer:
         rng = self._scout_rng
         moved = sample_odometry_motion(sc.poses, ref, odom, o.motion, rng)
         poses = np.concatenate([moved, sc.fresh(self._mean_ref, rng)])
-        log_w = self._log_weights(self._field.score(poses, beams), sets)
-        verdict = sc.update(poses, log_w, moved.shape[0], self._mean_ref, evidence, rng)
+        near_moved = sample_odometry_motion(sc.near_poses, ref, odom, o.motion, rng)
+        near = np.concatenate([near_moved, sc.fresh_near(self._mean_ref, rng)])
+        log_w = self._log_weights(self._field.score(np.concatenate([poses, near]), beams), sets)
+        n_far = poses.shape[0]
+        sc.near_update(near, log_w[n_far:], near_moved.shape[0], self._mean_ref, rng)
+        verdict = sc.update(poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng)
         if not verdict.kidnapped:
             return cloud, weights
         self._tracker.declare_kidnap()
@@ -411,12 +416,6 @@ class MonteCarloLocalizer:
         return PoseEstimate(
             self._t_s, pose, self._cov, self._tracker.status, self._score, self._frame
         )
-
-
-def _log_sum_exp(log_values: NDArray[np.float64]) -> float:
-    """log Σ exp(v): the log of the cloud's predictive likelihood from log(prior w) + log p."""
-    top = float(np.max(log_values))
-    return top + math.log(float(np.sum(np.exp(log_values - top))))
 
 
 def _spread(cov: Covariance) -> tuple[float, float]:

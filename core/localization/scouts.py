@@ -16,6 +16,14 @@ ratio feeds Page's CUSUM test for a change (S = max(0, S + ratio - drift)): a ki
 change point. A look-alike place ties with the true one (a ratio about 0) and the drift keeps
 ties from summing up; a carried robot gains several units an update.
 
+The estimate's side of the ratio is the better of the cloud's evidence and that of a few
+*near* scouts (within ``far_m`` and ``far_rad`` of the estimate, a small filter of their own):
+a cloud 0.2 m off along a rack aisle explains the readings worse than a look-alike a rack
+further on, while the place beside it explains them as well as the truth does. Measured in
+the 200-leg warehouse shift: without the near scouts such an offset summed up to a false
+kidnap at leg 84 (the cloud was then drawn on the look-alike, and the robot was lost for good).
+The test asks "is the robot somewhere else?", not "is the estimate exact?".
+
 When the test fires, the scouts' heaviest cluster is where the robot probably is; when
 another distinct cluster holds a comparable share of their weight (look-alike aisles) the
 verdict is *ambiguous*: the filter should stay lost rather than pick one.
@@ -31,7 +39,13 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidParameter
 from core.geometry import Pose, wrap_angles
-from core.localization.cloud import FreeCellSampler, low_variance_indices, main_mode, normalized
+from core.localization.cloud import (
+    FreeCellSampler,
+    log_sum_exp,
+    low_variance_indices,
+    main_mode,
+    normalized,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +70,10 @@ class ScoutOptions:
         max_short_share: an update in which more than this share of the estimate's echoes
             are short (a crowd around the robot) adds nothing to the sum: the estimate finds
             no fault with a short echo, while some scout beside a wall always explains it.
+        near_count: near scouts kept (0: the estimate's side is the cloud's alone).
+        near_xy_m: σ of the fresh near scouts around the estimate (they stay within
+            ``far_m`` and ``far_rad``; the rest of that region is the far scouts' mask).
+        near_rad: the same for the heading.
     """
 
     count: int = 250
@@ -70,10 +88,14 @@ class ScoutOptions:
     jitter_m: float = 0.05
     jitter_rad: float = math.radians(3.0)
     max_short_share: float = 0.5
+    near_count: int = 100
+    near_xy_m: float = 0.3
+    near_rad: float = math.radians(10.0)
 
     def __post_init__(self) -> None:
-        if self.count < 0:
-            raise InvalidParameter(f"scout count must be ≥ 0; got {self.count}")
+        for name in ("count", "near_count"):
+            if getattr(self, name) < 0:
+                raise InvalidParameter(f"scout {name} must be ≥ 0; got {getattr(self, name)}")
         if not 0.0 < self.fresh_frac <= 1.0:
             raise InvalidParameter(f"scout fresh_frac must be in (0, 1]; got {self.fresh_frac}")
         for name in ("radius_m", "far_m", "far_rad", "threshold", "cluster_m", "tie_mass"):
@@ -84,7 +106,7 @@ class ScoutOptions:
             raise InvalidParameter(
                 f"scout max_short_share must be in [0, 1]; got {self.max_short_share}"
             )
-        for name in ("drift", "jitter_m", "jitter_rad"):
+        for name in ("drift", "jitter_m", "jitter_rad", "near_xy_m", "near_rad"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidParameter(f"scout option {name} must be a number ≥ 0; got {value}")
@@ -123,6 +145,10 @@ class ScoutSet:
     def reset(self) -> None:
         """Forget every scout and the sum (after a set pose or a reseed: the test restarts)."""
         self.poses = np.zeros((0, 3))
+        #: (M, 3) the near scouts kept (around the estimate, inside the far scouts' mask)
+        self.near_poses = np.zeros((0, 3))
+        #: log predictive likelihood of the near scouts at this update (until :meth:`update`)
+        self.nearby = -math.inf
         #: Page's CUSUM of the per-update log ratio (scouts' evidence over the estimate's)
         self.cusum = 0.0
 
@@ -132,6 +158,53 @@ class ScoutSet:
         have = self.poses.shape[0]
         count = o.count - have if have < o.count else max(1, round(o.fresh_frac * o.count))
         return self._sampler.sample_near((estimate.x, estimate.y), o.radius_m, count, rng)
+
+    def fresh_near(self, estimate: Pose, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The fresh near scouts to add at this update: a Gaussian around the estimate."""
+        o = self.options
+        have = self.near_poses.shape[0]
+        if o.near_count == 0:
+            return np.zeros((0, 3))
+        if have < o.near_count:
+            count = o.near_count - have
+        else:
+            count = max(1, round(o.fresh_frac * o.near_count))
+        spread = np.array([o.near_xy_m, o.near_xy_m, o.near_rad])
+        poses = (
+            np.array([estimate.x, estimate.y, estimate.theta])
+            + rng.normal(size=(count, 3)) * spread
+        )
+        poses[:, 2] = wrap_angles(poses[:, 2])
+        return poses
+
+    def near_update(
+        self,
+        poses: NDArray[np.float64],
+        log_lik: NDArray[np.float64],
+        kept: int,
+        estimate: Pose,
+        rng: np.random.Generator,
+    ) -> float:
+        """Fold one update into the near scouts (call it before :meth:`update`); the log of
+        their predictive likelihood of the readings (``-inf`` when none is near the estimate),
+        also kept in :attr:`nearby` for the update's test.
+
+        Args:
+            poses: (M, 3) the kept near scouts after this step's noisy odometry, then the fresh.
+            log_lik: (M,) their tempered log-likelihoods of the readings.
+            kept: how many of ``poses`` are kept near scouts.
+            estimate: the filter's mean after the update.
+            rng: the filter's random draws (the resampling).
+        """
+        near = self._near(poses, estimate)
+        if poses.shape[0] == 0 or not near.any():
+            self.near_poses = np.zeros((0, 3))
+            self.nearby = -math.inf
+            return self.nearby
+        log_post = self._log_prior(poses.shape[0], kept) + np.where(near, log_lik, -np.inf)
+        self.near_poses = self._resampled(poses, normalized(log_post), self.options.near_count, rng)
+        self.nearby = log_sum_exp(log_post)
+        return self.nearby
 
     def update(
         self,
@@ -151,24 +224,23 @@ class ScoutSet:
             estimate: the filter's mean after the update.
             evidence: log of the main cloud's predictive likelihood of the readings, and the
                 share of its echoes that are short (an update with more than
-                ``max_short_share`` short adds nothing to the sum).
+                ``max_short_share`` short adds nothing to the sum). The near scouts'
+                likelihood of this update (:meth:`near_update`) stands for the estimate
+                instead when it is the higher.
             rng: the filter's random draws (the resampling).
         """
         o = self.options
+        nearby, self.nearby = self.nearby, -math.inf  # this update's; the next brings its own
         n = poses.shape[0]
         if n == 0:
             return ScoutVerdict(self.cusum, False, False, np.zeros((0, 3)))
-        fresh = n - kept
-        # prior: the kept scouts share 1 - fresh_frac, the fresh ones the rest (uniform)
-        share = fresh / n if kept else 1.0
-        prior = np.where(np.arange(n) < kept, (1.0 - share) / max(kept, 1), share / max(fresh, 1))
         near = self._near(poses, estimate)
-        log_post = np.log(prior) + np.where(near, -np.inf, log_lik)
+        log_post = self._log_prior(n, kept) + np.where(near, -np.inf, log_lik)
         if np.all(near):
             return ScoutVerdict(self.cusum, False, False, np.zeros((0, 3)))
-        top = float(np.max(log_post))
-        scouted = top + math.log(float(np.sum(np.exp(log_post - top))))
-        estimate_log_lik, short_share = evidence
+        scouted = log_sum_exp(log_post)
+        cloud_log_lik, short_share = evidence
+        estimate_log_lik = max(cloud_log_lik, nearby)
         if short_share <= o.max_short_share:
             self.cusum = max(0.0, self.cusum + scouted - estimate_log_lik - o.drift)
         weights = normalized(log_post)
@@ -176,8 +248,16 @@ class ScoutSet:
         winners, ambiguous = np.zeros((0, 3)), False
         if kidnapped:
             winners, ambiguous = self._winners(poses, weights)
-        self.poses = self._resampled(poses, weights, rng)
+        self.poses = self._resampled(poses, weights, o.count, rng)
         return ScoutVerdict(self.cusum, kidnapped, ambiguous, winners)
+
+    def _log_prior(self, n: int, kept: int) -> NDArray[np.float64]:
+        """log prior of ``n`` scouts, the first ``kept`` of them kept: the kept share
+        1 - fresh_frac, the fresh ones the rest (uniform)."""
+        fresh = n - kept
+        share = fresh / n if kept else 1.0
+        prior = np.where(np.arange(n) < kept, (1.0 - share) / max(kept, 1), share / max(fresh, 1))
+        return np.asarray(np.log(prior), dtype=np.float64)
 
     def _near(self, poses: NDArray[np.float64], estimate: Pose) -> NDArray[np.bool_]:
         o = self.options
@@ -202,12 +282,16 @@ class ScoutSet:
         return poses[first].copy(), ambiguous
 
     def _resampled(
-        self, poses: NDArray[np.float64], weights: NDArray[np.float64], rng: np.random.Generator
+        self,
+        poses: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        total: int,
+        rng: np.random.Generator,
     ) -> NDArray[np.float64]:
-        """The scouts kept for the next update: drawn by weight, roughened, fresh ones left
-        out (the next update adds its own)."""
+        """The scouts kept for the next update (of ``total`` in all): drawn by weight,
+        roughened, fresh ones left out (the next update adds its own)."""
         o = self.options
-        count = o.count - max(1, round(o.fresh_frac * o.count))
+        count = total - max(1, round(o.fresh_frac * total))
         picks = low_variance_indices(weights, rng)
         picks = picks[np.linspace(0, picks.size - 1, count).astype(np.intp)]
         kept = poses[picks] + rng.normal(size=(count, 3)) * np.array(

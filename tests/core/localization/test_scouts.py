@@ -81,6 +81,38 @@ def test_scouts_near_the_estimate_are_no_evidence_against_it() -> None:
     assert not any(v.kidnapped for v in verdicts)
 
 
+def test_a_place_beside_the_estimate_that_explains_the_readings_is_no_kidnap() -> None:
+    # the cloud sits 0.3 m off along an aisle (-11 against -2.5 at a look-alike 3 m on); the
+    # near scouts beside it explain the readings as well as the look-alike does, so the far
+    # place's evidence is a tie, not a kidnap (without them: the first test, a kidnap)
+    far, beside = _cluster(5.0, 2.0), _cluster(ESTIMATE.x + 0.3, ESTIMATE.y)
+    scouts = _scouts()
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        nearby = scouts.near_update(beside, np.full(len(beside), -2.5), 0, ESTIMATE, rng)
+        assert nearby == pytest.approx(-2.5)  # the uniform-prior average of equal scores
+        v = scouts.update(far, np.full(len(far), -2.5), 0, ESTIMATE, (-11.0, 0.0), rng)
+        assert not v.kidnapped
+    assert scouts.cusum == 0.0
+    o = ScoutOptions()  # kept for the next update: all but the fresh share
+    assert scouts.near_poses.shape == (round((1 - o.fresh_frac) * o.near_count), 3)
+
+
+def test_near_scouts_count_only_within_the_near_region() -> None:
+    # near scouts that drifted farther than far_m (or turned by more than far_rad) are the far
+    # scouts' business: with none inside, the estimate's side is the cloud's alone
+    scouts = _scouts()
+    rng = np.random.default_rng(0)
+    away = _cluster(ESTIMATE.x + 1.5, ESTIMATE.y)
+    turned = _cluster(ESTIMATE.x, ESTIMATE.y)
+    turned[:, 2] += math.radians(45.0)
+    for poses in (away, turned):
+        assert scouts.near_update(poses, np.full(len(poses), -1.0), 0, ESTIMATE, rng) == -math.inf
+    far = _cluster(5.0, 5.0)
+    verdicts = _feed(scouts, far, np.full(len(far), -2.5), -11.0, 4)
+    assert verdicts[-1].kidnapped  # as with no near scouts at all
+
+
 def test_two_distinct_places_that_tie_are_ambiguous() -> None:
     poses = np.concatenate([_cluster(5.0, 5.0), _cluster(8.0, 5.0)])
     verdicts = _feed(_scouts(), poses, np.full(len(poses), -3.0), -11.0, 4)
@@ -139,7 +171,15 @@ def test_unmapped_boxes_beside_the_loop_flag_no_kidnap() -> None:
 
 
 @pytest.mark.parametrize(
-    ("option", "value"), [("count", -1), ("fresh_frac", 0.0), ("threshold", 0.0), ("drift", -1.0)]
+    ("option", "value"),
+    [
+        ("count", -1),
+        ("near_count", -1),
+        ("fresh_frac", 0.0),
+        ("threshold", 0.0),
+        ("drift", -1.0),
+        ("near_xy_m", -0.1),
+    ],  # fmt: skip
 )
 def test_bad_scout_options_are_refused_with_the_option_named(option: str, value: float) -> None:
     with pytest.raises(InvalidParameter, match=option):
