@@ -34,6 +34,8 @@ DELIVERY: dict[Topic, tuple[Literal[0, 1], bool]] = {
 SUBSCRIPTIONS: tuple[tuple[Topic, int], ...] = (("order", 0), ("instantActions", 0))
 
 LinkState = Literal["DISABLED", "CONNECTING", "ONLINE", "OFFLINE"]
+#: how long :meth:`MqttLink.stop` waits for the link's task to end
+STOP_WAIT_S = 10.0
 
 
 class InvalidMessage(ValueError):
@@ -79,11 +81,14 @@ class MqttLink:
             with contextlib.suppress(aiomqtt.MqttError, TimeoutError):
                 await self._send(client, "connection", connection_message(self.headers, "OFFLINE"))
         self.state = "OFFLINE"
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-            self._task = None
+        task, self._task = self._task, None
+        if task is not None:
+            task.cancel()
+            done, _ = await asyncio.wait({task}, timeout=STOP_WAIT_S)
+            if not done:  # never expected (see _run); a console's stop must not hang on it
+                log.error("vda5050: the broker link did not stop within %.0f s", STOP_WAIT_S)
+            elif not task.cancelled() and task.exception() is not None:
+                log.error("vda5050: the broker link ended with %r", task.exception())
 
     async def publish(self, topic: Topic, message: dict[str, Any]) -> bool:
         """Send ``message`` on ``topic`` if connected; whether it went out."""
@@ -150,6 +155,12 @@ class MqttLink:
                         if incoming is not None and isinstance(payload, bytes | bytearray):
                             await self._on_message(incoming, bytes(payload))
             except aiomqtt.MqttError as err:
+                current = asyncio.current_task()
+                if current is not None and current.cancelling():
+                    # cancelled (stop) while aiomqtt disconnected, and its disconnect failed:
+                    # its MqttError replaced the CancelledError; going on would reconnect and
+                    # stop() would wait for this task for ever (a test's teardown hung so)
+                    raise asyncio.CancelledError from err
                 log.warning("vda5050: broker link lost (%s); retrying in %.1f s", err, wait_s)
             finally:
                 self._client = None
