@@ -155,20 +155,15 @@ class ScoutSet:
     def fresh(self, estimate: Pose, rng: np.random.Generator) -> NDArray[np.float64]:
         """The fresh uniform poses to add at this update (score them with the kept ones)."""
         o = self.options
-        have = self.poses.shape[0]
-        count = o.count - have if have < o.count else max(1, round(o.fresh_frac * o.count))
+        count = self._fresh_count(self.poses.shape[0], o.count)
         return self._sampler.sample_near((estimate.x, estimate.y), o.radius_m, count, rng)
 
     def fresh_near(self, estimate: Pose, rng: np.random.Generator) -> NDArray[np.float64]:
         """The fresh near scouts to add at this update: a Gaussian around the estimate."""
         o = self.options
-        have = self.near_poses.shape[0]
         if o.near_count == 0:
             return np.zeros((0, 3))
-        if have < o.near_count:
-            count = o.near_count - have
-        else:
-            count = max(1, round(o.fresh_frac * o.near_count))
+        count = self._fresh_count(self.near_poses.shape[0], o.near_count)
         spread = np.array([o.near_xy_m, o.near_xy_m, o.near_rad])
         poses = (
             np.array([estimate.x, estimate.y, estimate.theta])
@@ -250,6 +245,13 @@ class ScoutSet:
             winners, ambiguous = self._winners(poses, weights)
         self.poses = self._resampled(poses, weights, o.count, rng)
         return ScoutVerdict(self.cusum, kidnapped, ambiguous, winners)
+
+    def _fresh_count(self, have: int, total: int) -> int:
+        """How many fresh scouts to add to ``have`` kept ones of a set of ``total``: up to
+        ``total`` while it fills, then the fresh share (at least one)."""
+        if have < total:
+            return total - have
+        return max(1, round(self.options.fresh_frac * total))
 
     def _log_prior(self, n: int, kept: int) -> NDArray[np.float64]:
         """log prior of ``n`` scouts, the first ``kept`` of them kept: the kept share
