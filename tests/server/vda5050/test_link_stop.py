@@ -54,6 +54,12 @@ async def test_a_link_whose_disconnect_fails_still_stops_and_does_not_reconnect(
             break
         await asyncio.sleep(0.01)
     assert link.state == "ONLINE" and link.connects == 1
-    await asyncio.wait_for(link.stop(), timeout=5.0)  # hung for ever before the fix
+    stopping = asyncio.create_task(link.stop())
+    done, _ = await asyncio.wait({stopping}, timeout=5.0)
+    if not done:  # it reconnected instead (the bug): end it, so the test fails rather than hangs
+        broker.kill()  # the loop now fails to reconnect and sleeps, where a cancel does land
+        stopping.cancel()
+        await asyncio.wait({stopping}, timeout=10.0)
+    assert done, "stop() did not return: the link reconnected after being cancelled"
     await asyncio.sleep(5 * settings.reconnect_min_s)  # time enough to reconnect, had it gone on
     assert link.connects == 1 and link.state == "OFFLINE"
