@@ -33,18 +33,21 @@ async def test_the_loop_keeps_its_rate_while_a_slow_plan_runs(
 ) -> None:
     """RRT* in pure Python for 1.5 s: the loop must tick as fast as it does with no plan.
 
-    The rate is compared with the rate just before on the same machine, so the test says
-    whether planning blocks the loop, whatever else the machine is doing.
+    The rate is compared with the rate just after, on the same machine, so the test says
+    whether planning blocks the loop, whatever else the machine is doing. Not just before: the
+    console's start (its workers warming up) can stall the loop, and the simulated robot then
+    makes up the reports it missed, so the second after the start ticks faster than the loop's
+    rate (73-79 against 50 per second in two fresh-clone runs).
     """
     app, client = console
     runtime = app.state.runtime
-    idle_rate = await ticks_per_s(runtime, 1.0)
     ticks_before, wall_before = runtime.ticks, time.monotonic()
     slow = {"goal": {"x": 7.87, "y": 2.98}, "planner": "rrtstar",
             "options": {"iterations": 60000, "time_limit_s": 1.5, "seed": 3}}  # fmt: skip
     r = await client.post("/api/v1/navigation/goal", json=slow, headers=auth("operator"))
     wall = time.monotonic() - wall_before
     planning_rate = (runtime.ticks - ticks_before) / wall
-    assert r.status_code in (200, 422), r.text
+    assert r.status_code == 200, r.text  # RRT* finds a path within its time limit
     assert wall > 0.5  # the plan really was slow
+    idle_rate = await ticks_per_s(runtime, 1.0)  # driving the goal: no plan runs
     assert planning_rate >= 0.7 * idle_rate, (planning_rate, idle_rate)
