@@ -21,7 +21,6 @@ import asyncio
 import contextlib
 import logging
 import multiprocessing
-import os
 from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -94,22 +93,8 @@ def warm_up_planners() -> None:
             plan(grid, (0.5, 0.5, 0.0), (3.5, 3.5, 0.0), name, seed=0)
 
 
-#: how much lower than the console's the planning workers' CPU priority is (``nice``): a plan
-#: and a worker warming up could hold both cores of a small machine and starve the control
-#: loop (a fresh-clone run saw the tick rate fall to 63 % while RRT* planned); niced, they use
-#: what the loop leaves
-WORKER_NICE = 10
-
-
-def _lower_priority() -> None:
-    """A worker's initializer: yield the CPU to the console (the kernel caps niceness at 19)."""
-    os.nice(WORKER_NICE)
-
-
 def _new_pool() -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(
-        1, mp_context=multiprocessing.get_context("spawn"), initializer=_lower_priority
-    )
+    return ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
 
 
 def _end_pool(pool: ProcessPoolExecutor) -> None:

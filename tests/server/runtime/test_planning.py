@@ -15,13 +15,7 @@ from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.nav.config import ReplanRequest
 from core.planning import PlanResult
-from server.runtime.planning import (
-    WORKER_NICE,
-    OneOffPlans,
-    PlannerFailed,
-    PlanQuery,
-    PlanWorker,
-)
+from server.runtime.planning import OneOffPlans, PlannerFailed, PlanQuery, PlanWorker
 from tests.server.runtime.conftest import until
 
 
@@ -94,15 +88,3 @@ async def test_a_one_off_plan_whose_worker_dies_is_a_planner_failure_and_the_nex
         assert worker != searching  # a fresh worker; a NoPath did not end it
     finally:
         await plans.close()
-
-
-async def test_planning_workers_run_at_a_lower_cpu_priority_than_the_console() -> None:
-    # a plan and a warming worker must not take both cores from the control loop
-    worker = PlanWorker("process")
-    await worker.start()
-    try:
-        (pid,) = worker.worker_pids
-        expected = min(19, os.getpriority(os.PRIO_PROCESS, 0) + WORKER_NICE)
-        assert os.getpriority(os.PRIO_PROCESS, pid) == expected
-    finally:
-        await worker.close()
