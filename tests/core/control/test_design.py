@@ -46,8 +46,8 @@ def test_no_rounding_of_the_printed_pi_pd_gives_the_printed_ti_and_td() -> None:
         assert not (kp2 < 2.995 and ti >= 1.245)
 
 
-def _closed_loop_poles(model: ProcessModel, kp: float, ti: float, td: float) -> np.ndarray:
-    """Roots of den(G) · Ti s + num(G) · Kp (Ti Td s² + Ti s + 1)."""
+def _closed_loop_char(model: ProcessModel, kp: float, ti: float, td: float) -> np.ndarray:
+    """den(G) · Ti s + num(G) · Kp (Ti Td s² + Ti s + 1), monic."""
     k, t1, t2 = model.gain, model.tau_s + model.delay_s, model.tau2_s
     den = {
         "lag": [t1, 1.0],
@@ -55,7 +55,12 @@ def _closed_loop_poles(model: ProcessModel, kp: float, ti: float, td: float) -> 
         "second_order": [t1 * t2, t1 + t2, 1.0],
     }[model.kind]
     char = np.polyadd(np.polymul(den, [ti, 0.0]), k * kp * np.array([ti * td, ti, 1.0]))
-    return np.sort_complex(np.roots(char))
+    return np.asarray(char / char[0], dtype=np.float64)
+
+
+def _closed_loop_poles(model: ProcessModel, kp: float, ti: float, td: float) -> np.ndarray:
+    """The closed loop's poles (roots of :func:`_closed_loop_char`)."""
+    return np.sort_complex(np.roots(_closed_loop_char(model, kp, ti, td)))
 
 
 @given(
@@ -73,14 +78,12 @@ def test_design_places_the_poles(
     g = design_pid(model, zeta, settling)
     wn = natural_frequency(zeta, settling)
     p = 1.0 / tau
-    want = np.sort_complex(np.roots(np.polymul([1, 2 * zeta * wn, wn * wn], [1, p])))
-    got = _closed_loop_poles(model, g.kp, g.ti_s, g.td_s)
-    # the same poles in any order (sorting ties on the real part by float noise reorders them)
-    assert len(got) == len(want)
-    for w in want:
-        k = int(np.argmin(np.abs(got - w)))
-        assert np.isclose(got[k], w, rtol=1e-6, atol=1e-6), (got, want)
-        got = np.delete(got, k)
+    want = np.polymul([1, 2 * zeta * wn, wn * wn], [1, p])
+    got = _closed_loop_char(model, g.kp, g.ti_s, g.td_s)
+    # the same characteristic polynomial, so the same poles: compared as coefficients, since
+    # the roots of a repeated pole (ζ = 1 with p = ω_n: a triple pole) are only computed to
+    # about the cube root of the float precision (1e-5), whatever the design
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * float(np.max(np.abs(want)))), (got, want)
 
 
 def test_design_of_a_lag_is_a_pi_placing_both_poles() -> None:
