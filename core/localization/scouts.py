@@ -16,6 +16,13 @@ ratio feeds Page's CUSUM test for a change (S = max(0, S + ratio - drift)): a ki
 change point. A look-alike place ties with the true one (a ratio about 0) and the drift keeps
 ties from summing up; a carried robot gains several units an update.
 
+The sum looks back over the last ``window`` counted updates only (the largest sum of the
+newest increments within it): a carry is sudden, five or so units an update, and reaches the
+threshold in four updates, while among unmapped clutter a place metres away can explain the
+readings slightly better for a long time (measured in mission seed 75 of ``carga bench
+missions``: about half a unit an update over 40 updates, the estimate 0.05-0.1 m from the
+truth all along). An unbounded sum adds that up to a false kidnap; a window forgets it.
+
 The estimate's side of the ratio is the better of the cloud's evidence and that of a few
 *near* scouts (within ``far_m`` and ``far_rad`` of the estimate, a small filter of their own):
 a cloud 0.2 m off along a rack aisle explains the readings worse than a look-alike a rack
@@ -32,6 +39,7 @@ verdict is *ambiguous*: the filter should stay lost rather than pick one.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +75,8 @@ class ScoutOptions:
         jitter_m: σ of the roughening added to resampled scouts (a lineage near the true
             pose climbs onto it; the odometry's noise over 0.2 m is a few millimetres).
         jitter_rad: the same for the heading.
+        window: the sum's memory in counted updates (a creep slower than threshold / window
+            a update never alarms).
         max_short_share: an update in which more than this share of the estimate's echoes
             are short (a crowd around the robot) adds nothing to the sum: the estimate finds
             no fault with a short echo, while some scout beside a wall always explains it.
@@ -83,6 +93,7 @@ class ScoutOptions:
     far_rad: float = math.radians(30.0)
     drift: float = 3.0
     threshold: float = 20.0
+    window: int = 10
     cluster_m: float = 0.5
     tie_mass: float = 0.5
     jitter_m: float = 0.05
@@ -93,6 +104,8 @@ class ScoutOptions:
     near_rad: float = math.radians(10.0)
 
     def __post_init__(self) -> None:
+        if self.window < 1:
+            raise InvalidParameter(f"scout window must be ≥ 1 update; got {self.window}")
         for name in ("count", "near_count"):
             if getattr(self, name) < 0:
                 raise InvalidParameter(f"scout {name} must be ≥ 0; got {getattr(self, name)}")
@@ -151,6 +164,8 @@ class ScoutSet:
         self.nearby = -math.inf
         #: Page's CUSUM of the per-update log ratio (scouts' evidence over the estimate's)
         self.cusum = 0.0
+        #: the newest counted increments (ratio - drift), at most ``window`` of them
+        self._steps: deque[float] = deque(maxlen=self.options.window)
 
     def fresh(self, estimate: Pose, rng: np.random.Generator) -> NDArray[np.float64]:
         """The fresh uniform poses to add at this update (score them with the kept ones)."""
@@ -237,7 +252,7 @@ class ScoutSet:
         cloud_log_lik, short_share = evidence
         estimate_log_lik = max(cloud_log_lik, nearby)
         if short_share <= o.max_short_share:
-            self.cusum = max(0.0, self.cusum + scouted - estimate_log_lik - o.drift)
+            self.cusum = self._windowed_sum(scouted - estimate_log_lik - o.drift)
         weights = normalized(log_post)
         kidnapped = self.cusum >= o.threshold
         winners, ambiguous = np.zeros((0, 3)), False
@@ -245,6 +260,16 @@ class ScoutSet:
             winners, ambiguous = self._winners(poses, weights)
         self.poses = self._resampled(poses, weights, o.count, rng)
         return ScoutVerdict(self.cusum, kidnapped, ambiguous, winners)
+
+    def _windowed_sum(self, step: float) -> float:
+        """Page's sum with ``step`` added, over the last ``window`` increments: the largest sum
+        of the newest ones (0 when every such sum is negative)."""
+        self._steps.append(step)
+        best = total = 0.0
+        for x in reversed(self._steps):
+            total += x
+            best = max(best, total)
+        return best
 
     def _fresh_count(self, have: int, total: int) -> int:
         """How many fresh scouts to add to ``have`` kept ones of a set of ``total``: up to

@@ -75,6 +75,32 @@ def test_places_that_tie_with_the_estimate_never_add_up() -> None:
     assert scouts.cusum == 0.0
 
 
+def test_a_slow_creep_of_evidence_never_sums_to_a_kidnap() -> None:
+    # a far place 3.5 units better each update (0.5 over the drift), for 60 updates: mission
+    # seed 75's clutter. Page's unbounded sum would reach 20 at the 40th update; over the
+    # window of 10 the sum stays at 10 x 0.5 = 5
+    place = _cluster(5.0, 5.0)
+    verdicts = _feed(_scouts(), place, np.full(len(place), -3.5), -7.0, 60)
+    assert not any(v.kidnapped for v in verdicts)
+    assert verdicts[-1].cusum == pytest.approx(ScoutOptions().window * 0.5)
+    unbounded = _feed(_scouts(ScoutOptions(window=1000)), place, np.full(len(place), -3.5),
+                      -7.0, 60)  # fmt: skip
+    assert [v.kidnapped for v in unbounded].index(True) == 39
+
+
+def test_the_window_forgets_old_gains_but_keeps_a_fresh_run() -> None:
+    # three gains of 5.5, then three losses of 3 (a tie less the drift): the sum is the best
+    # suffix of the last 3 steps, 0 at least (Page's unbounded sum: 13.5, 10.5, 7.5)
+    place = _cluster(5.0, 5.0)
+    scouts = _scouts(ScoutOptions(window=3, threshold=1000.0))
+    rng = np.random.default_rng(0)
+    sums = []
+    for ll in (-2.5, -2.5, -2.5, -11.0, -11.0, -11.0):  # steps +5.5 x 3, then -3 x 3
+        sums.append(scouts.update(place, np.full(len(place), ll), 0, ESTIMATE, (-11.0, 0.0),
+                                  rng).cusum)  # fmt: skip
+    assert sums == pytest.approx([5.5, 11.0, 16.5, 8.0, 0.0, 0.0])
+
+
 def test_scouts_near_the_estimate_are_no_evidence_against_it() -> None:
     near = _cluster(ESTIMATE.x + 0.3, ESTIMATE.y)  # within far_m, same heading
     verdicts = _feed(_scouts(), near, np.full(len(near), -1.0), -11.0, 10)
@@ -178,6 +204,7 @@ def test_unmapped_boxes_beside_the_loop_flag_no_kidnap() -> None:
         ("fresh_frac", 0.0),
         ("threshold", 0.0),
         ("drift", -1.0),
+        ("window", 0),
         ("near_xy_m", -0.1),
     ],  # fmt: skip
 )
