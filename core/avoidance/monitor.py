@@ -39,6 +39,11 @@ class SpeedLimits:
         arc_points: points sampled on each echo's arc.
         blind_reverse_mps: reversing speed cap without sonars behind the axle.
         explain_tol_m: an echo no nearer than the map predicts minus this is the mapped surface.
+        own_arc_m: an echo nearer than this keeps its own arc even when the map explains it:
+            that close, a few centimetres of pose error move the surface the map predicts by
+            tens of degrees around the cone (mission seed 36 of ``carga bench missions``: an
+            explained echo 0.11 m from a front-left sonar, checked at the map's point beside
+            the path, let the robot drive into a rack 8 cm from where its estimate put it).
         pass_margin_m: the slowdown zone: where the footprint grown by this would touch an
             echo within ``pass_ahead_m``, the speed is capped at ``pass_speed_mps`` (a robot
             that brushes past an obstacle has no room for a tracking error at full speed).
@@ -58,6 +63,7 @@ class SpeedLimits:
     arc_points: int = 5
     blind_reverse_mps: float = 0.15
     explain_tol_m: float = 0.20
+    own_arc_m: float = 0.3
     pass_margin_m: float = 0.12
     pass_ahead_m: float = 0.6
     pass_speed_mps: float = 0.3
@@ -104,7 +110,7 @@ def echo_points(
     arc_points: int,
 ) -> NDArray[np.float64]:
     """(M, 2) points in the robot frame on the arcs of the finite echoes."""
-    points, n_arcs = _echo_cloud(ranges_m, sonar_poses, cone_rad, arc_points, None, 0.0)
+    points, n_arcs = _echo_cloud(ranges_m, sonar_poses, cone_rad, arc_points, None, 0.0, 0.0)
     return points[:n_arcs]
 
 
@@ -115,6 +121,7 @@ def _echo_cloud(
     arc_points: int,
     mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
     explain_tol_m: float,
+    own_arc_m: float,
 ) -> tuple[NDArray[np.float64], int]:
     """The arc points of the echoes the map does not explain, then the mapped surface point
     of each echo it does (see :class:`_Echoes`), and how many points are arc points."""
@@ -125,8 +132,8 @@ def _echo_cloud(
     m_r, m_off = mapped if mapped is not None else (_NONE, _NONE)
     out = np.empty((n * (len(offsets) + 1), 2))
     n_arcs, n_known = _echo_kernel(sonar, ranges, np.asarray(m_r, dtype=np.float64),
-                                   np.asarray(m_off, dtype=np.float64), explain_tol_m, offsets,
-                                   out)  # fmt: skip
+                                   np.asarray(m_off, dtype=np.float64), explain_tol_m, own_arc_m,
+                                   offsets, out)  # fmt: skip
     return out[: n_arcs + n_known], n_arcs
 
 
@@ -181,7 +188,8 @@ class _Echoes:
         mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
     ) -> None:
         self.points, self._arcs = _echo_cloud(
-            ranges_m, sonar_poses, lim.cone_rad, lim.arc_points, mapped, lim.explain_tol_m
+            ranges_m, sonar_poses, lim.cone_rad, lim.arc_points, mapped, lim.explain_tol_m,
+            lim.own_arc_m,
         )
         self.reach = lim.radius_m + lim.margin_m
         self.bare = lim.radius_m
@@ -315,16 +323,23 @@ def _echo_kernel(
     mapped_r: NDArray[np.float64],
     mapped_off: NDArray[np.float64],
     explain_tol_m: float,
+    own_arc_m: float,
     offsets: NDArray[np.float64],
     out: NDArray[np.float64],
 ) -> tuple[int, int]:
-    """Write the arc points of the unexplained finite echoes, then the mapped points of the
-    explained ones, into ``out``; their two counts."""
+    """Write the arc points of the unexplained finite echoes (and of every echo nearer than
+    ``own_arc_m``), then the mapped points of the explained ones, into ``out``; their two
+    counts."""
     n = sonar.shape[0]
     known = np.zeros(n, dtype=np.bool_)
     for i in range(n):
         r = ranges[i]
-        known[i] = i < mapped_r.shape[0] and math.isfinite(r) and r >= mapped_r[i] - explain_tol_m
+        known[i] = (
+            i < mapped_r.shape[0]
+            and math.isfinite(r)
+            and r >= own_arc_m
+            and r >= mapped_r[i] - explain_tol_m
+        )
     m = 0
     for i in range(n):
         r = ranges[i]

@@ -37,7 +37,11 @@ from core.sim.robot import MapWorld, SimulatedRobot
 from core.sim.sonar import SonarOptions
 
 ACTIVE: frozenset[str] = frozenset({"planning", "moving"})
-#: A goal's default time limit: this many times its first plan's duration, plus a minute.
+#: A goal's default time limit: this many times the longer of its first plan's duration and
+#: the duration of the plan made on the true floor (the way a robot that knew the unmapped
+#: obstacles would take), plus a minute. BARN scores a run against the optimal time on the
+#: true world in the same way (Perille et al., 2020); the first plan alone would judge a
+#: mission whose corridor an unmapped box blocks by a route that does not exist.
 TIME_LIMIT_FACTOR = 3.0
 TIME_LIMIT_EXTRA_S = 60.0
 
@@ -98,7 +102,8 @@ class EpisodeSetup:
         plant: the drive plant's options (``None``: the ideal plant).
         sonar: sonar ring options (``None``: the front ring).
         seed: seeds the plant and the sonars.
-        time_limit_s: per goal, from its start (``None``: 3 × its first plan's duration + 60 s).
+        time_limit_s: per goal, from its start (``None``: 3 × the longer of its first plan's
+            duration and the true floor's plan's, + 60 s; see :func:`true_floor_duration_s`).
         tolerance: the station tolerance the goals are judged with.
         record_hits: keep the sonar echoes (for plots; long shifts leave them out).
     """
@@ -207,8 +212,23 @@ def navigator_goal(goal: Pose) -> Pose:
 
 
 def default_time_limit_s(reference_duration_s: float | None) -> float:
-    """3 × the first plan's duration plus a minute (as if it were a minute long without one)."""
+    """3 × the reference duration plus a minute (as if it were a minute long without one)."""
     return TIME_LIMIT_FACTOR * (reference_duration_s or 60.0) + TIME_LIMIT_EXTRA_S
+
+
+def true_floor_duration_s(
+    floor: OccupancyGrid, model: RobotModel, config: NavigatorConfig | None, start: Pose,
+    goal: Pose,
+) -> float | None:
+    """The duration of the trajectory a navigator with the same settings would follow from the
+    true ``start`` to ``goal`` on the true ``floor`` (every obstacle mapped); ``None`` when no
+    way is left there (the limit then falls back to the first plan)."""
+    oracle = Navigator(floor, model, config)
+    try:
+        oracle.go_to(start, navigator_goal(goal))
+    except CargaError:
+        return None
+    return oracle.reference.duration_s if oracle.reference else None
 
 
 def run_episode(
@@ -273,8 +293,7 @@ class _Episode:
         except CargaError as err:
             self._finish(goal, t0, 0.0, 0.0, Verdict(False, str(err), *self._errors(goal)))
             return
-        duration = self.nav.reference.duration_s if self.nav.reference else None
-        limit = self.setup.time_limit_s or default_time_limit_s(duration)
+        limit = self.setup.time_limit_s or default_time_limit_s(self._reference_s(goal))
         if self.obs is None:
             self.obs = self.robot.step(DriveCommand())
         max_err = self._drive(k, goal, t0 + limit, limit)
@@ -284,6 +303,15 @@ class _Episode:
             verdict = judge(goal, self.robot.true_pose, self.nav.status == "arrived",
                             self.nav.reason, self.setup.tolerance)  # fmt: skip
         self._finish(goal, t0, first.length_m, max_err, verdict)
+
+    def _reference_s(self, goal: Pose) -> float | None:
+        """The longer of the first plan's duration and the true floor's plan's."""
+        first = self.nav.reference.duration_s if self.nav.reference else None
+        floor = self.world.rasterise(self.truth_grid) if self.world else self.truth_grid
+        s = self.setup
+        true_s = true_floor_duration_s(floor, s.model, s.config, self.robot.true_pose, goal)
+        known = [d for d in (first, true_s) if d is not None]
+        return max(known) if known else None
 
     def _errors(self, goal: Pose) -> tuple[float, float]:
         return true_errors(goal, self.robot.true_pose)

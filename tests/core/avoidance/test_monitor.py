@@ -97,6 +97,22 @@ def test_an_explained_echo_nearer_than_the_map_is_checked_at_its_own_range() -> 
     assert far.free_m > free + 0.15 and near.command.v_mps < far.command.v_mps
 
 
+def test_an_explained_echo_at_the_footprint_keeps_its_own_arc() -> None:
+    # mission seed 36, 0.5 s before it touched a mapped rack on its left: the front-left
+    # sonars read 0.16-0.24 m, and the map, at a pose estimate 8 cm off, put each surface on
+    # an edge of its cone. Checked at the map's points the robot could go on at 0.23 m/s
+    # (0.22 m free); on the echoes' own arcs it has 6 cm and stops
+    cmd, moving = DriveCommand(0.46, 0.17), (0.15, 0.037)
+    ranges = [0.235, 0.157, 0.231, 1.3] + [math.inf] * 4
+    expected = (np.array([0.244, 0.177, 0.372, 2.899] + [5.0] * 4),
+                np.radians([-15.0, 15.0, 15.0, 15.0, 0.0, 0.0, 0.0, 0.0]))  # fmt: skip
+    own = limit_speed(cmd, ranges, FRONT, SpeedLimits(), moving=moving, mapped=expected)
+    assert own.zone == "stop" and own.command.v_mps == 0.0 and own.free_m < 0.07
+    trusting = SpeedLimits(own_arc_m=0.0)
+    mapped = limit_speed(cmd, ranges, FRONT, trusting, moving=moving, mapped=expected)
+    assert mapped.zone == "slow" and mapped.command.v_mps > 0.2 and mapped.free_m > 0.2
+
+
 def test_reversing_is_capped_blind_and_checked_with_the_rear_ring() -> None:
     back = DriveCommand(-0.4, 0.0)
     blind = limit_speed(back, [math.inf] * 8, FRONT)

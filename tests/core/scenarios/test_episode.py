@@ -10,7 +10,16 @@ from core.geometry import Pose
 from core.maps import load_map, load_world
 from core.nav.navigator import NavigatorConfig
 from core.scenarios.barn import load_course, run_course
-from core.scenarios.episode import EpisodeSetup, StepView, Stop, run_episode
+from core.maps.grid import OccupancyGrid
+from core.maps.world import Obstacle, World
+from core.robot import P3DX
+from core.scenarios.episode import (
+    EpisodeSetup,
+    StepView,
+    Stop,
+    run_episode,
+    true_floor_duration_s,
+)
 from core.scenarios.mission import run_mission
 from core.scenarios.missions import random_mission
 
@@ -22,10 +31,13 @@ ROOT = Path(__file__).resolve().parents[3]
 #: heading before it arrives (a few seconds more, the end a few millimetres over). Mission 3
 #: and BARN were re-measured at 635b717, when the collision monitor began to take an echo the
 #: map explains at its own range where that is nearer (mission 3's path 0.4 mm shorter; BARN
-#: world 12 0.1 s sooner, world 0 0.6 s later, both still reached without a contact).
+#: world 12 0.1 s sooner, world 0 0.6 s later, both still reached without a contact). Mission
+#: 3 and BARN world 12 again in session 6, when an echo nearer than 0.3 m began to keep its
+#: own arc where the map explains it (mission 3 0.2 s later and 1.4 mm shorter, world 12
+#: 0.1 s sooner; both ends within 2.3 cm of before).
 BEFORE_COURTYARD_ASTAR = (46.3, 9.3067, 4, 7.8742402568693315, 2.9748429218197994)
-BEFORE_MISSION_3 = (32.8, 9.83734, 0, 9.17465974141187, 2.073504801125229)
-BEFORE_BARN = {12: (28.4, -2.021646092120968, 12.063420754897841),
+BEFORE_MISSION_3 = (33.0, 9.83593, 0, 9.175245992649781, 2.0744299363546617)
+BEFORE_BARN = {12: (28.3, -2.016426567939201, 12.040673602470461),
                0: (51.1, -2.2243716910917315, 12.01993582176376)}  # fmt: skip
 
 
@@ -87,3 +99,32 @@ def test_two_goals_are_one_drive_with_odometry_never_reset() -> None:
     steps = np.hypot(np.diff(ep.odom_path[:, 0]), np.diff(ep.odom_path[:, 1]))
     assert steps.max() < 0.06  # one chain: no jump at the second goal (0.5 m/s × 0.1 s)
     assert ep.collisions == 0
+
+
+def _two_doors() -> tuple[OccupancyGrid, World, Pose, Pose]:
+    """Two rooms joined by a door in the middle and one at the top; an unmapped box closes
+    the middle door (the map does not show it)."""
+    res = 0.05
+    occ = np.zeros((round(4.0 / res), round(6.0 / res)), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    wall = round(3.0 / res)
+    occ[:, wall - 2 : wall + 2] = True
+    occ[round(1.55 / res) : round(2.45 / res), wall - 2 : wall + 2] = False  # middle door
+    occ[round(3.0 / res) : round(3.9 / res), wall - 2 : wall + 2] = False  # top door
+    box = Obstacle("box in the door", "box", 3.0, 2.0, height_m=0.5, size_m=(0.4, 1.0))
+    return OccupancyGrid.from_array(occ, res), World((box,)), Pose(1.0, 2.0, 0.0), Pose(5.0, 2.0, 0.0)
+
+
+def test_the_time_limit_counts_the_way_the_true_floor_leaves() -> None:
+    # the first plan goes through the middle door, which an unmapped box closes: a robot
+    # that knew the box would go round by the top door, and the limit is three times that
+    grid, world, start, goal = _two_doors()
+    config = NavigatorConfig(planner="astar")
+    on_map = true_floor_duration_s(grid, P3DX, config, start, goal)
+    on_truth = true_floor_duration_s(world.rasterise(grid), P3DX, config, start, goal)
+    assert on_map is not None and on_truth is not None
+    assert on_truth > on_map + 5.0  # about 3 m more at under 0.5 m/s
+    # with both doors closed the true floor leaves no way: the limit keeps the first plan's
+    closed = World(world.obstacles + (Obstacle("top", "box", 3.0, 3.45, height_m=0.5,
+                                               size_m=(0.4, 1.0)),))  # fmt: skip
+    assert true_floor_duration_s(closed.rasterise(grid), P3DX, config, start, goal) is None
