@@ -188,7 +188,12 @@ class _Echoes:
         mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
     ) -> None:
         self.points, self._arcs = _echo_cloud(
-            ranges_m, sonar_poses, lim.cone_rad, lim.arc_points, mapped, lim.explain_tol_m,
+            ranges_m,
+            sonar_poses,
+            lim.cone_rad,
+            lim.arc_points,
+            mapped,
+            lim.explain_tol_m,
             lim.own_arc_m,
         )
         self.reach = lim.radius_m + lim.margin_m

@@ -217,7 +217,10 @@ def default_time_limit_s(reference_duration_s: float | None) -> float:
 
 
 def true_floor_duration_s(
-    floor: OccupancyGrid, model: RobotModel, config: NavigatorConfig | None, start: Pose,
+    floor: OccupancyGrid,
+    model: RobotModel,
+    config: NavigatorConfig | None,
+    start: Pose,
     goal: Pose,
 ) -> float | None:
     """The duration of the trajectory a navigator with the same settings would follow from the

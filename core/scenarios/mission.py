@@ -138,8 +138,8 @@ def run_mission(
     """Drive from ``start`` to ``goal`` with the navigator on the map, the robot in the world.
 
     The time limit defaults to three times the longer of the first plan's duration and that of
-    the plan on the true floor, plus a minute (:data:`core.scenarios.episode.TIME_LIMIT_FACTOR`). With
-    ``rear_sonars`` the robot reports all 16 sonars (ARIA's p3dx has a rear ring; the
+    the plan on the true floor, plus a minute (:data:`core.scenarios.episode.TIME_LIMIT_FACTOR`).
+    With ``rear_sonars`` the robot reports all 16 sonars (ARIA's p3dx has a rear ring; the
     thesis' robot used the 8 front ones). The mission counts as reached only if the true
     pose ends within ``tolerance`` (default :class:`StationTolerance`).
     """

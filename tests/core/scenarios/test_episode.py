@@ -8,11 +8,11 @@ import pytest
 
 from core.geometry import Pose
 from core.maps import load_map, load_world
-from core.nav.navigator import NavigatorConfig
-from core.scenarios.barn import load_course, run_course
 from core.maps.grid import OccupancyGrid
 from core.maps.world import Obstacle, World
+from core.nav.navigator import NavigatorConfig
 from core.robot import P3DX
+from core.scenarios.barn import load_course, run_course
 from core.scenarios.episode import (
     EpisodeSetup,
     StepView,
@@ -112,7 +112,8 @@ def _two_doors() -> tuple[OccupancyGrid, World, Pose, Pose]:
     occ[round(1.55 / res) : round(2.45 / res), wall - 2 : wall + 2] = False  # middle door
     occ[round(3.0 / res) : round(3.9 / res), wall - 2 : wall + 2] = False  # top door
     box = Obstacle("box in the door", "box", 3.0, 2.0, height_m=0.5, size_m=(0.4, 1.0))
-    return OccupancyGrid.from_array(occ, res), World((box,)), Pose(1.0, 2.0, 0.0), Pose(5.0, 2.0, 0.0)
+    start, goal = Pose(1.0, 2.0, 0.0), Pose(5.0, 2.0, 0.0)
+    return OccupancyGrid.from_array(occ, res), World((box,)), start, goal
 
 
 def test_the_time_limit_counts_the_way_the_true_floor_leaves() -> None:
