@@ -19,8 +19,11 @@ A kidnap is found by comparison, not by a threshold on the score: a small second
 scout poses around the estimate (:mod:`core.localization.scouts`) runs a CUSUM test of its
 evidence against the cloud's; when a place nearby explains the readings decisively better,
 the robot is ``lost`` (the navigator stops) and the cloud is drawn again on that place (on
-every place the scouts hold when look-alikes tie). The scouts draw from their own random
-stream, so a filter they never alarm makes the same estimates as one without them.
+every place the scouts hold when look-alikes tie). In the first metres after a set pose, near
+scouts that keep explaining the readings better than the cloud draw it onto them instead (a
+rough start pose's cloud that settled on a look-alike beside the truth). The scouts draw from
+their own random stream, so a filter they never alarm makes the same estimates as one without
+them.
 
 Each update weighs the cloud with the readings of the last few SIPs, each placed where the
 odometry says the robot stood then (16 sonars a SIP, several SIPs per 0.2 m of travel: more
@@ -170,6 +173,9 @@ class MonteCarloLocalizer:
         self._tracker.reset("localized" if tight else "uncertain")
         self._scouts.reset()
         self._score = math.nan
+        #: odometric travel since this set pose (the near scouts may redraw the cloud only
+        #: while it is short: see :meth:`_scout`)
+        self._settle_travel_m = 0.0
         self._frame = self._mean_ref.compose(self._odom.inverse())
         self._estimate = self._make_estimate()
 
@@ -259,6 +265,7 @@ class MonteCarloLocalizer:
         assert ref is not None
         cloud = sample_odometry_motion(self._cloud, ref, obs.pose, o.motion, self._rng)
         travel_m = math.hypot(obs.pose.x - ref.x, obs.pose.y - ref.y)
+        self._settle_travel_m += travel_m
         self._odom_ref = obs.pose
         weights = self._weights
         beams = self._stacked_beams(obs.pose)
@@ -333,6 +340,9 @@ class MonteCarloLocalizer:
         n_far = poses.shape[0]
         sc.near_update(near, log_w[n_far:], near_moved.shape[0], self._mean_ref, rng)
         verdict = sc.update(poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng)
+        settling = self._settle_travel_m <= o.settle_travel_m
+        if verdict.near_fix and settling and sc.near_poses.shape[0]:
+            return self._redraw_near(cloud, weights)
         if not verdict.kidnapped:
             return cloud, weights
         self._tracker.declare_kidnap()
@@ -346,6 +356,26 @@ class MonteCarloLocalizer:
         cloud[:, 2] = wrap_angles(cloud[:, 2])
         weights = np.full(n, 1.0 / n)
         sc.reset()
+        self._summarize(cloud, weights)
+        return cloud, weights
+
+    def _redraw_near(
+        self, cloud: NDArray[np.float64], weights: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The cloud resampled, ``near_share`` of it then drawn on the near scouts (roughened
+        as they are); the estimate follows (see :mod:`core.localization.scouts`)."""
+        o = self.options.scouts
+        n = cloud.shape[0]
+        cloud = cloud[low_variance_indices(weights, self._rng)]
+        k = round(o.near_share * n)
+        if k:
+            slots = self._rng.choice(n, k, replace=False)
+            near = self._scouts.near_poses
+            picks = near[self._rng.integers(0, near.shape[0], k)]
+            spread = np.array([o.jitter_m, o.jitter_m, o.jitter_rad])
+            cloud[slots] = picks + self._rng.normal(size=(k, 3)) * spread
+            cloud[:, 2] = wrap_angles(cloud[:, 2])
+        weights = np.full(n, 1.0 / n)
         self._summarize(cloud, weights)
         return cloud, weights
 

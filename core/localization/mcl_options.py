@@ -49,6 +49,11 @@ class MCLOptions:
         inside_log_penalty: log-weight added to a particle whose centre is in a blocked cell
             or off the map (a robot cannot stand in a wall).
         mode_radius_m: the cloud's main mode is its heaviest cluster of this radius.
+        settle_travel_m: after a set pose, the near scouts' test may draw the cloud again on
+            them until the robot has driven this far (a rough start pose's cloud may settle on
+            a look-alike beside the truth; later, a place beside the estimate that explains
+            the readings better is as likely a look-alike beside a carried robot's stale
+            estimate, which the kidnap test is for).
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
         frame_step_rad: the same for the heading.
         frame_jump_m: a correction larger than this is taken at once (a relocalization).
@@ -73,6 +78,7 @@ class MCLOptions:
     stalled_update_period_s: float = 1.0
     lost_update_period_s: float = math.inf
     mode_radius_m: float = 0.5
+    settle_travel_m: float = 5.0
     readings_per_update: int = 2
     readings_exponent: float = 0.5
     inside_log_penalty: float = -8.0
@@ -110,7 +116,13 @@ class MCLOptions:
             raise InvalidParameter(
                 f"readings_per_update must be ≥ 1; got {self.readings_per_update}"
             )
-        for name in ("update_min_d_m", "update_min_a_rad", "frame_step_m", "frame_step_rad"):
+        for name in (
+            "update_min_d_m",
+            "update_min_a_rad",
+            "frame_step_m",
+            "frame_step_rad",
+            "settle_travel_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidParameter(f"MCL option {name} must be a number ≥ 0; got {value}")

@@ -31,7 +31,20 @@ the 200-leg warehouse shift: without the near scouts such an offset summed up to
 kidnap at leg 84 (the cloud was then drawn on the look-alike, and the robot was lost for good).
 The test asks "is the robot somewhere else?", not "is the estimate exact?".
 
-When the test fires, the scouts' heaviest cluster is where the robot probably is; when
+The near scouts run a second, shorter test of their own: when they explain the readings
+better than the cloud does, update after update, the estimate is off by less than ``far_m``
+(a cloud that settled on a look-alike a few decimetres away from a rough set pose) and, in the
+first metres after a set pose (:attr:`core.localization.mcl_options.MCLOptions.settle_travel_m`),
+the cloud is drawn again on them. Measured in ``carga bench missions``: from a 0.25 m / 15°
+start spread the cloud of seed 161 settled 0.67 m off within two updates, where the map
+explained the readings 2-3 units better than at the truth; once the robot drove, the truth
+explained them 3 units better an update, but no particle was left there, only near scouts.
+Later in a drive the redraw is off: after a carry, a look-alike beside the stale estimate also
+explains the readings better than the cloud (warehouse kidnap, seed 3: the redraw settled
+there, 0.7 m from the stale estimate and 3 m from the truth, and the kidnap went unseen for
+two minutes), and the kidnap test is the one to answer.
+
+When the kidnap test fires, the scouts' heaviest cluster is where the robot probably is; when
 another distinct cluster holds a comparable share of their weight (look-alike aisles) the
 verdict is *ambiguous*: the filter should stay lost rather than pick one.
 """
@@ -84,6 +97,10 @@ class ScoutOptions:
         near_xy_m: σ of the fresh near scouts around the estimate (they stay within
             ``far_m`` and ``far_rad``; the rest of that region is the far scouts' mask).
         near_rad: the same for the heading.
+        near_drift: the near test's allowance per update (its sum is windowed as the other).
+        near_threshold: the near test's sum that redraws part of the cloud on the near scouts.
+        near_share: the share of the cloud redrawn on them (the rest is the cloud resampled:
+            where the near scouts are wrong, the next updates take it back).
     """
 
     count: int = 250
@@ -102,6 +119,9 @@ class ScoutOptions:
     near_count: int = 100
     near_xy_m: float = 0.3
     near_rad: float = math.radians(10.0)
+    near_drift: float = 1.0
+    near_threshold: float = 10.0
+    near_share: float = 1.0
 
     def __post_init__(self) -> None:
         if self.window < 1:
@@ -111,7 +131,17 @@ class ScoutOptions:
                 raise InvalidParameter(f"scout {name} must be ≥ 0; got {getattr(self, name)}")
         if not 0.0 < self.fresh_frac <= 1.0:
             raise InvalidParameter(f"scout fresh_frac must be in (0, 1]; got {self.fresh_frac}")
-        for name in ("radius_m", "far_m", "far_rad", "threshold", "cluster_m", "tie_mass"):
+        if not 0.0 <= self.near_share <= 1.0:
+            raise InvalidParameter(f"scout near_share must be in [0, 1]; got {self.near_share}")
+        for name in (
+            "radius_m",
+            "far_m",
+            "far_rad",
+            "threshold",
+            "cluster_m",
+            "tie_mass",
+            "near_threshold",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidParameter(f"scout option {name} must be a number > 0; got {value}")
@@ -119,7 +149,7 @@ class ScoutOptions:
             raise InvalidParameter(
                 f"scout max_short_share must be in [0, 1]; got {self.max_short_share}"
             )
-        for name in ("drift", "jitter_m", "jitter_rad", "near_xy_m", "near_rad"):
+        for name in ("drift", "jitter_m", "jitter_rad", "near_xy_m", "near_rad", "near_drift"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidParameter(f"scout option {name} must be a number ≥ 0; got {value}")
@@ -134,12 +164,14 @@ class ScoutVerdict:
         kidnapped: the sum reached the threshold.
         ambiguous: another distinct cluster of scouts holds a comparable weight.
         winners: (K, 3) the scouts of the heaviest cluster (empty unless kidnapped).
+        near_fix: the near test fired (not kidnapped): draw the cloud on the near scouts.
     """
 
     cusum: float
     kidnapped: bool
     ambiguous: bool
     winners: NDArray[np.float64]
+    near_fix: bool = False
 
 
 class ScoutSet:
@@ -166,6 +198,9 @@ class ScoutSet:
         self.cusum = 0.0
         #: the newest counted increments (ratio - drift), at most ``window`` of them
         self._steps: deque[float] = deque(maxlen=self.options.window)
+        #: the near test's windowed sum (near scouts' evidence over the cloud's) and its steps
+        self.near_cusum = 0.0
+        self._near_steps: deque[float] = deque(maxlen=self.options.window)
 
     def fresh(self, estimate: Pose, rng: np.random.Generator) -> NDArray[np.float64]:
         """The fresh uniform poses to add at this update (score them with the kept ones)."""
@@ -252,24 +287,32 @@ class ScoutSet:
         cloud_log_lik, short_share = evidence
         estimate_log_lik = max(cloud_log_lik, nearby)
         if short_share <= o.max_short_share:
-            self.cusum = self._windowed_sum(scouted - estimate_log_lik - o.drift)
+            self.cusum = _windowed_sum(self._steps, scouted - estimate_log_lik - o.drift)
         weights = normalized(log_post)
         kidnapped = self.cusum >= o.threshold
         winners, ambiguous = np.zeros((0, 3)), False
         if kidnapped:
             winners, ambiguous = self._winners(poses, weights)
+        near_fix = self._near_test(nearby, evidence) and not kidnapped
         self.poses = self._resampled(poses, weights, o.count, rng)
-        return ScoutVerdict(self.cusum, kidnapped, ambiguous, winners)
+        return ScoutVerdict(self.cusum, kidnapped, ambiguous, winners, near_fix)
 
-    def _windowed_sum(self, step: float) -> float:
-        """Page's sum with ``step`` added, over the last ``window`` increments: the largest sum
-        of the newest ones (0 when every such sum is negative)."""
-        self._steps.append(step)
-        best = total = 0.0
-        for x in reversed(self._steps):
-            total += x
-            best = max(best, total)
-        return best
+    def _near_test(self, nearby: float, evidence: tuple[float, float]) -> bool:
+        """Whether the near scouts have explained the readings decisively better than the
+        cloud over the last updates (the test then restarts); a crowded update counts
+        nothing."""
+        o = self.options
+        cloud_log_lik, short_share = evidence
+        if nearby == -math.inf or short_share > o.max_short_share:
+            self._near_steps.clear()
+            self.near_cusum = 0.0
+            return False
+        self.near_cusum = _windowed_sum(self._near_steps, nearby - cloud_log_lik - o.near_drift)
+        if self.near_cusum < o.near_threshold:
+            return False
+        self.near_cusum = 0.0
+        self._near_steps.clear()
+        return True
 
     def _fresh_count(self, have: int, total: int) -> int:
         """How many fresh scouts to add to ``have`` kept ones of a set of ``total``: up to
@@ -326,3 +369,14 @@ class ScoutSet:
         )
         kept[:, 2] = wrap_angles(kept[:, 2])
         return kept
+
+
+def _windowed_sum(steps: deque[float], step: float) -> float:
+    """Page's sum with ``step`` appended to ``steps`` (a bounded deque, the window): the
+    largest sum of the newest increments (0 when every such sum is negative)."""
+    steps.append(step)
+    best = total = 0.0
+    for x in reversed(steps):
+        total += x
+        best = max(best, total)
+    return best

@@ -10,6 +10,7 @@ import pytest
 from core.errors import InvalidParameter
 from core.geometry import Pose, angle_diff
 from core.localization import MonteCarloLocalizer, OdometryLocalizer, PoseSpread, make_localizer
+from core.localization.mcl_options import MCLOptions
 from core.messages import DriveCommand, Observation
 from core.robot import P3DX
 from core.sim.robot import SimulatedRobot
@@ -43,6 +44,26 @@ def test_converges_from_half_a_metre_and_twenty_degrees_off() -> None:
     assert max(trace.errors_m()[150:]) <= 0.10
     assert max(heading_errors_deg(trace.estimates, trace.truth)[150:]) <= 5.0
     assert trace.estimates[-1].status == "localized"
+
+
+@pytest.mark.parametrize("settle_travel_m", [5.0, 0.0])
+def test_a_confident_cloud_half_a_metre_off_is_drawn_onto_the_near_scouts(
+    settle_travel_m: float,
+) -> None:
+    # an operator's set pose 0.5 m off with a small spread: no particle near the truth. The
+    # near scouts explain the readings better update after update and, within the first
+    # metres, the cloud is drawn on them; without that (0 m) it stays off
+    grid, world = load("courtyard", with_world=False)
+    wrong = COURTYARD_START.compose(Pose(0.4, 0.3, 0.0))
+    o = MCLOptions(initial_spread=PoseSpread(0.03, math.radians(2.0)),
+                   settle_travel_m=settle_travel_m)  # fmt: skip
+    mcl = MonteCarloLocalizer(grid, P3DX, wrong, options=o, seed=0)
+    errors = drive(world, COURTYARD_START, COURTYARD_LOOP, mcl, 200).errors_m()
+    assert errors[0] >= 0.45
+    if settle_travel_m:
+        assert max(errors[60:]) <= 0.10  # on the truth within 6 s (measured: 1.9 s)
+    else:
+        assert min(errors[60:120]) >= 0.3  # measured: 0.4-0.5 m off over those 6 s
 
 
 def test_unmapped_obstacles_do_not_drag_the_estimate() -> None:
@@ -176,3 +197,9 @@ def test_ranges_that_fit_no_sonar_ring_are_refused() -> None:
     mcl.locate(Observation(0.0, Pose()))
     with pytest.raises(InvalidParameter, match="3 sonar ranges"):
         mcl.locate(Observation(0.1, Pose(0.5, 0.0, 0.0), sonar_ranges_m=(1.0, 2.0, 3.0)))
+
+
+@pytest.mark.parametrize("value", [-1.0, math.nan])
+def test_a_bad_settle_travel_is_refused_with_the_option_named(value: float) -> None:
+    with pytest.raises(InvalidParameter, match="settle_travel_m"):
+        MCLOptions(settle_travel_m=value)

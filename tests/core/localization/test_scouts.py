@@ -101,6 +101,35 @@ def test_the_window_forgets_old_gains_but_keeps_a_fresh_run() -> None:
     assert sums == pytest.approx([5.5, 11.0, 16.5, 8.0, 0.0, 0.0])
 
 
+def _near_feed(
+    scouts: ScoutSet, near_ll: float, cloud_ll: float, n: int, short: float = 0.0
+) -> list[ScoutVerdict]:
+    """``n`` updates in which the near scouts score ``near_ll``, far ones -20, the cloud
+    ``cloud_ll``."""
+    beside, far = _cluster(ESTIMATE.x + 0.4, ESTIMATE.y), _cluster(5.0, 5.0)
+    rng = np.random.default_rng(0)
+    out = []
+    for _ in range(n):
+        scouts.near_update(beside, np.full(len(beside), near_ll), 0, ESTIMATE, rng)
+        out.append(scouts.update(far, np.full(len(far), -20.0), 0, ESTIMATE,
+                                 (cloud_ll, short), rng))  # fmt: skip
+    return out
+
+
+def test_near_scouts_that_explain_the_readings_better_ask_for_a_redraw() -> None:
+    # 3 units better than the cloud each update: the sum gains 3 - drift 1 = 2, and reaches
+    # the threshold of 10 at the fifth update; then it starts again
+    verdicts = _near_feed(_scouts(), -3.0, -6.0, 10)
+    assert [v.near_fix for v in verdicts] == [False] * 4 + [True] + [False] * 4 + [True]
+    assert not any(v.kidnapped for v in verdicts)
+
+
+def test_near_scouts_that_tie_with_the_cloud_or_a_crowd_ask_for_nothing() -> None:
+    assert not any(v.near_fix for v in _near_feed(_scouts(), -4.0, -4.5, 50))
+    crowded = _near_feed(_scouts(), -3.0, -6.0, 50, short=0.6)  # over max_short_share
+    assert not any(v.near_fix for v in crowded)
+
+
 def test_scouts_near_the_estimate_are_no_evidence_against_it() -> None:
     near = _cluster(ESTIMATE.x + 0.3, ESTIMATE.y)  # within far_m, same heading
     verdicts = _feed(_scouts(), near, np.full(len(near), -1.0), -11.0, 10)
@@ -205,6 +234,9 @@ def test_unmapped_boxes_beside_the_loop_flag_no_kidnap() -> None:
         ("threshold", 0.0),
         ("drift", -1.0),
         ("window", 0),
+        ("near_share", 1.5),
+        ("near_threshold", 0.0),
+        ("near_drift", -1.0),
         ("near_xy_m", -0.1),
     ],  # fmt: skip
 )
