@@ -39,11 +39,17 @@ class SpeedLimits:
         arc_points: points sampled on each echo's arc.
         blind_reverse_mps: reversing speed cap without sonars behind the axle.
         explain_tol_m: an echo no nearer than the map predicts minus this is the mapped surface.
-        own_arc_m: an echo nearer than this keeps its own arc even when the map explains it:
-            that close, a few centimetres of pose error move the surface the map predicts by
-            tens of degrees around the cone (mission seed 36 of ``carga bench missions``: an
-            explained echo 0.11 m from a front-left sonar, checked at the map's point beside
-            the path, let the robot drive into a rack 8 cm from where its estimate put it).
+        own_arc_m: an echo nearer than this, or (for a sonar within ``ahead_rad`` of the way
+            the robot moves) than the distance it needs to stop from its measured speed
+            (:meth:`stopping_m`), keeps its own arc even when the map explains it: that close,
+            a few centimetres of pose error move the surface the map predicts by tens of
+            degrees around the cone, and the robot has no room left to find out. Mission seed
+            36 of ``carga bench missions``: an explained echo 0.11 m from a front-left sonar,
+            checked at the map's point beside the path, let the robot drive into a rack 8 cm
+            from where its estimate put it; with the fixed 0.3 m alone two legs of the 200-leg
+            shift drove into racks at 0.4 m/s, turning; the stopping distance for the side
+            sonars too lost 4 of the 200 missions and hit once.
+        ahead_rad: see ``own_arc_m``.
         pass_margin_m: the slowdown zone: where the footprint grown by this would touch an
             echo within ``pass_ahead_m``, the speed is capped at ``pass_speed_mps`` (a robot
             that brushes past an obstacle has no room for a tracking error at full speed).
@@ -64,6 +70,7 @@ class SpeedLimits:
     blind_reverse_mps: float = 0.15
     explain_tol_m: float = 0.20
     own_arc_m: float = 0.3
+    ahead_rad: float = math.radians(35.0)
     pass_margin_m: float = 0.12
     pass_ahead_m: float = 0.6
     pass_speed_mps: float = 0.3
@@ -72,6 +79,12 @@ class SpeedLimits:
     def __post_init__(self) -> None:
         if not (self.decel_mps2 > 0 and self.reaction_s >= 0 and self.slow_m > self.stop_m >= 0):
             raise ValueError("need decel_mps2 > 0, reaction_s ≥ 0 and slow_m > stop_m ≥ 0")
+
+    def stopping_m(self, v_mps: float) -> float:
+        """Distance (m) the robot covers stopping from ``v_mps`` (the inverse of
+        :meth:`safe_speed`, ``stop_m`` included)."""
+        v = abs(v_mps)
+        return self.stop_m + v * self.reaction_s + v * v / (2.0 * self.decel_mps2)
 
     def safe_speed(self, free_m: float) -> float:
         """Fastest speed (m/s) from which the robot stops within ``free_m`` less ``stop_m``."""
@@ -110,7 +123,9 @@ def echo_points(
     arc_points: int,
 ) -> NDArray[np.float64]:
     """(M, 2) points in the robot frame on the arcs of the finite echoes."""
-    points, n_arcs = _echo_cloud(ranges_m, sonar_poses, cone_rad, arc_points, None, 0.0, 0.0)
+    points, n_arcs = _echo_cloud(
+        ranges_m, sonar_poses, cone_rad, arc_points, None, 0.0, np.zeros(len(sonar_poses))
+    )
     return points[:n_arcs]
 
 
@@ -121,10 +136,11 @@ def _echo_cloud(
     arc_points: int,
     mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
     explain_tol_m: float,
-    own_arc_m: float,
+    own_arc_m: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], int]:
-    """The arc points of the echoes the map does not explain, then the mapped surface point
-    of each echo it does (see :class:`_Echoes`), and how many points are arc points."""
+    """The arc points of the echoes the map does not explain (or nearer than their sonar's
+    ``own_arc_m``), then the mapped surface point of each echo it does (see
+    :class:`_Echoes`), and how many points are arc points."""
     n = min(len(ranges_m), len(sonar_poses))
     sonar = np.asarray(sonar_poses[:n], dtype=np.float64).reshape(-1, 3)
     ranges = np.asarray(ranges_m[:n], dtype=np.float64)
@@ -186,7 +202,12 @@ class _Echoes:
         sonar_poses: Sequence[tuple[float, float, float]],
         lim: SpeedLimits,
         mapped: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+        speed_mps: float = 0.0,
     ) -> None:
+        headings = np.array([p[2] for p in sonar_poses], dtype=np.float64)
+        way = 0.0 if speed_mps >= 0.0 else math.pi
+        ahead = np.abs(np.angle(np.exp(1j * (headings - way)))) <= lim.ahead_rad
+        stopping = max(lim.own_arc_m, lim.stopping_m(speed_mps))
         self.points, self._arcs = _echo_cloud(
             ranges_m,
             sonar_poses,
@@ -194,7 +215,7 @@ class _Echoes:
             lim.arc_points,
             mapped,
             lim.explain_tol_m,
-            lim.own_arc_m,
+            np.where(ahead, stopping, lim.own_arc_m),
         )
         self.reach = lim.radius_m + lim.margin_m
         self.bare = lim.radius_m
@@ -235,7 +256,7 @@ def limit_speed(
     """
     lim = limits or SpeedLimits()
     v = cmd.v_mps
-    echoes = _Echoes(ranges_m, sonar_poses, lim, mapped)
+    echoes = _Echoes(ranges_m, sonar_poses, lim, mapped, moving[0] if moving else 0.0)
     now = math.inf
     if moving is not None and moving[0] != 0.0:
         now = echoes.free(moving[0], moving[1])
@@ -328,13 +349,13 @@ def _echo_kernel(
     mapped_r: NDArray[np.float64],
     mapped_off: NDArray[np.float64],
     explain_tol_m: float,
-    own_arc_m: float,
+    own_arc_m: NDArray[np.float64],
     offsets: NDArray[np.float64],
     out: NDArray[np.float64],
 ) -> tuple[int, int]:
     """Write the arc points of the unexplained finite echoes (and of every echo nearer than
-    ``own_arc_m``), then the mapped points of the explained ones, into ``out``; their two
-    counts."""
+    its sonar's ``own_arc_m``), then the mapped points of the explained ones, into ``out``;
+    their two counts."""
     n = sonar.shape[0]
     known = np.zeros(n, dtype=np.bool_)
     for i in range(n):
@@ -342,7 +363,7 @@ def _echo_kernel(
         known[i] = (
             i < mapped_r.shape[0]
             and math.isfinite(r)
-            and r >= own_arc_m
+            and r >= own_arc_m[i]
             and r >= mapped_r[i] - explain_tol_m
         )
     m = 0

@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -111,6 +112,27 @@ def test_an_explained_echo_at_the_footprint_keeps_its_own_arc() -> None:
     trusting = SpeedLimits(own_arc_m=0.0)
     mapped = limit_speed(cmd, ranges, FRONT, trusting, moving=moving, mapped=expected)
     assert mapped.zone == "slow" and mapped.command.v_mps > 0.2 and mapped.free_m > 0.2
+
+
+def test_an_explained_echo_within_the_stopping_distance_keeps_its_own_arc() -> None:
+    # sonar 3 (10° left) reads 0.45 m where the map puts a rack's surface on the cone's left
+    # edge. A robot at 0.1 m/s (it stops within 0.12 m) is checked at the map's point and
+    # goes on slowly; one at 0.45 m/s needs 0.56 m to stop, so the echo is its own arc
+    # (anywhere ahead) and the robot, too fast for it, is stopped
+    ranges = [math.inf] * 3 + [0.45] + [math.inf] * 4
+    expected = (np.array([5.0] * 3 + [0.47] + [5.0] * 4), np.radians([0, 0, 0, 15, 0, 0, 0, 0]))
+    lim, cmd = SpeedLimits(), DriveCommand(0.45, 0.0)
+    assert lim.stopping_m(0.1) < 0.45 < lim.stopping_m(0.45)
+    slow = limit_speed(cmd, ranges, FRONT, lim, moving=(0.1, 0.0), mapped=expected)
+    assert slow.zone == "slow" and slow.free_m == pytest.approx(0.45, abs=0.01)
+    fast = limit_speed(cmd, ranges, FRONT, lim, moving=(0.45, 0.0), mapped=expected)
+    assert fast.zone == "stop" and fast.command.v_mps == 0.0 and fast.free_m < 0.35
+
+
+def test_stopping_distance_is_the_inverse_of_the_safe_speed() -> None:
+    lim = SpeedLimits()
+    for v in (0.05, 0.2, 0.45, 0.9):
+        assert lim.safe_speed(lim.stopping_m(v)) == pytest.approx(v, rel=1e-9)
 
 
 def test_reversing_is_capped_blind_and_checked_with_the_rear_ring() -> None:

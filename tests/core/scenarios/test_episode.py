@@ -32,12 +32,13 @@ ROOT = Path(__file__).resolve().parents[3]
 #: and BARN were re-measured at 635b717, when the collision monitor began to take an echo the
 #: map explains at its own range where that is nearer (mission 3's path 0.4 mm shorter; BARN
 #: world 12 0.1 s sooner, world 0 0.6 s later, both still reached without a contact). Mission
-#: 3 and BARN world 12 again in session 6, when an echo nearer than 0.3 m began to keep its
-#: own arc where the map explains it (mission 3 0.2 s later and 1.4 mm shorter, world 12
-#: 0.1 s sooner; both ends within 2.3 cm of before).
+#: 3 and BARN world 12 again in session 6, when an echo nearer than 0.3 m, or than the stopping
+#: distance for a sonar facing the way the robot moves, began to keep its own arc where the
+#: map explains it (mission 3 2.5 s later, its path 0.32 m longer, no replan; world 12 0.1 s
+#: sooner; both ends within 2.3 cm of before).
 BEFORE_COURTYARD_ASTAR = (46.3, 9.3067, 4, 7.8742402568693315, 2.9748429218197994)
-BEFORE_MISSION_3 = (33.0, 9.83593, 0, 9.175245992649781, 2.0744299363546617)
-BEFORE_BARN = {12: (28.3, -2.016426567939201, 12.040673602470461),
+BEFORE_MISSION_3 = (35.3, 10.15719, 0, 9.175743681105475, 2.0746826024696805)
+BEFORE_BARN = {12: (28.3, -2.017122371021703, 12.040421499509472),
                0: (51.1, -2.2243716910917315, 12.01993582176376)}  # fmt: skip
 
 
