@@ -89,7 +89,7 @@ class ScoutOptions:
             pose climbs onto it; the odometry's noise over 0.2 m is a few millimetres).
         jitter_rad: the same for the heading.
         window: the sum's memory in counted updates (a creep slower than threshold / window
-            a update never alarms).
+            an update never alarms).
         max_short_share: an update in which more than this share of the estimate's echoes
             are short (a crowd around the robot) adds nothing to the sum: the estimate finds
             no fault with a short echo, while some scout beside a wall always explains it.
@@ -98,7 +98,7 @@ class ScoutOptions:
             ``far_m`` and ``far_rad``; the rest of that region is the far scouts' mask).
         near_rad: the same for the heading.
         near_drift: the near test's allowance per update (its sum is windowed as the other).
-        near_threshold: the near test's sum that redraws part of the cloud on the near scouts.
+        near_threshold: the near test's sum that redraws the cloud on the near scouts.
         near_share: the share of the cloud redrawn on them (the rest is the cloud resampled:
             where the near scouts are wrong, the next updates take it back).
     """
@@ -299,8 +299,8 @@ class ScoutSet:
 
     def _near_test(self, nearby: float, evidence: tuple[float, float]) -> bool:
         """Whether the near scouts have explained the readings decisively better than the
-        cloud over the last updates (the test then restarts); a crowded update counts
-        nothing."""
+        cloud over the last updates (the test then restarts); an update without near scouts,
+        or a crowded one, starts it again."""
         o = self.options
         cloud_log_lik, short_share = evidence
         if nearby == -math.inf or short_share > o.max_short_share:
