@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from core.geometry import wrap_angles
 from core.messages import DriveCommand
 from core.robot import P3DX
 
@@ -206,7 +207,7 @@ class _Echoes:
     ) -> None:
         headings = np.array([p[2] for p in sonar_poses], dtype=np.float64)
         way = 0.0 if speed_mps >= 0.0 else math.pi
-        ahead = np.abs(np.angle(np.exp(1j * (headings - way)))) <= lim.ahead_rad
+        ahead = np.abs(wrap_angles(headings - way)) <= lim.ahead_rad
         stopping = max(lim.own_arc_m, lim.stopping_m(speed_mps))
         self.points, self._arcs = _echo_cloud(
             ranges_m,
