@@ -137,6 +137,7 @@ class LegResult:
         replans: the navigator's replans for this goal.
         max_track_error_m: largest reference-to-estimate distance while moving.
         localization_error_m: estimate to true position at the end.
+        time_limit_s: the goal's time limit (NaN when its first plan failed).
     """
 
     goal: Pose
@@ -148,6 +149,7 @@ class LegResult:
     replans: int
     max_track_error_m: float
     localization_error_m: float
+    time_limit_s: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -305,7 +307,7 @@ class _Episode:
         else:
             verdict = judge(goal, self.robot.true_pose, self.nav.status == "arrived",
                             self.nav.reason, self.setup.tolerance)  # fmt: skip
-        self._finish(goal, t0, first.length_m, max_err, verdict)
+        self._finish(goal, t0, first.length_m, max_err, verdict, limit)
 
     def _reference_s(self, goal: Pose) -> float | None:
         """The longer of the first plan's duration and the true floor's plan's."""
@@ -362,7 +364,13 @@ class _Episode:
             self.hits.extend(echo_points(self.robot, obs.sonar_ranges_m, p))
 
     def _finish(
-        self, goal: Pose, t0: float, planned_m: float, max_err: float, verdict: Verdict
+        self,
+        goal: Pose,
+        t0: float,
+        planned_m: float,
+        max_err: float,
+        verdict: Verdict,
+        limit_s: float = math.nan,
     ) -> None:
         p, e = self.robot.true_pose, self._estimate()
         self.events.extend((ev.t_s, ev.kind, ev.detail) for ev in self.nav.drain_events())
@@ -377,6 +385,7 @@ class _Episode:
                 replans=self.nav.replans,
                 max_track_error_m=max_err,
                 localization_error_m=math.hypot(e.x - p.x, e.y - p.y),
+                time_limit_s=limit_s,
             )
         )
 

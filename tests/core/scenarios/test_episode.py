@@ -17,6 +17,7 @@ from core.scenarios.episode import (
     EpisodeSetup,
     StepView,
     Stop,
+    default_time_limit_s,
     run_episode,
     true_floor_duration_s,
 )
@@ -126,6 +127,11 @@ def test_the_time_limit_counts_the_way_the_true_floor_leaves() -> None:
     on_truth = true_floor_duration_s(world.rasterise(grid), P3DX, config, start, goal)
     assert on_map is not None and on_truth is not None
     assert on_truth > on_map + 5.0  # about 3 m more at under 0.5 m/s
+    # the episode's limit is 3 x the longer (the true floor's) plus a minute
+    setup = EpisodeSetup(grid, start, (goal,), config=config, world=world, seed=1)
+    leg = run_episode(setup).legs[0]
+    assert leg.time_limit_s == pytest.approx(default_time_limit_s(on_truth), rel=1e-9)
+    assert leg.time_limit_s > default_time_limit_s(on_map) + 15.0
     # with both doors closed the true floor leaves no way: the limit keeps the first plan's
     closed = World(world.obstacles + (Obstacle("top", "box", 3.0, 3.45, height_m=0.5,
                                                size_m=(0.4, 1.0)),))  # fmt: skip
