@@ -100,6 +100,21 @@ class LostTurn:
         self._theta = odom.pose.theta
         self._rate_radps = 0.0
 
+    def describe(self) -> str:
+        """What the robot does about it, for the ``lost`` event."""
+        return (
+            f"turning on the spot ({math.degrees(self.total_rad):.0f}° at "
+            f"{math.degrees(self.law.max_rate_radps):.0f}°/s) for the sonars to see more of "
+            "the map"
+        )
+
+    def gave_up(self) -> str:
+        """The ``lost`` event once the turn is over and the robot still lost."""
+        return (
+            f"still lost after turning {math.degrees(self.turned_rad):.0f}° on the spot: the "
+            "robot waits for the localizer or an operator's set pose"
+        )
+
     def step(
         self, odom: Observation, sonar: Sequence[tuple[float, float, float]], dt_s: float
     ) -> LostStep:

@@ -2,29 +2,18 @@
 
 One synchronous :meth:`Navigator.step` per robot cycle, the same object offline (CLI
 missions, benchmarks, tests) and live (the server's runtime), composed of parts behind small
-seams (Nav2's ``nav2_core`` roles, without a plugin framework):
-
-* the pose source, a :class:`~core.localization.base.Localizer` (odometric reports in, map
-  poses out; a lost robot stops, turns once slowly on the spot for its sonars to show the
-  filter more of the map (:mod:`core.nav.lost`), then waits, and resumes with a replan; an
-  uncertain one drives on under ``UNCERTAIN_SPEED_MPS``);
-* the tracking controller (:mod:`core.control`);
-* the avoidance strategy (:mod:`core.nav.avoidance`: costmap, impedance or none);
-* the governed reference clock (:mod:`core.nav.clock`): on a planned path it advances only
-  as fast as the collision monitor lets the robot go and waits while the robot lags behind;
-  a formula trajectory (the thesis' shapes) keeps its own clock;
-* the goal and progress checkers (:mod:`core.nav.checkers`), and the arrival
-  (:mod:`core.nav.arrival`): in position, the robot turns on the spot to the goal's heading and
-  arrives once its pose source has settled;
-* the replanning policy (:mod:`core.nav.replanning`): a path blocked within
-  ``block_lookahead_m`` is replanned from a *junction* a stopping distance ahead and spliced
-  on, timed from the robot's speed; a block too near brakes the robot and replans from rest.
+seams (Nav2's ``nav2_core`` roles, without a plugin framework; :mod:`core.nav.parts` builds
+them): the pose source (a :class:`~core.localization.base.Localizer`; lost: stop, turn once
+on the spot, :mod:`core.nav.lost`), the tracking controller, the avoidance strategy
+(:mod:`core.nav.avoidance`), the governed reference clock (:mod:`core.nav.clock`), the goal
+and progress checkers and the arrival (:mod:`core.nav.checkers`, :mod:`core.nav.arrival`),
+and the replanning policy (:mod:`core.nav.replanning`). ``docs/architecture.md`` walks a goal
+through them.
 
 In ``inline`` mode :meth:`step` plans at once (offline runs); in ``deferred`` mode it leaves a
-:class:`ReplanRequest` in :attr:`Navigator.pending` and drives on toward the junction (the
-clock stops there) while the caller plans in a worker (the server's planning process) and
-hands the result back to :meth:`Navigator.accept_plan`; :meth:`Navigator.start_goal` begins a
-goal that way.
+:class:`ReplanRequest` in :attr:`Navigator.pending` and drives on while the caller plans in a
+worker and hands the result back to :meth:`Navigator.accept_plan`; :meth:`Navigator.start_goal`
+begins a goal that way.
 """
 
 from __future__ import annotations
@@ -233,15 +222,27 @@ class Navigator(NavigatorParts):
         assert self.goal is not None
         self.replanning.clear()
         self.replanning.replans += 1
-        request = self.plan_request(pose, self.goal, reason)
+        result = self._request_plan(pose, reason, planning=True)
+        if result is not None:
+            self.accept_plan(result, pose)
+
+    def _request_plan(
+        self, start: Pose, reason: str, *, planning: bool
+    ) -> PlanResult | CargaError | None:
+        """A plan to the goal from ``start``: made now (``inline``: the plan or its error) or
+        left :attr:`pending` for the caller's worker (``deferred``: ``None``; the mission
+        shows ``planning`` if ``planning``, else it drives on meanwhile)."""
+        assert self.goal is not None
+        request = self.plan_request(start, self.goal, reason)
         if self.config.replan == "deferred":
-            self._pending, self.status = request, "planning"
-            return
+            self._pending = request
+            if planning:
+                self.status = "planning"
+            return None
         try:
-            result: PlanResult | CargaError = compute_plan(request)
+            return compute_plan(request)
         except CargaError as err:
-            result = err
-        self.accept_plan(result, pose)
+            return err
 
     def _lost(self, estimate: PoseEstimate, odom: Observation) -> None:
         """The localizer lost the robot: note when (the clock and progress checks wait) and,
@@ -255,11 +256,7 @@ class Navigator(NavigatorParts):
             self.lost_turn = LostTurn(
                 self.model, odom, c.speed_limits, c.lost_turn_rad, c.lost_turn_rate_radps
             )
-            detail += (
-                f"; turning on the spot ({math.degrees(c.lost_turn_rad):.0f}° at "
-                f"{math.degrees(self.lost_turn.law.max_rate_radps):.0f}°/s) for the sonars "
-                "to see more of the map"
-            )
+            detail += f"; {self.lost_turn.describe()}"
         self._event("lost", detail)
 
     def _search(self, odom: Observation, obs: Observation, dt_s: float) -> DriveCommand:
@@ -272,11 +269,7 @@ class Navigator(NavigatorParts):
         step = turn.step(odom, sonar, dt_s)
         if step.kind == "done":
             self.lost_turn = None
-            self._event(
-                "lost",
-                f"still lost after turning {math.degrees(turn.turned_rad):.0f}° on the spot: "
-                "the robot waits for the localizer or an operator's set pose",
-            )
+            self._event("lost", turn.gave_up())
             return DriveCommand()
         cmd, _ = self.avoidance.filter(step.command, obs, obs.sonar_ranges_m, sonar)
         return cmd
@@ -403,14 +396,9 @@ class Navigator(NavigatorParts):
         policy.splice = splice
         policy.count()
         self._event("blocked", action.reason)
-        request = self.plan_request(splice.junction, self.goal, action.reason)
-        if self.config.replan == "deferred":
-            self._pending = request
-            return None  # drive on toward the junction while it is planned
-        try:
-            result: PlanResult | CargaError = compute_plan(request)
-        except PlanningError as err:
-            result = err
+        result = self._request_plan(splice.junction, action.reason, planning=False)
+        if result is None:
+            return None  # deferred: drive on toward the junction while it is planned
         if isinstance(result, CargaError):
             # the junction itself may be boxed in: brake and plan from where the robot stops
             policy.splice, policy.braking = None, action.reason
@@ -455,15 +443,9 @@ class Navigator(NavigatorParts):
             return DriveCommand()
         policy.count()
         self._event("blocked", reason)
-        request = self.plan_request(obs.pose, self.goal, reason)
-        if self.config.replan == "deferred":
-            self._pending, self.status = request, "planning"
-            return DriveCommand()
-        try:
-            result: PlanResult | CargaError = compute_plan(request)
-        except CargaError as err:
-            result = err
-        self.accept_plan(result, obs.pose)
+        result = self._request_plan(obs.pose, reason, planning=True)
+        if result is not None:
+            self.accept_plan(result, obs.pose)
         return DriveCommand()
 
     def _watch_progress(self, obs: Observation) -> None:
