@@ -227,18 +227,42 @@ def time_parameterize(
         raise ValueError("speed, lateral acceleration, knot spacing and corner angle must be > 0")
     p, heading, direction, seg_len = _knots(arr, knot_spacing_m)
     w_max, alpha = robot.max_rot_speed_radps, robot.rot_accel_radps2
-    n_seg = len(seg_len)
-    if n_seg == 0:
+    if len(seg_len) == 0:
         z = np.zeros(1)
         th = np.array([arr[-1, 2]])
         return PathReference(p[:1, :2], z, z, z, z, th, th, np.zeros(0), np.zeros(0), w_max, alpha)
-    # vertex headings: bisectors at smooth vertices; on-the-spot turns at corners and the ends
+    moving_start = start_speed_mps > 0
+    h_in, h_out, stop = _vertex_headings(
+        p, heading, direction, corner_angle_rad, moving_start, start_heading_rad
+    )
+    k = _subdivide(p, h_in, h_out, stop, direction, seg_len, knot_spacing_m, moving_start)
+    cap = _speed_caps(k, robot, v_cap, a_lat, max_heading_lag_rad)
+    if moving_start:
+        cap[0] = min(cap[0], start_speed_mps)
+    v = _accel_limited(cap, k.lengths, robot.accel_mps2)
+    turns = np.where(k.stop, wrap_angles(k.hout - k.hin), 0.0)
+    arrive, depart = _timing(v, k.lengths, turns, w_max, alpha)
+    return PathReference(
+        k.points, v, arrive, depart, turns, k.hin, k.hout, k.direction, k.lengths, w_max, alpha
+    )
+
+
+def _vertex_headings(
+    p: NDArray[np.float64],
+    heading: NDArray[np.float64],
+    direction: NDArray[np.float64],
+    corner_angle_rad: float,
+    moving_start: bool,
+    start_heading_rad: float | None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Each vertex's heading in and out, and whether the robot stops there: bisectors at
+    smooth vertices; on-the-spot turns at corners, cusps and the ends."""
+    n_seg = len(heading)
     h_in = np.empty(n_seg + 1)
     h_out = np.empty(n_seg + 1)
     stop = np.zeros(n_seg + 1, dtype=bool)
     stop[[0, -1]] = True
     h_in[0], h_out[0] = p[0, 2] if start_heading_rad is None else start_heading_rad, heading[0]
-    moving_start = start_speed_mps > 0
     if moving_start:
         stop[0] = False
         h_in[0] = heading[0]
@@ -250,19 +274,40 @@ def time_parameterize(
             h_in[k], h_out[k] = heading[k - 1], heading[k]
         else:
             h_in[k] = h_out[k] = wrap_angle(float(heading[k - 1]) + 0.5 * turn)
-    # subdivide segments into knots
-    pts, kin, kout, kdir, klen, kstop = (
-        [p[0, :2]],
-        [h_in[0]],
-        [h_out[0]],
-        [],
-        [],
-        [not moving_start],
-    )
-    for k in range(n_seg):
+    return h_in, h_out, stop
+
+
+@dataclass(frozen=True)
+class _Pieces:
+    """The path cut into knots (K) and pieces (K - 1) of constant acceleration."""
+
+    points: NDArray[np.float64]
+    hin: NDArray[np.float64]
+    hout: NDArray[np.float64]
+    stop: NDArray[np.bool_]
+    direction: NDArray[np.float64]
+    lengths: NDArray[np.float64]
+
+
+def _subdivide(
+    p: NDArray[np.float64],
+    h_in: NDArray[np.float64],
+    h_out: NDArray[np.float64],
+    stop: NDArray[np.bool_],
+    direction: NDArray[np.float64],
+    seg_len: NDArray[np.float64],
+    spacing_m: float,
+    moving_start: bool,
+) -> _Pieces:
+    """Cut each segment into pieces at most ``spacing_m`` long, the heading interpolated."""
+    pts, kin, kout = [p[0, :2]], [h_in[0]], [h_out[0]]
+    kdir: list[float] = []
+    klen: list[float] = []
+    kstop = [not moving_start]
+    for k in range(len(seg_len)):
         # a piece between two stops would be rest to rest, which one constant acceleration
         # cannot do: such a segment gets at least two pieces
-        m = max(2 if stop[k] and stop[k + 1] else 1, math.ceil(seg_len[k] / knot_spacing_m))
+        m = max(2 if stop[k] and stop[k + 1] else 1, math.ceil(seg_len[k] / spacing_m))
         dth = wrap_angle(float(h_in[k + 1] - h_out[k]))
         for j in range(1, m + 1):
             f = j / m
@@ -274,43 +319,65 @@ def time_parameterize(
             kstop.append(bool(stop[k + 1]) if last else False)
             kdir.append(direction[k])
             klen.append(seg_len[k] / m)
-    points, lengths = np.array(pts), np.array(klen)
-    hin, hout = np.array(kin), np.array(kout)
-    kappa = np.abs(wrap_angles(hin[1:] - hout[:-1])) / lengths
+    return _Pieces(
+        np.array(pts), np.array(kin), np.array(kout), np.array(kstop), np.array(kdir),
+        np.array(klen),
+    )  # fmt: skip
+
+
+def _speed_caps(
+    k: _Pieces, robot: RobotModel, v_cap: float, a_lat: float, lag_rad: float | None
+) -> NDArray[np.float64]:
+    """Each knot's speed cap from the curvature of its pieces (lateral acceleration, turn
+    rate, wheel speed), the turn-rate ramps (``lag_rad``) and the stops."""
+    kappa = np.abs(wrap_angles(k.hin[1:] - k.hout[:-1])) / k.lengths
     with np.errstate(divide="ignore"):
         piece_cap = np.minimum.reduce(
             [
                 np.full_like(kappa, v_cap),
                 np.sqrt(a_lat / kappa),
-                w_max / kappa,
+                robot.max_rot_speed_radps / kappa,
                 robot.max_wheel_speed_mps / (1.0 + kappa * robot.track_m / 2.0),
             ]
         )
-    cap = np.full(len(points), v_cap)
+    cap = np.full(len(k.points), v_cap)
     cap[:-1] = np.minimum(cap[:-1], piece_cap)
     cap[1:] = np.minimum(cap[1:], piece_cap)
-    if max_heading_lag_rad is not None:
-        _cap_turn_rate_ramps(cap, hin, hout, lengths, alpha, max_heading_lag_rad)
-    cap[np.array(kstop)] = 0.0
-    if moving_start:
-        cap[0] = min(cap[0], start_speed_mps)
+    if lag_rad is not None:
+        _cap_turn_rate_ramps(cap, k.hin, k.hout, k.lengths, robot.rot_accel_radps2, lag_rad)
+    cap[k.stop] = 0.0
+    return cap
+
+
+def _accel_limited(
+    cap: NDArray[np.float64], lengths: NDArray[np.float64], accel_mps2: float
+) -> NDArray[np.float64]:
+    """The fastest knot speeds under ``cap`` that the acceleration limit can reach and shed
+    (a forward and a backward pass)."""
     v = cap.copy()
-    acc = robot.accel_mps2
     for k in range(len(lengths)):
-        v[k + 1] = min(v[k + 1], math.sqrt(v[k] ** 2 + 2 * acc * lengths[k]))
+        v[k + 1] = min(v[k + 1], math.sqrt(v[k] ** 2 + 2 * accel_mps2 * lengths[k]))
     for k in range(len(lengths) - 1, -1, -1):
-        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2 * acc * lengths[k]))
-    turns = np.where(np.array(kstop), wrap_angles(hout - hin), 0.0)
+        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2 * accel_mps2 * lengths[k]))
+    return v
+
+
+def _timing(
+    v: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    turns: NDArray[np.float64],
+    w_max: float,
+    alpha: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Each knot's arrival and departure times (they differ by its turn on the spot)."""
     rot = np.array([_rotation_time_s(a, w_max, alpha) if a != 0 else 0.0 for a in turns])
     dt = 2.0 * lengths / (v[:-1] + v[1:])
-    arrive, depart = np.empty(len(points)), np.empty(len(points))
+    arrive, depart = np.empty(len(v)), np.empty(len(v))
     t = 0.0
-    for k in range(len(points)):
+    for k in range(len(v)):
         arrive[k] = t
         t += rot[k]
         depart[k] = t
         if k < len(dt):
             t += dt[k]
-    return PathReference(
-        points, v, arrive, depart, turns, hin, hout, np.array(kdir), lengths, w_max, alpha
-    )
+    return arrive, depart
