@@ -7,7 +7,7 @@ import gc
 import logging
 import sys
 from collections.abc import AsyncIterator, Awaitable, Callable
-from contextlib import asynccontextmanager
+from contextlib import AbstractAsyncContextManager, asynccontextmanager
 from dataclasses import replace
 
 from fastapi import FastAPI
@@ -183,25 +183,60 @@ def create_app(
     tokens = TokenStore.from_spec(settings.tokens)
     mask_tokens_in_logs()
 
+    app = FastAPI(
+        title="carga",
+        summary="Navigation and operator console for Pioneer P3-DX transport robots",
+        version="0.1.0",
+        lifespan=_lifespan(settings, robot),
+    )
+    app.state.settings = settings
+    app.state.tokens = tokens
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST", "PUT"],
+            allow_headers=["Authorization", "Content-Type"],
+        )
+    # outermost, so nothing reads a body or runs a route before it has looked
+    app.add_middleware(EdgeGuard, policy=edge_policy(settings, tokens))
+    install_error_handlers(app)
+    app.include_router(api_router())
+    app.include_router(dashboard.router(STATIC_DIR, viser_client_html()))
+
+    return app
+
+
+def _build_runtime(settings: Settings, robot: Robot | None) -> Runtime:
+    """The navigation runtime on the configured map, robot backend and localizer."""
+    grid = load_map(settings.map_path)
+    backend, initial = (robot, start_pose(grid)) if robot else build_robot(settings, grid)
+
+    def localizer_for(map_grid: OccupancyGrid, pose: Pose) -> Localizer:
+        return make_localizer(settings.localization, map_grid, P3DX, pose)
+
+    return Runtime(
+        backend,
+        grid,
+        settings.data_dir,
+        options=RuntimeOptions(
+            loop_hz=settings.loop_hz, planning=settings.planning, runs_keep=settings.runs_keep
+        ),
+        initial_pose=initial,
+        localizer=localizer_for(grid, initial),
+        localizer_factory=localizer_for,
+    )
+
+
+def _lifespan(
+    settings: Settings, robot: Robot | None
+) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
+    """The app's lifespan: start the runtime, the jobs queue, the VDA 5050 bridge and the
+    scene (one work source at a time), and stop them in the reverse order."""
+
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        grid = load_map(settings.map_path)
-        backend, initial = (robot, start_pose(grid)) if robot else build_robot(settings, grid)
-
-        def localizer_for(map_grid: OccupancyGrid, pose: Pose) -> Localizer:
-            return make_localizer(settings.localization, map_grid, P3DX, pose)
-
-        runtime = Runtime(
-            backend,
-            grid,
-            settings.data_dir,
-            options=RuntimeOptions(
-                loop_hz=settings.loop_hz, planning=settings.planning, runs_keep=settings.runs_keep
-            ),
-            initial_pose=initial,
-            localizer=localizer_for(grid, initial),
-            localizer_factory=localizer_for,
-        )
+        runtime = _build_runtime(settings, robot)
         app.state.localizer_name = settings.localization
         app.state.runtime = runtime
         app.state.maps = MapStore(settings.data_dir / "maps")
@@ -239,25 +274,4 @@ def create_app(
             await app.state.jobs.stop()
             await runtime.stop()
 
-    app = FastAPI(
-        title="carga",
-        summary="Navigation and operator console for Pioneer P3-DX transport robots",
-        version="0.1.0",
-        lifespan=lifespan,
-    )
-    app.state.settings = settings
-    app.state.tokens = tokens
-    if settings.cors_origins:
-        app.add_middleware(
-            CORSMiddleware,
-            allow_origins=settings.cors_origins,
-            allow_methods=["GET", "POST", "PUT"],
-            allow_headers=["Authorization", "Content-Type"],
-        )
-    # outermost, so nothing reads a body or runs a route before it has looked
-    app.add_middleware(EdgeGuard, policy=edge_policy(settings, tokens))
-    install_error_handlers(app)
-    app.include_router(api_router())
-    app.include_router(dashboard.router(STATIC_DIR, viser_client_html()))
-
-    return app
+    return lifespan
