@@ -308,9 +308,10 @@ class ObstacleLayer:
     def _arc(
         self, ox: float, oy: float, heading: float, range_m: float
     ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-        """Cells on an echo's arc and the weight of each, ``1 − (α / half cone)²`` at angle α
-        off the beam's axis (the angular model of ROS's range_sensor_layer): an echo is
-        likelier near the axis, where the transducer is most sensitive."""
+        """Cells on an echo's arc and the weight of each, a Gaussian of the angle α off the
+        beam's axis with σ a third of the half cone (after the angular model of ROS's
+        range_sensor_layer): an echo is likelier near the axis, where the transducer is most
+        sensitive."""
         half = 0.5 * self.options.cone_rad
         n = max(3, 2 * math.ceil(range_m * half / (0.5 * self.static.resolution_m)) + 1)
         shape = self._arc_shapes.get(n)
