@@ -76,6 +76,10 @@ from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.robot import RobotModel
 
+#: The set pose's drift allowance per metre driven, for the near scouts' gate: odometry drifts
+#: by about 1-2 % of the distance on an uncalibrated robot (UMBmark, localization notes §4).
+SET_POSE_DRIFT_FRAC = 0.02
+
 
 class MonteCarloLocalizer:
     """The ``mcl`` localizer: a particle filter over the map with the sonar ring.
@@ -124,6 +128,7 @@ class MonteCarloLocalizer:
         self._t_s = 0.0
         self._last_update_t_s = -math.inf
         self._score = math.nan
+        self._set: tuple[Pose, Pose | None] = (initial_pose, None)  # see set_pose
         #: sensor updates made so far (each weighed the cloud against one set of ranges)
         self.updates = 0
         self.set_pose(initial_pose, o.initial_spread)
@@ -141,6 +146,7 @@ class MonteCarloLocalizer:
         first = self._odom_ref is None
         if first:  # the first report anchors the cloud's odometric frame
             self._odom_ref = obs.pose
+            self._set = (self._set[0], obs.pose)
         elif obs.stalled:
             self._predict_stalled(obs.pose)
         if obs.sonar_ranges_m:
@@ -176,6 +182,8 @@ class MonteCarloLocalizer:
         #: odometric travel since this set pose (the near scouts may redraw the cloud only
         #: while it is short: see :meth:`_scout`)
         self._settle_travel_m = 0.0
+        #: the set pose and the odometric pose it was set at (``None``: the first report's)
+        self._set = (pose.wrapped(), self._odom if self._odom_ref is not None else None)
         self._frame = self._mean_ref.compose(self._odom.inverse())
         self._estimate = self._make_estimate()
 
@@ -341,7 +349,7 @@ class MonteCarloLocalizer:
         sc.near_update(near, log_w[n_far:], near_moved.shape[0], self._mean_ref, rng)
         verdict = sc.update(poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng)
         settling = self._settle_travel_m <= o.settle_travel_m
-        if verdict.near_fix and settling and sc.near_poses.shape[0]:
+        if verdict.near_fix and settling and sc.near_poses.shape[0] and self._near_set(odom):
             return self._redraw_near(cloud, weights)
         if not verdict.kidnapped:
             return cloud, weights
@@ -358,6 +366,15 @@ class MonteCarloLocalizer:
         sc.reset()
         self._summarize(cloud, weights)
         return cloud, weights
+
+    def _near_set(self, odom: Pose) -> bool:
+        """Whether the near scouts' mean lies within ``settle_gate_m`` (plus 2 % of the travel)
+        of the set pose carried on by the odometry to ``odom``."""
+        pose, at = self._set
+        here = pose if at is None else pose.compose(at.inverse().compose(odom))
+        mean = self._scouts.near_poses[:, :2].mean(axis=0)
+        gate = self.options.settle_gate_m + SET_POSE_DRIFT_FRAC * self._settle_travel_m
+        return math.hypot(float(mean[0]) - here.x, float(mean[1]) - here.y) <= gate
 
     def _redraw_near(
         self, cloud: NDArray[np.float64], weights: NDArray[np.float64]

@@ -54,6 +54,11 @@ class MCLOptions:
             a look-alike beside the truth; later, a place beside the estimate that explains
             the readings better is as likely a look-alike beside a carried robot's stale
             estimate, which the kidnap test is for).
+        settle_gate_m: ... and only onto near scouts whose mean lies within this of where the
+            set pose, carried on by the odometry, puts the robot now, plus 2 % of the travel
+            since (a redraw farther off moves the estimate away from what the operator said:
+            in an aisle, the look-alike a few tens of centimetres along it, where an unmapped
+            box fits the echoes better than the truth does).
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
         frame_step_rad: the same for the heading.
         frame_jump_m: a correction larger than this is taken at once (a relocalization).
@@ -79,6 +84,7 @@ class MCLOptions:
     lost_update_period_s: float = math.inf
     mode_radius_m: float = 0.5
     settle_travel_m: float = 5.0
+    settle_gate_m: float = 0.6
     readings_per_update: int = 2
     readings_exponent: float = 0.5
     inside_log_penalty: float = -8.0
@@ -126,3 +132,7 @@ class MCLOptions:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidParameter(f"MCL option {name} must be a number ≥ 0; got {value}")
+        if not self.settle_gate_m >= 0:  # inf: no gate
+            raise InvalidParameter(
+                f"MCL option settle_gate_m must be ≥ 0 m (inf: no gate); got {self.settle_gate_m}"
+            )

@@ -203,3 +203,37 @@ def test_ranges_that_fit_no_sonar_ring_are_refused() -> None:
 def test_a_bad_settle_travel_is_refused_with_the_option_named(value: float) -> None:
     with pytest.raises(InvalidParameter, match="settle_travel_m"):
         MCLOptions(settle_travel_m=value)
+
+
+@pytest.mark.parametrize("settle_gate_m", [0.6, math.inf])
+def test_near_scouts_beyond_the_set_pose_gate_do_not_pull_a_right_estimate_away(
+    settle_gate_m: float,
+) -> None:
+    # randomized mission 118 (an aisle): the start is set right (0.25 m / 15° spread) and the
+    # cloud settles within 0.2 m while the robot turns on the spot; near scouts 0.7 m along
+    # the aisle, where an unmapped box fits the echoes better, then pass the near test. The
+    # gate keeps the cloud where the set pose, carried on by the odometry, says the robot is;
+    # without it (inf) the cloud is drawn onto the look-alike (measured: 0.69 m at 4.2 s)
+    from core.nav.config import NavigatorConfig
+    from core.scenarios.episode import EpisodeSetup, StepView, run_episode
+    from core.scenarios.missions import random_mission
+    from core.sim.plant import plant_profile
+
+    m = random_mission(118)
+    o = MCLOptions(settle_gate_m=settle_gate_m)
+    mcl = MonteCarloLocalizer(m.grid, P3DX, m.start, options=o, seed=118)
+    errors: list[tuple[float, float]] = []
+
+    def watch(view: StepView) -> None:
+        errors.append((view.t_s, view.estimate_pose.distance_to(view.true_pose)))
+
+    setup = EpisodeSetup(
+        m.grid, m.start, (m.goal,), config=NavigatorConfig(planner="astar", planner_options={}),
+        world=m.world, plant=plant_profile("uncalibrated"), seed=118, time_limit_s=12.0,
+    )  # fmt: skip
+    run_episode(setup, mcl, watch)
+    settled = [e for t, e in errors if t >= 4.0]
+    if math.isfinite(settle_gate_m):
+        assert max(settled) <= 0.2  # measured: 0.10 m at 4.2 s, 0.08 m at 6.3 s
+    else:
+        assert min(settled) >= 0.5  # measured: 0.67-0.74 m
