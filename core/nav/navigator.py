@@ -302,7 +302,12 @@ class Navigator(NavigatorParts):
         self._localization = estimate
         dt = self.cycle_s if self._last is None else max(0.0, obs.t_s - self._last.t_s)
         self._last = obs
-        if estimate.status == "lost":
+        # once lost, the robot waits until the localizer says ``localized`` again (or an
+        # operator sets its pose): a relocalization that is only ``uncertain`` may be a
+        # look-alike, and driving on it (at the uncertain speed) has hit things
+        if estimate.status == "lost" or (
+            self._lost_since is not None and estimate.status != "localized"
+        ):
             self._lost(estimate, odom)
             self._zone = "lost"
             return self._search(odom, obs, dt)

@@ -48,7 +48,9 @@ KIDNAP_DISTANCE_M = 3.0
 RELOCALIZED_M = 0.3
 #: Below this reported speed (m/s) a lost robot counts as stopped.
 STOPPED_MPS = 0.02
-#: The kidnap pose keeps this much clearance (m) from the map's walls beyond the footprint.
+#: The kidnap pose keeps this much clearance (m) beyond the footprint from the map's walls, and
+#: from every true obstacle along the next 0.75 m of its heading: the robot is set down with
+#: room to brake (its wheels keep turning; at 0.5 m/s it needs about 0.6 m to stop).
 KIDNAP_CLEARANCE_M = 0.3
 
 
@@ -219,7 +221,10 @@ class _Kidnapper:
             if not self.grid.in_bounds(ix, iy):
                 continue
             room = float(self._clear[iy, ix]) - view.robot.model.radius_m
-            if room >= KIDNAP_CLEARANCE_M and not view.robot.in_collision(q, view.t_s):
+            ahead = (q.compose(Pose(d, 0.0, 0.0)) for d in (0.0, 0.25, 0.5, 0.75))
+            if room >= KIDNAP_CLEARANCE_M and not any(
+                view.robot.in_collision(a, view.t_s, KIDNAP_CLEARANCE_M) for a in ahead
+            ):
                 view.robot.kidnap(q)
                 self.done_t, self.moved_m = view.t_s, KIDNAP_DISTANCE_M
                 return None

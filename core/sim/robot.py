@@ -153,9 +153,10 @@ class SimulatedRobot:
         self.plant.set_true_pose(pose)
         self.collisions.in_contact = False
 
-    def in_collision(self, pose: Pose, t_s: float) -> bool:
-        """Whether the footprint at ``pose`` overlaps the true world."""
-        return self.world.blocking(t_s).collides_circle(pose.x, pose.y, self.model.radius_m)
+    def in_collision(self, pose: Pose, t_s: float, margin_m: float = 0.0) -> bool:
+        """Whether the footprint at ``pose``, grown by ``margin_m``, overlaps the true world."""
+        radius_m = self.model.radius_m + margin_m
+        return self.world.blocking(t_s).collides_circle(pose.x, pose.y, radius_m)
 
     def reset(self, pose: Pose) -> None:
         """Put the robot at rest at ``pose`` and forget collisions."""

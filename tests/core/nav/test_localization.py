@@ -120,6 +120,23 @@ def test_a_lost_robot_stops_waits_without_failing_and_resumes_when_localized() -
     assert math.hypot(robot.true_pose.x - GOAL.x, robot.true_pose.y - GOAL.y) <= 0.15
 
 
+def test_a_lost_robot_found_only_uncertain_keeps_waiting_until_localized() -> None:
+    # lost for 2 s, then 20 s "uncertain" (a relocalization that may be a look-alike), then
+    # localized: it stands through the uncertain spell and resumes only at the end of it
+    script = ScriptedLocalizer(lost_calls=range(30, 50), uncertain_calls=range(50, 250))
+    nav, robot = setup(script, lost_turn_rad=0.0)
+    drive(nav, robot, 30)
+    nav.drain_events()
+    waiting = drive(nav, robot, 220)
+    assert all(cmd == DriveCommand() for cmd in waiting)
+    assert nav.state().zone == "lost" and nav.status == "moving"
+    assert [e.kind for e in nav.drain_events()] == ["lost"]
+    drive(nav, robot, 1)
+    assert [e.kind for e in nav.drain_events()][:2] == ["relocalized", "replanned"]
+    drive(nav, robot, 400)
+    assert nav.status == "arrived", nav.reason
+
+
 def test_an_uncertain_estimate_drives_on_at_the_capped_speed() -> None:
     # uncertain for 8 s from 4 s, when the robot cruises at the mission's 0.5 m/s
     nav, robot = setup(ScriptedLocalizer(uncertain_calls=range(40, 120)))

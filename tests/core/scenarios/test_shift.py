@@ -44,3 +44,26 @@ def test_three_leg_shift_on_odometry_and_the_ideal_plant() -> None:
     assert doc["localization_error_m"]["max"] < 0.1
     for f in doc["failures"]:
         assert f["leg"] in (0, 1, 2) and f["goal"] == result.stations[f["leg"]] and f["reason"]
+
+
+def test_the_kidnap_sets_the_robot_down_with_room_to_brake() -> None:
+    # a 20 m room, the robot at (10, 5) heading east: the first spot tried is 3 m to its left,
+    # (10, 8), and a box 0.5 m ahead of that spot (its wheels keep turning) rules it out
+    from types import SimpleNamespace
+
+    from core.geometry import Pose
+    from core.maps.world import Obstacle, World
+    from core.scenarios.shift import KIDNAP_DISTANCE_M, _Kidnapper
+    from core.sim.robot import MapWorld, SimulatedRobot
+    from tests.core.test_navigator import room
+
+    grid = room(20.0)
+    at = Pose(10.0, 5.0, 0.0)
+    for box_x, moved_to_first in ((10.9, False), (12.5, True)):
+        box = Obstacle("box", "box", box_x, 8.0, 0.5, size_m=(0.3, 0.3))
+        robot = SimulatedRobot(MapWorld(grid, World((box,))), at)
+        view = SimpleNamespace(t_s=60.0, true_pose=at, robot=robot)
+        _Kidnapper(grid, 60.0)(view)  # type: ignore[arg-type]
+        q = robot.true_pose
+        assert q.distance_to(at) == pytest.approx(KIDNAP_DISTANCE_M)
+        assert (q.distance_to(Pose(10.0, 8.0, 0.0)) < 1e-9) == moved_to_first
