@@ -66,6 +66,7 @@ from core.localization.motion import (
     sample_odometry_motion,
 )
 from core.localization.scouts import ScoutSet
+from core.localization.settle import SetPosePrior
 from core.localization.sonar_model import (
     BeamScores,
     SonarLikelihoodField,
@@ -75,10 +76,6 @@ from core.localization.status import ModeSpread, StatusTracker
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.robot import RobotModel
-
-#: The set pose's drift allowance per metre driven, for the near scouts' gate: odometry drifts
-#: by about 1-2 % of the distance on an uncalibrated robot (UMBmark, localization notes §4).
-SET_POSE_DRIFT_FRAC = 0.02
 
 
 class MonteCarloLocalizer:
@@ -128,7 +125,7 @@ class MonteCarloLocalizer:
         self._t_s = 0.0
         self._last_update_t_s = -math.inf
         self._score = math.nan
-        self._set: tuple[Pose, Pose | None] = (initial_pose, None)  # see set_pose
+        self._set = SetPosePrior(initial_pose, o.initial_spread)  # see set_pose
         #: sensor updates made so far (each weighed the cloud against one set of ranges)
         self.updates = 0
         self.set_pose(initial_pose, o.initial_spread)
@@ -146,7 +143,7 @@ class MonteCarloLocalizer:
         first = self._odom_ref is None
         if first:  # the first report anchors the cloud's odometric frame
             self._odom_ref = obs.pose
-            self._set = (self._set[0], obs.pose)
+            self._set = self._set.anchored(obs.pose)
         elif obs.stalled:
             self._predict_stalled(obs.pose)
         if obs.sonar_ranges_m:
@@ -183,7 +180,8 @@ class MonteCarloLocalizer:
         #: while it is short: see :meth:`_scout`)
         self._settle_travel_m = 0.0
         #: the set pose and the odometric pose it was set at (``None``: the first report's)
-        self._set = (pose.wrapped(), self._odom if self._odom_ref is not None else None)
+        at = self._odom if self._odom_ref is not None else None  # None: the first report's
+        self._set = SetPosePrior(pose.wrapped(), s, at)
         self._frame = self._mean_ref.compose(self._odom.inverse())
         self._estimate = self._make_estimate()
 
@@ -349,11 +347,14 @@ class MonteCarloLocalizer:
         sc.near_update(near, log_w[n_far:], near_moved.shape[0], self._mean_ref, rng)
         verdict = sc.update(poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng)
         settling = self._settle_travel_m <= o.settle_travel_m
-        if verdict.near_fix and settling and sc.near_poses.shape[0] and self._near_set(odom):
-            return self._redraw_near(cloud, weights)
+        if verdict.near_fix and settling and sc.near_poses.shape[0]:
+            x, y = sc.near_poses[:, :2].mean(axis=0)  # within the set pose's gate only
+            if self._set.admits(float(x), float(y), odom, o.settle_gate_m, self._settle_travel_m):
+                return self._redraw_near(cloud, weights)
         if not verdict.kidnapped:
             return cloud, weights
         self._tracker.declare_kidnap()
+        self._settle_travel_m = math.inf  # carried: the set pose no longer says where it is
         n = cloud.shape[0]
         # ambiguous (look-alike places tie): every place the scouts hold, so that no mode
         # holds the weight the streak asks for; else the heaviest place
@@ -366,15 +367,6 @@ class MonteCarloLocalizer:
         sc.reset()
         self._summarize(cloud, weights)
         return cloud, weights
-
-    def _near_set(self, odom: Pose) -> bool:
-        """Whether the near scouts' mean lies within ``settle_gate_m`` (plus 2 % of the travel)
-        of the set pose carried on by the odometry to ``odom``."""
-        pose, at = self._set
-        here = pose if at is None else pose.compose(at.inverse().compose(odom))
-        mean = self._scouts.near_poses[:, :2].mean(axis=0)
-        gate = self.options.settle_gate_m + SET_POSE_DRIFT_FRAC * self._settle_travel_m
-        return math.hypot(float(mean[0]) - here.x, float(mean[1]) - here.y) <= gate
 
     def _redraw_near(
         self, cloud: NDArray[np.float64], weights: NDArray[np.float64]

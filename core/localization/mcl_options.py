@@ -54,11 +54,11 @@ class MCLOptions:
             a look-alike beside the truth; later, a place beside the estimate that explains
             the readings better is as likely a look-alike beside a carried robot's stale
             estimate, which the kidnap test is for).
-        settle_gate_m: ... and only onto near scouts whose mean lies within this of where the
-            set pose, carried on by the odometry, puts the robot now, plus 2 % of the travel
-            since (a redraw farther off moves the estimate away from what the operator said:
-            in an aisle, the look-alike a few tens of centimetres along it, where an unmapped
-            box fits the echoes better than the truth does).
+        settle_gate_m: ... and only onto near scouts whose mean lies within this (or twice the
+            set spread) of where the set pose, carried on by the odometry, puts the robot now,
+            widened with the travel since (a redraw farther off moves the estimate away from
+            what the operator said: in an aisle, onto the look-alike a few tens of centimetres
+            along it, where an unmapped box fits the echoes better than the truth does).
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
         frame_step_rad: the same for the heading.
         frame_jump_m: a correction larger than this is taken at once (a relocalization).

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 from core.avoidance.monitor import SpeedLimits, echo_points
-from core.geometry import angle_diff
+from core.geometry import Pose, angle_diff
+from core.localization.base import PoseEstimate
 from core.messages import DriveCommand, Observation
 from core.nav.arrival import TURN_ACCEL_FRACTION, TURN_GAIN_PER_S, TurnLaw
 from core.nav.checkers import ARRIVED_SPEED_MPS
@@ -42,7 +43,27 @@ TOUCH_MARGIN_M = 0.05
 #: A turn held this much longer than it takes at its rate is given up (s).
 HOLD_ALLOWANCE_S = 20.0
 
+#: A lost robot whose estimate comes back ``uncertain`` this near (m) where the odometry
+#: carries its last pose before the spell drives on (the kidnap benchmark carries 3 m).
+RESUME_NEAR_M = 0.5
+
 LostKind = Literal["turning", "held", "done"]
+
+
+def may_resume(estimate: PoseEstimate, odom: Pose, before: tuple[Pose, Pose] | None) -> bool:
+    """Whether a lost robot may drive again: its localizer says ``localized``, or
+    ``uncertain`` within ``RESUME_NEAR_M`` of where the odometry (now ``odom``) carries the
+    last map pose before the spell (``before``: that pose and its odometric pose), a false
+    alarm. An ``uncertain`` estimate anywhere else may be a look-alike: driving on it at the
+    uncertain speed has hit things and "arrived" at the wrong station, so the robot waits for
+    ``localized`` or an operator's set pose (issue 11)."""
+    if estimate.status == "localized":
+        return True
+    if estimate.status != "uncertain" or before is None:
+        return False
+    pose, at = before
+    carried = pose.compose(at.inverse().compose(odom))
+    return estimate.pose.distance_to(carried) <= RESUME_NEAR_M
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,8 +132,8 @@ class LostTurn:
     def gave_up(self) -> str:
         """The ``lost`` event once the turn is over and the robot still lost."""
         return (
-            f"still lost after turning {math.degrees(self.turned_rad):.0f}° on the spot: the "
-            "robot waits for the localizer or an operator's set pose"
+            f"not localized after turning {math.degrees(self.turned_rad):.0f}° on the spot: "
+            "the robot waits for the localizer or an operator's set pose"
         )
 
     def step(

@@ -4,11 +4,11 @@ One synchronous :meth:`Navigator.step` per robot cycle, the same object offline 
 missions, benchmarks, tests) and live (the server's runtime), composed of parts behind small
 seams (Nav2's ``nav2_core`` roles, without a plugin framework; :mod:`core.nav.parts` builds
 them): the pose source (a :class:`~core.localization.base.Localizer`; lost: stop, turn once
-on the spot, :mod:`core.nav.lost`), the tracking controller, the avoidance strategy
-(:mod:`core.nav.avoidance`), the governed reference clock (:mod:`core.nav.clock`), the goal
-and progress checkers and the arrival (:mod:`core.nav.checkers`, :mod:`core.nav.arrival`),
-and the replanning policy (:mod:`core.nav.replanning`). ``docs/architecture.md`` walks a goal
-through them.
+on the spot, wait until localized, :mod:`core.nav.lost`), the tracking controller, the
+avoidance strategy (:mod:`core.nav.avoidance`), the governed reference clock
+(:mod:`core.nav.clock`), the goal and progress checkers and the arrival
+(:mod:`core.nav.checkers`, :mod:`core.nav.arrival`), and the replanning policy
+(:mod:`core.nav.replanning`). ``docs/architecture.md`` walks a goal through them.
 
 In ``inline`` mode :meth:`step` plans at once (offline runs); in ``deferred`` mode it leaves a
 :class:`ReplanRequest` in :attr:`Navigator.pending` and drives on while the caller plans in a
@@ -39,7 +39,7 @@ from core.nav.config import (
     Status,
 )
 from core.nav.contact import Contact
-from core.nav.lost import LostTurn
+from core.nav.lost import LostTurn, may_resume
 from core.nav.parts import ACTIVE, SHRINK_M, NavigatorParts
 from core.nav.paths import round_corners
 from core.nav.planning import carve, compute_plan
@@ -79,6 +79,7 @@ HEADING_LAG_RAD = 0.1
 #: While the localizer's verdict is ``uncertain`` the robot keeps under this speed (m/s): a
 #: doubtful pose is driven on, since stopping would not make it better (the filter needs
 #: motion to update), but slowly, so that an error is met at walking pace with room to brake.
+#: After a ``lost`` spell it is not (see :func:`core.nav.lost.may_resume`).
 UNCERTAIN_SPEED_MPS = 0.25
 
 
@@ -209,6 +210,7 @@ class Navigator(NavigatorParts):
         if self._last is not None:
             self._last = replace(self._last, pose=estimate.pose)
         self.replanning.trail = Trail()
+        self._before_lost = None  # a new frame: the operator's word replaces it
         if self.controller is not None:
             self.controller.reset(estimate.pose)
         if self._lost_since is not None and estimate.status != "lost":
@@ -302,17 +304,15 @@ class Navigator(NavigatorParts):
         self._localization = estimate
         dt = self.cycle_s if self._last is None else max(0.0, obs.t_s - self._last.t_s)
         self._last = obs
-        # once lost, the robot waits until the localizer says ``localized`` again (or an
-        # operator sets its pose): a relocalization that is only ``uncertain`` may be a
-        # look-alike, and driving on it (at the uncertain speed) has hit things
         if estimate.status == "lost" or (
-            self._lost_since is not None and estimate.status != "localized"
+            self._lost_since is not None and not may_resume(estimate, odom.pose, self._before_lost)
         ):
             self._lost(estimate, odom)
             self._zone = "lost"
             return self._search(odom, obs, dt)
         if self._lost_since is not None:
             self._found(estimate, "localized again")
+        self._before_lost = (estimate.pose, odom.pose)
         sonar = self.sonar_poses(len(obs.sonar_ranges_m))
         self.avoidance.observe(obs, sonar)
         contact = self.contacts.felt(obs, self.config.contact_keep_s)

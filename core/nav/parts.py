@@ -88,6 +88,8 @@ class NavigatorParts:
         self._events: list[NavEvent] = []
         self._localization: PoseEstimate | None = None
         self._lost_since: float | None = None  # robot time the localizer became lost
+        #: the map and odometric poses of the last report before a lost spell
+        self._before_lost: tuple[Pose, Pose] | None = None
         self.lost_turn: LostTurn | None = None  # a lost robot's turn on the spot
         self.contacts = ContactMemory(grid, model)  # felt obstacles outlive a mission
         self._reset_mission("idle", "")

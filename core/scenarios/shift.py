@@ -52,6 +52,8 @@ STOPPED_MPS = 0.02
 #: from every true obstacle along the next 0.75 m of its heading: the robot is set down with
 #: room to brake (its wheels keep turning; at 0.5 m/s it needs about 0.6 m to stop).
 KIDNAP_CLEARANCE_M = 0.3
+#: ... checked with the footprint at these distances (m) ahead along the heading.
+KIDNAP_ROOM_AHEAD_M = (0.0, 0.25, 0.5, 0.75)
 
 
 def shift_goals(grid: OccupancyGrid, legs: int, seed: int) -> tuple[Pose, tuple[str, ...]]:
@@ -221,9 +223,9 @@ class _Kidnapper:
             if not self.grid.in_bounds(ix, iy):
                 continue
             room = float(self._clear[iy, ix]) - view.robot.model.radius_m
-            ahead = (q.compose(Pose(d, 0.0, 0.0)) for d in (0.0, 0.25, 0.5, 0.75))
+            ahead = (q.compose(Pose(d, 0.0, 0.0)) for d in KIDNAP_ROOM_AHEAD_M)
             if room >= KIDNAP_CLEARANCE_M and not any(
-                view.robot.in_collision(a, view.t_s, KIDNAP_CLEARANCE_M) for a in ahead
+                view.robot.in_collision(spot, view.t_s, KIDNAP_CLEARANCE_M) for spot in ahead
             ):
                 view.robot.kidnap(q)
                 self.done_t, self.moved_m = view.t_s, KIDNAP_DISTANCE_M

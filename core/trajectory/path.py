@@ -235,13 +235,14 @@ def time_parameterize(
     h_in, h_out, stop = _vertex_headings(
         p, heading, direction, corner_angle_rad, moving_start, start_heading_rad
     )
-    k = _subdivide(p, h_in, h_out, stop, direction, seg_len, knot_spacing_m, moving_start)
-    cap = _speed_caps(k, robot, v_cap, a_lat, max_heading_lag_rad)
+    pieces = _subdivide(p, h_in, h_out, stop, direction, seg_len, knot_spacing_m, moving_start)
+    cap = _speed_caps(pieces, robot, v_cap, a_lat, max_heading_lag_rad)
     if moving_start:
         cap[0] = min(cap[0], start_speed_mps)
-    v = _accel_limited(cap, k.lengths, robot.accel_mps2)
-    turns = np.where(k.stop, wrap_angles(k.hout - k.hin), 0.0)
-    arrive, depart = _timing(v, k.lengths, turns, w_max, alpha)
+    v = _accel_limited(cap, pieces.lengths, robot.accel_mps2)
+    turns = np.where(pieces.stop, wrap_angles(pieces.hout - pieces.hin), 0.0)
+    arrive, depart = _timing(v, pieces.lengths, turns, w_max, alpha)
+    k = pieces
     return PathReference(
         k.points, v, arrive, depart, turns, k.hin, k.hout, k.direction, k.lengths, w_max, alpha
     )

@@ -237,3 +237,19 @@ def test_near_scouts_beyond_the_set_pose_gate_do_not_pull_a_right_estimate_away(
         assert max(settled) <= 0.2  # measured: 0.10 m at 4.2 s, 0.08 m at 6.3 s
     else:
         assert min(settled) >= 0.5  # measured: 0.67-0.74 m
+
+
+def test_the_set_pose_gate_follows_the_odometry_and_widens_with_spread_and_travel() -> None:
+    from core.localization.settle import SET_POSE_DRIFT_FRAC, SetPosePrior
+
+    prior = SetPosePrior(Pose(5.0, 2.0, math.pi / 2), PoseSpread(0.1, math.radians(5.0)))
+    prior = prior.anchored(Pose(1.0, 0.0, 0.0))  # set when the odometry read (1, 0, 0)
+    # 2 m forward in the odometry is 2 m "up" on the map from the set pose
+    assert prior.carried(Pose(3.0, 0.0, 0.0)).distance_to(Pose(5.0, 4.0, math.pi / 2)) < 1e-9
+    assert prior.gate_m(0.6, 0.0) == 0.6  # the floor, wider than twice the 0.1 m spread
+    wide = SetPosePrior(Pose(), PoseSpread(0.5, 0.0))
+    assert wide.gate_m(0.6, 0.0) == 1.0  # twice the spread
+    per_m = SET_POSE_DRIFT_FRAC + math.sin(math.radians(5.0))
+    assert prior.gate_m(0.6, 4.0) == pytest.approx(0.6 + 4.0 * per_m)
+    odom = Pose(1.0, 0.0, 0.0)
+    assert prior.admits(5.0, 2.59, odom, 0.6, 0.0) and not prior.admits(5.0, 2.61, odom, 0.6, 0.0)

@@ -4,6 +4,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from core.geometry import Pose
 from core.localization.base import (
@@ -120,19 +121,46 @@ def test_a_lost_robot_stops_waits_without_failing_and_resumes_when_localized() -
     assert math.hypot(robot.true_pose.x - GOAL.x, robot.true_pose.y - GOAL.y) <= 0.15
 
 
-def test_a_lost_robot_found_only_uncertain_keeps_waiting_until_localized() -> None:
-    # lost for 2 s, then 20 s "uncertain" (a relocalization that may be a look-alike), then
-    # localized: it stands through the uncertain spell and resumes only at the end of it
-    script = ScriptedLocalizer(lost_calls=range(30, 50), uncertain_calls=range(50, 250))
+class JumpingLocalizer(ScriptedLocalizer):
+    """A :class:`ScriptedLocalizer` whose pose is ``jump`` off (map frame) during its
+    ``uncertain`` calls: a relocalization on a look-alike."""
+
+    def __init__(self, jump: Pose, **script: range) -> None:
+        super().__init__(**script)
+        self.jump = jump
+
+    @property
+    def estimate(self) -> PoseEstimate:
+        e = super().estimate
+        return replace(e, pose=self.jump.compose(e.pose)) if e.status == "uncertain" else e
+
+    def locate(self, obs: Observation) -> Observation:
+        out = super().locate(obs)
+        return replace(out, pose=self.estimate.pose)
+
+
+@pytest.mark.parametrize(("jump_m", "waits"), [(2.0, True), (0.3, False)])
+def test_a_lost_robot_found_uncertain_elsewhere_waits_until_localized(
+    jump_m: float, waits: bool
+) -> None:
+    # lost for 2 s, then 20 s "uncertain": 2 m from where the odometry carries its last pose
+    # (a look-alike) it stands until "localized"; 0.3 m off (a false alarm) it drives on
+    script = JumpingLocalizer(
+        Pose(0.0, jump_m, 0.0), lost_calls=range(30, 50), uncertain_calls=range(50, 250)
+    )
     nav, robot = setup(script, lost_turn_rad=0.0)
     drive(nav, robot, 30)
     nav.drain_events()
-    waiting = drive(nav, robot, 220)
-    assert all(cmd == DriveCommand() for cmd in waiting)
-    assert nav.state().zone == "lost" and nav.status == "moving"
-    assert [e.kind for e in nav.drain_events()] == ["lost"]
-    drive(nav, robot, 1)
-    assert [e.kind for e in nav.drain_events()][:2] == ["relocalized", "replanned"]
+    spell = drive(nav, robot, 220)
+    kinds = [e.kind for e in nav.drain_events()]
+    if waits:
+        assert all(cmd == DriveCommand() for cmd in spell)
+        assert nav.state().zone == "lost" and kinds == ["lost"]
+        drive(nav, robot, 1)
+        assert [e.kind for e in nav.drain_events()][:2] == ["relocalized", "replanned"]
+    else:
+        assert kinds[:3] == ["lost", "relocalized", "replanned"]
+        assert max(cmd.v_mps for cmd in spell) > 0.2  # at the uncertain speed, 0.25 m/s
     drive(nav, robot, 400)
     assert nav.status == "arrived", nav.reason
 

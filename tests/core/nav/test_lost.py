@@ -58,7 +58,7 @@ def test_a_lost_robot_turns_once_on_the_spot_then_stops_and_says_so() -> None:
     assert all(c == DriveCommand() for c in commands[-200:])
     assert len(events) == 2
     assert events[0].startswith("lost: localization lost") and "turning on the spot" in events[0]
-    assert events[1].startswith("lost: still lost after turning") and "operator" in events[1]
+    assert events[1].startswith("lost: not localized after turning") and "operator" in events[1]
 
 
 def test_a_robot_relocalized_during_its_turn_resumes_its_goal() -> None:
@@ -67,7 +67,7 @@ def test_a_robot_relocalized_during_its_turn_resumes_its_goal() -> None:
     commands = drive(nav, robot, LOST_AT + 91)
     assert any(abs(c.omega_radps) > 0.5 * LOST_TURN_RATE_RADPS for c in commands[LOST_AT:])
     kinds = [e.kind for e in nav.drain_events()]
-    assert kinds[-3:] == ["lost", "relocalized", "replanned"]  # no "still lost": it was found
+    assert kinds[-3:] == ["lost", "relocalized", "replanned"]  # no "not localized": it was found
     assert nav.lost_turn is None
     drive(nav, robot, 500)
     assert nav.status == "arrived", nav.reason

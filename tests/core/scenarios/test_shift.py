@@ -48,7 +48,9 @@ def test_three_leg_shift_on_odometry_and_the_ideal_plant() -> None:
 
 def test_the_kidnap_sets_the_robot_down_with_room_to_brake() -> None:
     # a 20 m room, the robot at (10, 5) heading east: the first spot tried is 3 m to its left,
-    # (10, 8), and a box 0.5 m ahead of that spot (its wheels keep turning) rules it out
+    # (10, 8); a box 0.9 m ahead of it (0.5 m between the footprint and the box, less than
+    # the robot needs to stop with its wheels still turning) rules it out, one 2.5 m ahead
+    # does not
     from types import SimpleNamespace
 
     from core.geometry import Pose
