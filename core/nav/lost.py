@@ -155,3 +155,45 @@ class LostTurn:
             return LostStep(DriveCommand(0.0, self._rate_radps), "held")
         self._rate_radps = self.law.rate_radps(left, self._rate_radps, dt_s)
         return LostStep(DriveCommand(0.0, self._rate_radps), "turning")
+
+
+class LostSpell:
+    """The navigator's part for a lost robot: when the spell began, the turn on the spot, and
+    the last pose before it (for :func:`may_resume`)."""
+
+    def __init__(self) -> None:
+        self.since_s: float | None = None  # robot time the localizer became lost
+        self.turn: LostTurn | None = None
+        #: the map and odometric poses of the last report before a spell
+        self.before: tuple[Pose, Pose] | None = None
+
+    def holds(self, estimate: PoseEstimate, odom: Pose) -> bool:
+        """Whether the robot is (still) lost this cycle."""
+        if estimate.status == "lost":
+            return True
+        return self.since_s is not None and not may_resume(estimate, odom, self.before)
+
+    def begin(
+        self,
+        estimate: PoseEstimate,
+        odom: Observation,
+        model: RobotModel,
+        limits: SpeedLimits,
+        turn_rad: float,
+        turn_rate_radps: float,
+    ) -> str | None:
+        """Note a new spell (``None`` if one is under way) and begin the turn on the spot
+        unless ``turn_rad`` is 0; the ``lost`` event's text."""
+        if self.since_s is not None:
+            return None
+        self.since_s = estimate.t_s
+        detail = f"localization lost (score {estimate.score:.2f}): robot stopped"
+        if turn_rad > 0:
+            self.turn = LostTurn(model, odom, limits, turn_rad, turn_rate_radps)
+            detail += f"; {self.turn.describe()}"
+        return detail
+
+    def end(self, t_s: float) -> float:
+        """End the spell at ``t_s``; how long it lasted (s)."""
+        since, self.since_s, self.turn = self.since_s, None, None
+        return t_s - since if since is not None else 0.0

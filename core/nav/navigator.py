@@ -39,7 +39,7 @@ from core.nav.config import (
     Status,
 )
 from core.nav.contact import Contact
-from core.nav.lost import LostTurn, may_resume
+from core.nav.lost import LostTurn
 from core.nav.parts import ACTIVE, SHRINK_M, NavigatorParts
 from core.nav.paths import round_corners
 from core.nav.planning import carve, compute_plan
@@ -210,10 +210,10 @@ class Navigator(NavigatorParts):
         if self._last is not None:
             self._last = replace(self._last, pose=estimate.pose)
         self.replanning.trail = Trail()
-        self._before_lost = None  # a new frame: the operator's word replaces it
+        self.lost.before = None  # a new frame: the operator's word replaces it
         if self.controller is not None:
             self.controller.reset(estimate.pose)
-        if self._lost_since is not None and estimate.status != "lost":
+        if self.lost.since_s is not None and estimate.status != "lost":
             self._found(estimate, "pose set by the operator")
         elif self.status in ACTIVE and self.mode == "goal":
             self._restart_from(estimate.pose, "pose set by the operator")
@@ -246,31 +246,32 @@ class Navigator(NavigatorParts):
         except CargaError as err:
             return err
 
-    def _lost(self, estimate: PoseEstimate, odom: Observation) -> None:
-        """The localizer lost the robot: note when (the clock and progress checks wait) and,
-        during a mission, begin the turn on the spot (:mod:`core.nav.lost`)."""
-        if self._lost_since is not None:
-            return
-        self._lost_since = estimate.t_s
-        detail = f"localization lost (score {estimate.score:.2f}): robot stopped"
-        c = self.config
-        if self.status in ACTIVE and c.lost_turn_rad > 0:
-            self.lost_turn = LostTurn(
-                self.model, odom, c.speed_limits, c.lost_turn_rad, c.lost_turn_rate_radps
-            )
-            detail += f"; {self.lost_turn.describe()}"
-        self._event("lost", detail)
+    @property
+    def lost_turn(self) -> LostTurn | None:
+        """A lost robot's turn on the spot, while it lasts."""
+        return self.lost.turn
 
-    def _search(self, odom: Observation, obs: Observation, dt_s: float) -> DriveCommand:
-        """A lost robot's command: its turn on the spot while it lasts, then rest."""
-        turn = self.lost_turn
-        if turn is None or self.status not in ACTIVE:  # no turn, or the mission has ended
-            self.lost_turn = None
+    def _search(
+        self, estimate: PoseEstimate, odom: Observation, obs: Observation, dt_s: float
+    ) -> DriveCommand:
+        """A lost robot's command (the spell begins if it is new): its turn on the spot while
+        it lasts, then rest."""
+        c = self.config
+        active = self.status in ACTIVE
+        turn_rad = c.lost_turn_rad if active else 0.0
+        detail = self.lost.begin(
+            estimate, odom, self.model, c.speed_limits, turn_rad, c.lost_turn_rate_radps
+        )
+        if detail is not None:
+            self._event("lost", detail)
+        turn = self.lost.turn
+        if turn is None or not active:  # no turn, or the mission has ended
+            self.lost.turn = None
             return DriveCommand()
         sonar = self.sonar_poses(len(odom.sonar_ranges_m))
         step = turn.step(odom, sonar, dt_s)
         if step.kind == "done":
-            self.lost_turn = None
+            self.lost.turn = None
             self._event("lost", turn.gave_up())
             return DriveCommand()
         cmd, _ = self.avoidance.filter(step.command, obs, obs.sonar_ranges_m, sonar)
@@ -278,9 +279,7 @@ class Navigator(NavigatorParts):
 
     def _found(self, estimate: PoseEstimate, how: str) -> None:
         """The robot is localized again: resume (a goal mission replans from the estimate)."""
-        since, self._lost_since = self._lost_since, None
-        self.lost_turn = None
-        waited = estimate.t_s - since if since is not None else 0.0
+        waited = self.lost.end(estimate.t_s)
         self._event("relocalized", f"{how} after {waited:.1f} s lost")
         if self.follower.ended_t is not None:
             self.follower.ended_t += waited  # time spent lost does not count against settle_s
@@ -304,15 +303,12 @@ class Navigator(NavigatorParts):
         self._localization = estimate
         dt = self.cycle_s if self._last is None else max(0.0, obs.t_s - self._last.t_s)
         self._last = obs
-        if estimate.status == "lost" or (
-            self._lost_since is not None and not may_resume(estimate, odom.pose, self._before_lost)
-        ):
-            self._lost(estimate, odom)
+        if self.lost.holds(estimate, odom.pose):
             self._zone = "lost"
-            return self._search(odom, obs, dt)
-        if self._lost_since is not None:
+            return self._search(estimate, odom, obs, dt)
+        if self.lost.since_s is not None:
             self._found(estimate, "localized again")
-        self._before_lost = (estimate.pose, odom.pose)
+        self.lost.before = (estimate.pose, odom.pose)
         sonar = self.sonar_poses(len(obs.sonar_ranges_m))
         self.avoidance.observe(obs, sonar)
         contact = self.contacts.felt(obs, self.config.contact_keep_s)

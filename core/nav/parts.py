@@ -37,7 +37,7 @@ from core.nav.config import (
 from core.nav.contact import ContactMemory
 from core.nav.follower import PathFollower
 from core.nav.guards import stopping_distance_m
-from core.nav.lost import LostTurn
+from core.nav.lost import LostSpell
 from core.nav.planning import planner_options
 from core.nav.replanning import (
     ReplanningPolicy,
@@ -87,10 +87,7 @@ class NavigatorParts:
         self._pending: ReplanRequest | None = None
         self._events: list[NavEvent] = []
         self._localization: PoseEstimate | None = None
-        self._lost_since: float | None = None  # robot time the localizer became lost
-        #: the map and odometric poses of the last report before a lost spell
-        self._before_lost: tuple[Pose, Pose] | None = None
-        self.lost_turn: LostTurn | None = None  # a lost robot's turn on the spot
+        self.lost = LostSpell()
         self.contacts = ContactMemory(grid, model)  # felt obstacles outlive a mission
         self._reset_mission("idle", "")
 
