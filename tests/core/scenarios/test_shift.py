@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from core.errors import InvalidParameter
@@ -69,3 +70,25 @@ def test_the_kidnap_sets_the_robot_down_with_room_to_brake() -> None:
         q = robot.true_pose
         assert q.distance_to(at) == pytest.approx(KIDNAP_DISTANCE_M)
         assert (q.distance_to(Pose(10.0, 8.0, 0.0)) < 1e-9) == moved_to_first
+
+
+def test_a_carried_robot_stops_and_stays_put_until_an_operator_sets_its_pose() -> None:
+    # warehouse shift seed 1, carried 3 m at 60 s on the drifting plant with the sonar filter:
+    # the filter says lost within seconds and the robot brakes (it was set down with room to:
+    # before, 0.5 m in front of a box at 0.4 m/s, it hit it); from then on it only turns on the
+    # spot and waits (core.nav.lost; the rule for an "uncertain" return has its own test in
+    # tests/core/nav/test_localization.py)
+    from core.sim.plant import plant_profile
+
+    grid = load_map(WAREHOUSE)
+    result = run_shift(grid, 1, seed=1, plant=plant_profile("uncalibrated"), kidnap_at_s=60.0)
+    kidnap, ep = result.kidnap, result.episode
+    assert kidnap is not None and kidnap.detected_after_s is not None
+    assert kidnap.detected_after_s <= 10.0  # measured: 2.9 s
+    assert kidnap.stopped_after_s is not None and kidnap.stopped_after_s <= 10.0  # 5.1 s
+    assert ep.collisions == 0
+    after = ep.t_s >= kidnap.t_s + kidnap.stopped_after_s
+    assert ep.t_s[-1] - ep.t_s[after][0] >= 150.0  # it waited out the leg's time limit ...
+    xy = ep.true_path[after, :2]
+    assert float(np.max(np.hypot(*(xy - xy[0]).T))) <= 0.05  # ... on the spot (measured 4 mm)
+    assert not ep.legs[0].verdict.reached
