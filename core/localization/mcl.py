@@ -125,9 +125,9 @@ class MonteCarloLocalizer:
         self._t_s = 0.0
         self._last_update_t_s = -math.inf
         self._score = math.nan
-        self._set = SetPosePrior(initial_pose, o.initial_spread)  # see set_pose
         #: sensor updates made so far (each weighed the cloud against one set of ranges)
         self.updates = 0
+        self._set: SetPosePrior  # the set pose, made by set_pose
         self.set_pose(initial_pose, o.initial_spread)
 
     # -- the Localizer protocol ------------------------------------------------------------
@@ -180,7 +180,7 @@ class MonteCarloLocalizer:
         #: while it is short: see :meth:`_scout`)
         self._settle_travel_m = 0.0
         #: the set pose and the odometric pose it was set at (``None``: the first report's)
-        at = self._odom if self._odom_ref is not None else None  # None: the first report's
+        at = self._odom if self._odom_ref is not None else None
         self._set = SetPosePrior(pose.wrapped(), s, at)
         self._frame = self._mean_ref.compose(self._odom.inverse())
         self._estimate = self._make_estimate()

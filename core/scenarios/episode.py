@@ -312,7 +312,7 @@ class _Episode:
     def _reference_s(self, goal: Pose) -> float | None:
         """The longer of the first plan's duration and the true floor's plan's."""
         first = self.nav.reference.duration_s if self.nav.reference else None
-        floor = self.world.rasterise(self.truth_grid) if self.world else self.truth_grid
+        floor = self.robot.world.blocking(0.0)  # the true floor the robot collides with
         s = self.setup
         true_s = true_floor_duration_s(floor, s.model, s.config, self.robot.true_pose, goal)
         known = [d for d in (first, true_s) if d is not None]
