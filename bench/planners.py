@@ -167,8 +167,46 @@ def bench_rrt(seeds: int, iterations: int, with_pmp: bool) -> dict[str, Any]:
                 "runs": seeds,
                 "paths_with_an_edge_through_an_obstacle": int(sum(d["bad"])),
             }
+    out.update(_bench_dubins_rrt(grid, checker, seeds, iterations))
     if with_pmp:
         out["rrtstar_pmp"] = _pmp_rrtstar(inflated, iterations, checker)
+    return out
+
+
+def _bench_dubins_rrt(
+    grid: OccupancyGrid, checker: GridChecker, seeds: int, iterations: int
+) -> dict[str, Any]:
+    """Dubins edges (turning radius 0.5 m) from (2, 2, 0) to (18, 18, π/2), against straight
+    edges on the same problem and seeds: the per-iteration cost ratio the issue bounds (10×).
+    RRT gets 20× the iterations, since it stops at its first path anyway."""
+    out: dict[str, Any] = {}
+    for kind in ("rrt", "rrtstar"):
+        per_it: dict[str, list[float]] = {"straight": [], "dubins": []}
+        lengths, bad = [], 0
+        for steering in per_it:
+            plan(grid, (1.0, 1.0, 0.0), (2.0, 2.0, 0.0), planner=kind, seed=0, iterations=50,
+                 steering=steering)  # fmt: skip
+        for seed in range(seeds):
+            err.log(f"{kind} seed {seed}: straight and Dubins edges")
+            for steering in per_it:
+                r = plan(
+                    grid, RECTANGLES_START, RECTANGLES_GOAL, planner=kind, seed=seed,
+                    inflate_m=0.25, max_connection_m=0.9, steering=steering,
+                    turning_radius_m=0.5, iterations=iterations * (1 if kind == "rrtstar" else 20),
+                )  # fmt: skip
+                per_it[steering].append(r.time_s / max(r.stats["iterations"], 1))
+                if steering == "dubins":
+                    lengths.append(r.length_m)
+                    bad += not checker.polyline_free(r.poses)
+        straight, curved = (1e6 * statistics.median(per_it[k]) for k in ("straight", "dubins"))
+        out[f"{kind}_dubins_ours"] = {
+            "per_iteration_us": curved,
+            "straight_per_iteration_us": straight,
+            "cost_ratio_to_straight": curved / straight,
+            "median_length_m": statistics.median(lengths),
+            "runs": seeds,
+            "paths_with_an_edge_through_an_obstacle": bad,
+        }
     return out
 
 
@@ -298,6 +336,16 @@ def _table(results: dict[str, Any]) -> Table:
             f"OMPL {m['per_iteration_us']:.0f} µs/it, median {m['median_length_m']:.2f} m",
             f"bad edges: ours {o['paths_with_an_edge_through_an_obstacle']}/{o['runs']}, "
             f"OMPL {m['paths_with_an_edge_through_an_obstacle']}/{m['runs']}",
+        )
+    for kind in ("rrt", "rrtstar"):
+        d = rr[f"{kind}_dubins_ours"]
+        t.add_row(
+            f"{kind} Dubins r 0.5 m",
+            f"{d['per_iteration_us']:.1f} µs/it, median {d['median_length_m']:.2f} m",
+            "",
+            f"{d['cost_ratio_to_straight']:.1f}× straight edges "
+            f"({d['straight_per_iteration_us']:.1f} µs/it); bad edges "
+            f"{d['paths_with_an_edge_through_an_obstacle']}/{d['runs']}",
         )
     if "rrtstar_pmp" in rr:
         p = rr["rrtstar_pmp"]

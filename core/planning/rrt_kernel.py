@@ -3,7 +3,8 @@
 
 Tree: ``xs, ys, cost, parent`` per node, children as singly linked lists (``child``,
 ``sibling``); near-neighbour buckets of side ``cell`` as linked lists (``head``, ``nxt``).
-Random numbers come in from the caller's seeded generator, four per iteration.
+Random numbers come in from the caller's seeded generator, four per iteration, a chunk at
+a time.
 ``state``: [nodes, iterations done, goal node (-1 = none yet), edge checks, iteration of the
 first path]; ``first_cost[0]``: that path's length.
 """
@@ -63,6 +64,30 @@ def _nearest(
 
 
 @njit(cache=True)
+def near_set(
+    xs: F, ys: F, head: I, nxt: I, cell: float, nbx: int, nby: int, ox: float, oy: float,
+    x: float, y: float, r: float, nearest: int, near: I,
+) -> int:  # fmt: skip
+    """Write into ``near`` every node within ``r`` of (x, y), then ``nearest``; the count."""
+    cnt = 0
+    r2 = r * r
+    b0x = min(max(int((x - r - ox) / cell), 0), nbx - 1)
+    b1x = min(max(int((x + r - ox) / cell), 0), nbx - 1)
+    b0y = min(max(int((y - r - oy) / cell), 0), nby - 1)
+    b1y = min(max(int((y + r - oy) / cell), 0), nby - 1)
+    for by in range(b0y, b1y + 1):
+        for bx in range(b0x, b1x + 1):
+            i = head[by * nbx + bx]
+            while i >= 0:
+                if (xs[i] - x) ** 2 + (ys[i] - y) ** 2 <= r2 and i != nearest:
+                    near[cnt] = i
+                    cnt += 1
+                i = nxt[i]
+    near[cnt] = nearest
+    return cnt + 1
+
+
+@njit(cache=True)
 def _add(
     i: int, x: float, y: float, p: int, c: float, xs: F, ys: F, cost: F, parent: I,
     child: I, sibling: I, head: I, nxt: I, cell: float, nbx: int, nby: int, bx0: float,
@@ -110,11 +135,12 @@ def _reparent(j: int, p: int, c: float, cost: F, parent: I, child: I, sibling: I
 def rrt_kernel(
     blocked: NDArray[np.uint8], ox: float, oy: float, res: float,
     star: bool, step: float, gamma: float, goal_bias: float, gx: float, gy: float,
-    free_cells: I, rand: F, it_end: int,
+    free_cells: I, rand: F, it0: int, it_end: int,
     xs: F, ys: F, cost: F, parent: I, child: I, sibling: I,
     head: I, nxt: I, cell: float, nbx: int, nby: int, state: I, first_cost: F,
 ) -> None:  # fmt: skip
-    """Run iterations ``state[1]`` .. ``it_end`` (RRT returns at the first path)."""
+    """Run iterations ``state[1]`` .. ``it_end`` (RRT returns at the first path); ``rand``
+    holds the random numbers of iterations ``it0`` on."""
     nx = blocked.shape[1]
     cap = xs.shape[0]
     near = np.empty(cap, dtype=np.int64)
@@ -122,7 +148,7 @@ def rrt_kernel(
     stack = np.empty(cap, dtype=np.int64)
     n, it, goal_node, checks = state[0], state[1], state[2], state[3]
     while it < it_end and n < cap - 1:
-        u = rand[it]
+        u = rand[it - it0]
         it += 1
         if u[0] < goal_bias:
             tx, ty = gx, gy
@@ -150,23 +176,7 @@ def rrt_kernel(
         else:
             m = n + 1
             r = min(gamma * math.sqrt(math.log(m) / m), step)
-            # near set: every node within r (and the nearest one)
-            cnt = 0
-            r2 = r * r
-            b0x = min(max(int((tx - r - ox) / cell), 0), nbx - 1)
-            b1x = min(max(int((tx + r - ox) / cell), 0), nbx - 1)
-            b0y = min(max(int((ty - r - oy) / cell), 0), nby - 1)
-            b1y = min(max(int((ty + r - oy) / cell), 0), nby - 1)
-            for by in range(b0y, b1y + 1):
-                for bx in range(b0x, b1x + 1):
-                    i = head[by * nbx + bx]
-                    while i >= 0:
-                        if (xs[i] - tx) ** 2 + (ys[i] - ty) ** 2 <= r2 and i != a:
-                            near[cnt] = i
-                            cnt += 1
-                        i = nxt[i]
-            near[cnt] = a
-            cnt += 1
+            cnt = near_set(xs, ys, head, nxt, cell, nbx, nby, ox, oy, tx, ty, r, a, near)
             for q in range(cnt):
                 j = near[q]
                 cand[q] = cost[j] + math.sqrt((xs[j] - tx) ** 2 + (ys[j] - ty) ** 2)

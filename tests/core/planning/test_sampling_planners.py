@@ -95,3 +95,46 @@ def test_bucket_nearest_neighbour_matches_brute_force() -> None:
         got = _nearest(xs, ys, head, nxt, cell, nbx, nby, ox, oy, q[0], q[1])
         d = np.hypot(*(pts - q).T)
         assert d[got] == pytest.approx(d.min(), abs=1e-12)
+
+
+def test_dubins_kernel_edges_match_the_python_dubins_curves() -> None:
+    """The compiled steering (shortest word, truncation, end pose, exact collision check) gives
+    what :mod:`core.planning.dubins` and :class:`GridChecker` give, on random pose pairs."""
+    from core.geometry import Pose
+    from core.planning import dubins
+    from core.planning.curves import collision_pieces
+    from core.planning.rrt_dubins_kernel import _end, _free, _truncate, shortest_word
+
+    inflated = FLOOR.inflate(0.25)
+    checker = GridChecker(inflated)
+    blocked = np.ascontiguousarray(inflated.occupied(), dtype=np.uint8)
+    ox, oy = inflated.origin_xy
+    rng = np.random.default_rng(7)
+    free_seen = blocked_seen = 0
+    for _ in range(3000):
+        a = Pose(*rng.uniform((0.0, 0.0, -math.pi), (10.0, 10.0, math.pi)))
+        b = Pose(a.x + rng.uniform(-2, 2), a.y + rng.uniform(-2, 2), rng.uniform(-math.pi, math.pi))
+        ref = dubins.shortest_path(a, b, 0.5).truncated(0.9)
+        w, t, p, q = shortest_word(a.x, a.y, a.theta, b.x, b.y, b.theta, 0.5)
+        t, p, q = _truncate(t, p, q, 0.9 / 0.5)
+        assert dubins.WORDS[w] == ref.word
+        assert (t, p, q) == pytest.approx(ref.params, abs=1e-12)
+        x, y, th = _end(a.x, a.y, a.theta, w, t, p, q, 0.5)
+        end = ref.end
+        assert (x, y) == pytest.approx((end.x, end.y), abs=1e-9)
+        assert math.remainder(th - end.theta, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+        want = bool(checker.pieces_free(collision_pieces(ref.start, ref.segments)).all())
+        got = _free(blocked, ox, oy, inflated.resolution_m, a.x, a.y, a.theta, w, t, p, q, 0.5)
+        assert got == want
+        free_seen += want
+        blocked_seen += not want
+    assert free_seen > 300 and blocked_seen > 300  # both verdicts were exercised
+
+
+def test_dubins_rrt_to_a_goal_with_a_free_heading_ends_on_it() -> None:
+    r = plan(
+        FLOOR, (1.0, 1.0, 0.0), GOAL, planner="rrt", steering="dubins", turning_radius_m=0.5,
+        inflate_m=0.2, seed=1, iterations=20000,
+    )  # fmt: skip
+    assert r.poses[-1, :2].tolist() == pytest.approx([9.0, 9.0], abs=1e-9)
+    assert GridChecker(FLOOR.inflate(0.2)).polyline_free(r.poses)
