@@ -1,4 +1,5 @@
-"""numba helpers for the grid-search kernels: compile options and a bit-count intrinsic."""
+"""numba helpers for the grid-search kernels: compile options, bit-count intrinsics and an
+unaligned 8-byte load."""
 
 from __future__ import annotations
 
@@ -27,3 +28,32 @@ def _ctlz(typingctx: Any, x: Any) -> Any:
 
 
 ctlz: Any = intrinsic(_ctlz)
+
+
+def _cttz(typingctx: Any, x: Any) -> Any:
+    """Trailing zeros of a uint64, 64 for 0 (TZCNT, or BSF and a select)."""
+    sig = types.uint64(types.uint64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.cttz(args[0], ir.Constant(ir.IntType(1), 0))
+
+    return sig, codegen
+
+
+cttz: Any = intrinsic(_cttz)
+
+
+def _load8(typingctx: Any, array: Any, index: Any) -> Any:
+    """The 8 bytes of a uint8 array from ``index`` on as one little-endian uint64, unaligned
+    and unchecked: the caller keeps ``index .. index + 7`` inside the allocation."""
+    sig = types.uint64(array, index)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        ptr = builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer())
+        return builder.load(ptr, align=1)
+
+    return sig, codegen
+
+
+load8: Any = intrinsic(_load8)

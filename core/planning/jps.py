@@ -25,7 +25,8 @@ the time that entry comes out. The search state of a cell (seen, closed) lives i
 of its grid byte, which the scan that reaches the cell has just read, so the check costs no
 memory access of its own; g and parent are read only for cells already queued.
 
-The search runs on a copy of the grid with a blocked border, so scans need no bounds checks,
+The search runs on a copy of the grid with a blocked border, so scans need no bounds checks
+(and 8 bytes of slack either side for the east and west scans' 8-byte loads),
 and indexes it with unsigned integers, so numba adds no fix-up for negative indices. The
 kernels are inlined into one loop and compiled without reference counting
 (:mod:`core.planning._jit`).
@@ -40,7 +41,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from core.planning._jit import INLINE, KERNEL
+from core.planning._jit import INLINE, KERNEL, ctlz, cttz, load8
 from core.planning._radix import (
     LAST,
     USED,
@@ -110,9 +111,33 @@ def _prepare(blocked: NDArray[np.bool_], pad: NDArray[np.uint8], grid: NDArray[n
 def _straight(grid: Grid, c: int, d: int, stop: int) -> int:
     """Steps from flat cell ``c`` along offset ``d`` to the next jump point (a cell with the
     ``stop`` bit: FORCED_* of this direction, which the goal has too), or 0 if a blocked cell
-    comes first."""
+    comes first.
+
+    East and west read eight cells at a time (one unaligned load; the nearest flagged byte is
+    the lowest set one going east, the highest going west): a scan then ends without the
+    mispredicted loop exit of a cell-by-cell walk. About 10 % off the search on the 1000²
+    random map; the same for north and south through a transposed copy was not worth its
+    transposition (built per search)."""
     uc, ud = np.uint64(c), np.uint64(d)  # unsigned: no negative-index fix-up
     mask = stop | BLOCKED
+    if d == 1 or d == -1:
+        bytes_mask = np.uint64(mask) * np.uint64(0x0101010101010101)
+        k = 0
+        if d == 1:
+            while True:
+                hits = load8(grid, uc + np.uint64(1)) & bytes_mask
+                if hits != 0:
+                    j = int(cttz(hits)) >> 3
+                    return 0 if grid[uc + np.uint64(j + 1)] & BLOCKED else k + j + 1
+                uc += np.uint64(8)
+                k += 8
+        while True:
+            hits = load8(grid, uc - np.uint64(8)) & bytes_mask
+            if hits != 0:
+                j = int(ctlz(hits)) >> 3
+                return 0 if grid[uc - np.uint64(j + 1)] & BLOCKED else k + j + 1
+            uc -= np.uint64(8)
+            k += 8
     k = 0
     while True:
         uc += ud
@@ -350,7 +375,10 @@ def jps_search(
         raise ValueError(f"grid {nx} x {ny} too large for JPS (at most {_XY_MASK - 2} a side)")
     w = nx + 2
     n = (ny + 2) * w
-    grid = np.empty(n, dtype=np.uint8)
+    # 8 blocked bytes either side: the 8-byte loads of the east and west scans stay inside
+    buf = np.empty(n + 16, dtype=np.uint8)
+    buf[:8] = buf[-8:] = BLOCKED
+    grid = buf[8 : 8 + n]
     shape = (ny + 2, w)
     _prepare(np.asarray(blocked, dtype=np.bool_), np.empty(shape, np.uint8), grid.reshape(shape))
     s = (start // nx + 1) * w + start % nx + 1

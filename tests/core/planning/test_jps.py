@@ -64,6 +64,19 @@ def test_jps_is_optimal_between_any_two_cells(seed: int, nx: int, ny: int, densi
     assert _path_cost(occ, cells) == pytest.approx(cost, abs=1e-9)
 
 
+@pytest.mark.parametrize("nx", range(1, 12))
+def test_east_and_west_scans_on_rows_narrower_than_their_eight_cell_reads(nx: int) -> None:
+    """The east and west scans read eight cells at a time: on a grid narrower than that they
+    must still stop at the border (the reads run into the slack around the grid)."""
+    for ny in (1, 2, 3):
+        occ = np.zeros((ny, nx), dtype=bool)
+        for a, b in ((0, ny * nx - 1), (ny * nx - 1, 0), (nx - 1, (ny - 1) * nx)):
+            status, cells, cost, _ = jps_search(occ, a, b, math.inf, 1 << 30)
+            assert status == FOUND
+            assert cost == pytest.approx(octile_dijkstra(occ, (a % nx, a // nx), (b % nx, b // nx)))
+            assert cells[0] == a and cells[-1] == b
+
+
 def test_start_equal_to_goal_is_a_one_cell_path() -> None:
     occ = np.zeros((3, 4), dtype=bool)
     status, cells, cost, expansions = jps_search(occ, 5, 5, math.inf, 100)
