@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from core.avoidance.monitor import ApproachWatch, SpeedLimits
+from core.avoidance.approach import ApproachWatch
+from core.avoidance.monitor import SpeedLimits
 from core.avoidance.pathcheck import PathTracker
 from core.control.base import Controller
 from core.messages import DriveCommand, Observation, WheelCommand

@@ -145,7 +145,7 @@ def test_reversing_is_capped_blind_and_checked_with_the_rear_ring() -> None:
 
 
 def test_an_obstacle_coming_closer_is_seen_nearer_than_a_still_one() -> None:
-    from core.avoidance.monitor import ApproachWatch
+    from core.avoidance.approach import ApproachWatch
 
     still, walker = ApproachWatch(), ApproachWatch()
     for k in range(6):  # the robot drives at 0.3 m/s toward both; the walker comes at 0.4 m/s
