@@ -3,10 +3,12 @@
 The upper bounds keep one request (REST ``/plan``, a mission, a job leg) from exhausting the
 machine; they are ours, chosen against measured costs:
 
-* RRT's straight-edge loop allocates its random numbers and node arrays up front,
-  7 float64 / int64 per node plus 4 random numbers per sample (~88 bytes per iteration):
-  200 000 iterations are ~18 MB. RRT* keeps sampling up to 20× its iterations while no path
-  exists, so 100 000 iterations are at most 2 000 000 samples (~176 MB).
+* RRT's loop allocates its node arrays up front (7 float64 / int64 per node, 12 with Dubins
+  edges: at most 96 bytes) and per chunk scratch of the same length (24 bytes a node, 56 with
+  Dubins edges); only the pages the tree reaches are touched. 200 000 RRT iterations reserve
+  at most ~30 MB. RRT* keeps sampling up to 20× its iterations while no path exists, so
+  100 000 iterations are at most 2 000 000 nodes: ~300 MB reserved with Dubins edges (a
+  30 s run to an unreachable goal, 141 000 nodes, peaked at 198 MB resident).
 * Hybrid A*'s compiled kernel makes about 10⁵ expansions per CPU second, analytic shots
   included (measured: 192 326 in 1.89 s CPU, reverse on, unweighted, the rectangles map at
   0.1 m, (2, 2, 0) to (18, 18, π/2); 8.2 s of wall time at load 8.5 on 2 cores), so

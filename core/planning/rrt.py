@@ -23,7 +23,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import InvalidOption, PlanningTimeout
+from core.errors import InvalidOption, NoPath, PlanningTimeout
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.planning import dubins
@@ -47,7 +47,9 @@ from core.planning.rrt_kernel import rrt_kernel
 
 _REFERENCE_AREA_M2 = 400.0  # the 20 × 20 m map on which the thesis ran 3000 iterations at 0.9 m
 _DEFAULT_TIME_LIMIT_S = MAX_TIME_LIMIT_S
-_CHUNK = 2000  # kernel iterations between wall-clock checks
+#: kernel iterations between wall-clock checks: the first chunk, then as many as take about
+#: ``_CHUNK_S`` (within the bounds)
+_FIRST_CHUNK, _MIN_CHUNK, _MAX_CHUNK, _CHUNK_S = 500, 50, 20_000, 0.01
 
 
 def default_max_connection_m(grid: OccupancyGrid) -> float:
@@ -111,13 +113,16 @@ class _Run:
         self.start, self.goal = start, goal
         self.blocked = np.ascontiguousarray(grid.occupied(), dtype=np.uint8)
         self.free = np.flatnonzero(self.blocked.ravel() == 0)
+        if self.free.size == 0:
+            raise NoPath("no cell of the map is free: nothing to sample (check the map)")
         self.rng = np.random.default_rng(opts.seed)  # drawn per chunk: the same stream
         n = self.cap + 2
-        self.xs, self.ys, self.ths, self.cost = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-        self.parent, self.child, self.sibling, self.nxt, self.word = (
-            np.empty(n, dtype=np.int64) for _ in range(5)
+        self.xs, self.ys, self.cost = np.empty(n), np.empty(n), np.empty(n)
+        self.parent, self.child, self.sibling, self.nxt = (
+            np.empty(n, dtype=np.int64) for _ in range(4)
         )
-        self.prm = np.empty((n, 3))
+        m = n if self.dubins else 1  # heading and edge per node: Dubins runs only
+        self.ths, self.word, self.prm = np.empty(m), np.empty(m, dtype=np.int64), np.empty((m, 3))
         step = self.step
         self.nbx = math.ceil(grid.width_m / step) + 1
         self.nby = math.ceil(grid.height_m / step) + 1
@@ -141,26 +146,37 @@ class _Run:
             dubins_rrt_kernel(
                 self.blocked, self.ox, self.oy, res, self.star, s, self.gamma,
                 self.opts.goal_bias, np.array([g.x, g.y, g.theta]), self.radius, self.free,
-                rand, it0, it_end, self.xs, self.ys, self.ths, self.cost, self.parent,
+                rand, it0, it_end, self.iterations, self.xs, self.ys, self.ths, self.cost,
+                self.parent,
                 self.child, self.sibling, self.word, self.prm, self.head, self.nxt, s,
                 self.nbx, self.nby, self.state, self.first,
             )  # fmt: skip
         else:
             rrt_kernel(
                 self.blocked, self.ox, self.oy, res, self.star, s, self.gamma,
-                self.opts.goal_bias, g.x, g.y, self.free, rand, it0, it_end, self.xs, self.ys,
+                self.opts.goal_bias, g.x, g.y, self.free, rand, it0, it_end, self.iterations,
+                self.xs, self.ys,
                 self.cost, self.parent, self.child, self.sibling, self.head, self.nxt, s,
                 self.nbx, self.nby, self.state, self.first,
             )  # fmt: skip
 
     def solve(self) -> PlanResult:
         star, state = self.star, self.state
+        chunk = _FIRST_CHUNK
         while True:
             found = state[2] >= 0
             end = self.iterations if (star and found) else self.cap
-            if (found and not star) or state[1] >= end or time.perf_counter() > self.deadline:
+            t0 = time.perf_counter()
+            if (found and not star) or state[1] >= end or t0 > self.deadline:
                 break
-            self._chunk(min(int(state[1]) + _CHUNK, end))
+            before = int(state[1])
+            self._chunk(min(before + chunk, end))
+            # size the next chunk to about _CHUNK_S of work (iterations get dearer as the
+            # tree grows), so the time limit is read that often; the results do not depend on
+            # where the chunks end
+            done, spent = int(state[1]) - before, time.perf_counter() - t0
+            if done > 0 and spent > 0:
+                chunk = max(_MIN_CHUNK, min(_MAX_CHUNK, int(done * _CHUNK_S / spent)))
         nodes, it, goal_node = int(state[0]), int(state[1]), int(state[2])
         if goal_node < 0:
             why = "time limit" if time.perf_counter() > self.deadline else f"{it} samples"

@@ -124,12 +124,13 @@ def _truncate(t: float, p: float, q: float, left: float) -> tuple[float, float, 
 def dubins_rrt_kernel(
     blocked: NDArray[np.uint8], ox: float, oy: float, res: float,
     star: bool, step: float, gamma: float, goal_bias: float, goal: F, radius: float,
-    free_cells: I, rand: F, it0: int, it_end: int,
+    free_cells: I, rand: F, it0: int, it_end: int, iterations: int,
     xs: F, ys: F, ths: F, cost: F, parent: I, child: I, sibling: I, word: I, prm: F,
     head: I, nxt: I, cell: float, nbx: int, nby: int, state: I, first_cost: F,
 ) -> None:  # fmt: skip
-    """Run iterations ``state[1]`` .. ``it_end`` (RRT returns at the first path); ``rand``
-    holds the random numbers of iterations ``it0`` on."""
+    """Run iterations ``state[1]`` .. ``it_end``; ``rand`` holds the random numbers of
+    iterations ``it0`` on. RRT returns at its first path, RRT* once it has a path and has
+    drawn ``iterations`` samples."""
     nx = blocked.shape[1]
     cap = xs.shape[0]
     gx, gy, gth = goal[0], goal[1], goal[2]
@@ -142,6 +143,8 @@ def dubins_rrt_kernel(
     n, it, goal_node, checks = state[0], state[1], state[2], state[3]
     r = radius
     while it < it_end and n < cap - 1:
+        if star and goal_node >= 0 and it >= iterations:
+            break
         u = rand[it - it0]
         it += 1
         if u[0] < goal_bias:

@@ -91,6 +91,9 @@ def warm_up_planners() -> None:
     for name in PLANNERS:
         with contextlib.suppress(CargaError):
             plan(grid, (0.5, 0.5, 0.0), (3.5, 3.5, 0.0), name, seed=0)
+        if PLANNERS[name].capabilities.supports_dubins:
+            with contextlib.suppress(CargaError):
+                plan(grid, (0.5, 0.5, 0.0), (3.5, 3.5, 0.0), name, seed=0, steering="dubins")
 
 
 def _new_pool() -> ProcessPoolExecutor:

@@ -138,3 +138,16 @@ def test_dubins_rrt_to_a_goal_with_a_free_heading_ends_on_it() -> None:
     )  # fmt: skip
     assert r.poses[-1, :2].tolist() == pytest.approx([9.0, 9.0], abs=1e-9)
     assert GridChecker(FLOOR.inflate(0.2)).polyline_free(r.poses)
+
+
+@pytest.mark.parametrize("steering", ["straight", "dubins"])
+def test_rrtstar_samples_its_iterations_or_until_its_first_path_whichever_is_later(
+    steering: str,
+) -> None:
+    for seed in range(3):
+        r = plan(
+            FLOOR, (1.0, 1.0, 0.0), (9.0, 9.0, math.pi / 2), planner="rrtstar",
+            steering=steering, turning_radius_m=0.5, inflate_m=0.2, seed=seed, iterations=300,
+        )  # fmt: skip
+        first = r.stats["first_solution_iteration"]
+        assert r.stats["iterations"] == max(300, first)
