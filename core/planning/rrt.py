@@ -53,8 +53,9 @@ _FIRST_CHUNK, _MIN_CHUNK, _MAX_CHUNK, _CHUNK_S = 500, 50, 20_000, 0.01
 
 
 def default_max_connection_m(grid: OccupancyGrid) -> float:
-    """The thesis' 0.9 m on small maps, growing with the map's diagonal on large ones."""
-    return max(0.9, math.hypot(grid.width_m, grid.height_m) / 35.0)
+    """The thesis' 0.9 m on small maps, growing with the map's diagonal on large ones, and
+    never shorter than a cell (the near-neighbour buckets are an edge wide)."""
+    return max(0.9, math.hypot(grid.width_m, grid.height_m) / 35.0, grid.resolution_m)
 
 
 def default_iterations(grid: OccupancyGrid, max_connection_m: float, star: bool) -> int:
@@ -73,7 +74,21 @@ class RRTPlanner:
         self.name = "rrtstar" if star else "rrt"
 
     def plan(self, grid: OccupancyGrid, start: Pose, goal: Pose, options: RRTParams) -> PlanResult:
+        if _already_there(start, goal, options.steering == "dubins"):
+            poses = poses_from_points(np.array([[start.x, start.y]]), goal.theta)
+            return PlanResult(poses=poses, length_m=0.0, planner=self.name,
+                              stats={"iterations": 0, "nodes": 1}, time_s=0.0)  # fmt: skip
         return _Run(grid, start, goal, options, self.star).solve()
+
+
+def _already_there(start: Pose, goal: Pose, dubins_edges: bool) -> bool:
+    """Whether the start is the goal: the same point, and for Dubins edges the same heading
+    too (or a free one); a different heading takes a loop, which the tree plans."""
+    if math.hypot(goal.x - start.x, goal.y - start.y) > 1e-9:
+        return False
+    if not dubins_edges or not (math.isfinite(start.theta) and math.isfinite(goal.theta)):
+        return True
+    return abs(math.remainder(goal.theta - start.theta, 2 * math.pi)) <= 1e-9
 
 
 def _budget(grid: OccupancyGrid, opts: RRTParams, star: bool) -> tuple[float, int, int, float]:

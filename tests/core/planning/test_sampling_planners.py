@@ -151,3 +151,27 @@ def test_rrtstar_samples_its_iterations_or_until_its_first_path_whichever_is_lat
         )  # fmt: skip
         first = r.stats["first_solution_iteration"]
         assert r.stats["iterations"] == max(300, first)
+
+
+@pytest.mark.parametrize("steering", ["straight", "dubins"])
+def test_a_start_on_the_goal_is_a_path_of_one_pose_and_a_turn_around_a_dubins_loop(
+    steering: str,
+) -> None:
+    here = plan(FLOOR, (1.0, 1.0, 0.0), (1.0, 1.0, 0.0), planner="rrtstar", steering=steering)
+    assert here.length_m == 0.0
+    assert here.poses.tolist() == [[1.0, 1.0, 0.0]]
+    if steering == "dubins":  # the same point facing the other way: a loop of radius ≥ r
+        back = plan(
+            FLOOR, (1.5, 1.5, 0.0), (1.5, 1.5, math.pi), planner="rrt", steering="dubins",
+            turning_radius_m=0.5, seed=0, iterations=20000,
+        )  # fmt: skip
+        assert back.length_m >= math.pi * 0.5  # at least a half turn on the radius
+
+
+def test_the_default_edge_is_never_shorter_than_a_cell() -> None:
+    from core.maps.grid import OccupancyGrid
+
+    coarse = OccupancyGrid.from_array(np.zeros((20, 20), dtype=bool), 1.0)
+    r = plan(coarse, (0.5, 0.5), (18.5, 17.5), planner="rrt", seed=0, inflate_m=0.0)
+    assert r.stats["max_connection_m"] == 1.0
+    assert r.poses[-1, :2].tolist() == [18.5, 17.5]
