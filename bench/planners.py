@@ -1,11 +1,13 @@
 """Time carga's planners against pyastar2d, OMPL (RRT, RRT*) and python-motion-planning.
 
     .venv/bin/python -m bench.planners [--json] [--quick] [--sweep-only] [--sweep-budget-s 0.25]
+    .venv/bin/python -m bench.planners --dubins-only [--json]
 
 Problems (bench/problems.py, all seeded): A* 8-connected corner to corner on a 1000 × 1000
 grid with 20 % random obstacles and on a 2000 × 2000 rooms map (40-cell rooms, 3-cell doors);
 RRT / RRT* 3000 iterations, 0.9 m edges, on the 20 × 20 m rectangles map at 0.1 m inflated by
-0.25 m; Hybrid A* r = 0.5 m on the same map and on the courtyard, the issue's problem, and
+0.25 m, and with Dubins edges beside straight ones on the same seeds (``--dubins-only``: just
+that); Hybrid A* r = 0.5 m on the same map and on the courtyard, the issue's problem, and
 every station pair x 8 x 8 headings of the courtyard and the warehouse (reverse allowed,
 ``SWEEP_BUDGET_S`` each, bench/hybrid_sweep.py); a fresh ``carga plan``.
 Optimality of our A* is checked against an independent Dijkstra (scipy.sparse.csgraph) on the
@@ -397,7 +399,25 @@ def main() -> int:
     parser.add_argument(
         "--sweep-only", action="store_true", help="only the Hybrid A* station x heading sweeps"
     )
+    parser.add_argument(
+        "--dubins-only",
+        action="store_true",
+        help="only RRT / RRT* with Dubins against straight edges",
+    )
     args = parser.parse_args()
+    if args.dubins_only:
+        grid = rectangles_map(0.1)
+        dubins = _bench_dubins_rrt(grid, GridChecker(grid.inflate(0.25)), 10, 3000)
+        for kind, d in dubins.items():
+            err.log(
+                f"{kind}: {d['per_iteration_us']:.1f} µs/it, {d['cost_ratio_to_straight']:.2f}× "
+                f"straight ({d['straight_per_iteration_us']:.1f} µs/it), median "
+                f"{d['median_length_m']:.2f} m, bad edges "
+                f"{d['paths_with_an_edge_through_an_obstacle']}/{d['runs']}"
+            )
+        if args.json:
+            print(json.dumps(dubins))
+        return 0
     if args.sweep_only:
         if args.json:
             print(json.dumps({"hybrid_sweep": sweeps(args.sweep_budget_s)}))
