@@ -242,10 +242,10 @@ def time_parameterize(
     v = _accel_limited(cap, pieces.lengths, robot.accel_mps2)
     turns = np.where(pieces.stop, wrap_angles(pieces.hout - pieces.hin), 0.0)
     arrive, depart = _timing(v, pieces.lengths, turns, w_max, alpha)
-    k = pieces
     return PathReference(
-        k.points, v, arrive, depart, turns, k.hin, k.hout, k.direction, k.lengths, w_max, alpha
-    )
+        pieces.points, v, arrive, depart, turns, pieces.hin, pieces.hout, pieces.direction,
+        pieces.lengths, w_max, alpha,
+    )  # fmt: skip
 
 
 def _vertex_headings(
