@@ -7,7 +7,7 @@ and ``_reparent`` this reuses: nearness is the straight distance between positio
 its heading ``ths`` and the edge from its parent: the word ``word`` (an index into
 :data:`core.planning.dubins.WORDS`) and its three normalised lengths ``prm`` (segment length /
 turning radius), from which the caller rebuilds the curve. Edges are checked exactly against
-the blocked cells (:func:`core.planning.collision._piece_free` per segment). Random numbers
+the blocked cells (Hybrid A*'s curve check). Random numbers
 come in from the caller, five per iteration (goal bias, cell, two offsets in the cell,
 heading).
 
@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from core.planning.collision import _piece_free
+from core.planning._hybrid_kernel import _curve_free
 from core.planning.dubins import WORD_SIGNS, _mod2pi, word_params
 from core.planning.rrt_kernel import _add, _nearest, _reparent, near_set
 
@@ -90,24 +90,15 @@ def _end(
 def _free(
     blocked: NDArray[np.uint8], ox: float, oy: float, res: float,
     x: float, y: float, th: float, w: int, t: float, p: float, q: float, r: float,
+    signs: I, lengths: F,
 ) -> bool:  # fmt: skip
-    """Whether word ``w`` from (x, y, th) touches no blocked cell (exact arcs)."""
+    """Whether word ``w`` from (x, y, th) touches no blocked cell: Hybrid A*'s exact check
+    (:func:`core.planning._hybrid_kernel._curve_free`) on the word, written into row 0 of the
+    scratch ``signs`` (1, 3) and ``lengths`` (1, 3)."""
     for k in range(3):
-        s = (t, p, q)[k] * r
-        if s <= 0.0:
-            continue
-        kappa = WORD_SIGNS[w, k] / r
-        if not _piece_free(blocked, ox, oy, res, x, y, th, kappa, s):
-            return False
-        if kappa == 0.0:
-            x += s * math.cos(th)
-            y += s * math.sin(th)
-        else:
-            th1 = th + kappa * s
-            x += (math.sin(th1) - math.sin(th)) / kappa
-            y -= (math.cos(th1) - math.cos(th)) / kappa
-            th = th1
-    return True
+        signs[0, k] = WORD_SIGNS[w, k]
+    lengths[0, 0], lengths[0, 1], lengths[0, 2] = t * r, p * r, q * r
+    return _curve_free(blocked, ox, oy, res, x, y, th, r, signs, lengths, 0)
 
 
 @njit(cache=True)
@@ -140,6 +131,7 @@ def dubins_rrt_kernel(
     cword = np.empty(cap, dtype=np.int64)
     cprm = np.empty((cap, 3))
     stack = np.empty(cap, dtype=np.int64)
+    signs, lengths = np.empty((1, 3), dtype=np.int64), np.empty((1, 3))  # see _free
     n, it, goal_node, checks = state[0], state[1], state[2], state[3]
     r = radius
     while it < it_end and n < cap - 1:
@@ -164,7 +156,7 @@ def dubins_rrt_kernel(
         nxp, nyp, nth = _end(xs[a], ys[a], ths[a], w, t, p, q, r)
         if not star:
             checks += 1
-            if not _free(blocked, ox, oy, res, xs[a], ys[a], ths[a], w, t, p, q, r):
+            if not _free(blocked, ox, oy, res, xs[a], ys[a], ths[a], w, t, p, q, r, signs, lengths):
                 continue
             _add(n, nxp, nyp, a, cost[a] + length, xs, ys, cost, parent, child, sibling, head,
                  nxt, cell, nbx, nby, ox, oy)  # fmt: skip
@@ -191,7 +183,7 @@ def dubins_rrt_kernel(
                     continue
                 checks += 1
                 if _free(blocked, ox, oy, res, xs[j], ys[j], ths[j], cword[k], cprm[k, 0],
-                         cprm[k, 1], cprm[k, 2], r):  # fmt: skip
+                         cprm[k, 1], cprm[k, 2], r, signs, lengths):  # fmt: skip
                     best = k
                     break
             if best < 0:
@@ -216,7 +208,9 @@ def dubins_rrt_kernel(
                 c2 = cn + (rt + rp + rq) * r
                 if c2 < cost[j] - 1e-12:
                     checks += 1
-                    if _free(blocked, ox, oy, res, nxp, nyp, nth, rw, rt, rp, rq, r):
+                    if _free(
+                        blocked, ox, oy, res, nxp, nyp, nth, rw, rt, rp, rq, r, signs, lengths
+                    ):
                         _reparent(j, new, c2, cost, parent, child, sibling, stack)
                         word[j] = rw
                         prm[j, 0], prm[j, 1], prm[j, 2] = rt, rp, rq
@@ -227,7 +221,9 @@ def dubins_rrt_kernel(
                 else:
                     w, t, p, q = shortest_word(xs[new], ys[new], ths[new], gx, gy, gth, r)
                 checks += 1
-                if _free(blocked, ox, oy, res, xs[new], ys[new], ths[new], w, t, p, q, r):
+                if _free(
+                    blocked, ox, oy, res, xs[new], ys[new], ths[new], w, t, p, q, r, signs, lengths
+                ):
                     end_th = _end(xs[new], ys[new], ths[new], w, t, p, q, r)[2]
                     _add(n, gx, gy, new, cost[new] + (t + p + q) * r, xs, ys, cost, parent,
                          child, sibling, head, nxt, cell, nbx, nby, ox, oy)  # fmt: skip
