@@ -124,7 +124,10 @@ def test_dubins_kernel_edges_match_the_python_dubins_curves() -> None:
         assert (x, y) == pytest.approx((end.x, end.y), abs=1e-9)
         assert math.remainder(th - end.theta, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
         want = bool(checker.pieces_free(collision_pieces(ref.start, ref.segments)).all())
-        got = _free(blocked, ox, oy, inflated.resolution_m, a.x, a.y, a.theta, w, t, p, q, 0.5)
+        got = _free(
+            blocked, ox, oy, inflated.resolution_m, a.x, a.y, a.theta, w, t, p, q, 0.5,
+            np.empty((1, 3), dtype=np.int64), np.empty((1, 3)),
+        )  # fmt: skip
         assert got == want
         free_seen += want
         blocked_seen += not want
