@@ -138,6 +138,12 @@ class _Run:
         )
         m = n if self.dubins else 1  # heading and edge per node: Dubins runs only
         self.ths, self.word, self.prm = np.empty(m), np.empty(m, dtype=np.int64), np.empty((m, 3))
+        # RRT*'s scratch (kept across chunks): the near set, its costs and Dubins edges, and
+        # the rewiring stack
+        k, kd = (n if star else 1), (n if star and self.dubins else 1)
+        self.near, self.cand = np.empty(k, dtype=np.int64), np.empty(k)
+        self.stack = np.empty(k, dtype=np.int64)
+        self.cword, self.cprm = np.empty(kd, dtype=np.int64), np.empty((kd, 3))
         step = self.step
         self.nbx = math.ceil(grid.width_m / step) + 1
         self.nby = math.ceil(grid.height_m / step) + 1
@@ -162,17 +168,17 @@ class _Run:
                 self.blocked, self.ox, self.oy, res, self.star, s, self.gamma,
                 self.opts.goal_bias, np.array([g.x, g.y, g.theta]), self.radius, self.free,
                 rand, it0, it_end, self.iterations, self.xs, self.ys, self.ths, self.cost,
-                self.parent,
-                self.child, self.sibling, self.word, self.prm, self.head, self.nxt, s,
-                self.nbx, self.nby, self.state, self.first,
+                self.parent, self.child, self.sibling, self.word, self.prm, self.head,
+                self.nxt, s, self.nbx, self.nby, self.state, self.first, self.near,
+                self.cand, self.cword, self.cprm, self.stack,
             )  # fmt: skip
         else:
             rrt_kernel(
                 self.blocked, self.ox, self.oy, res, self.star, s, self.gamma,
                 self.opts.goal_bias, g.x, g.y, self.free, rand, it0, it_end, self.iterations,
-                self.xs, self.ys,
-                self.cost, self.parent, self.child, self.sibling, self.head, self.nxt, s,
-                self.nbx, self.nby, self.state, self.first,
+                self.xs, self.ys, self.cost, self.parent, self.child, self.sibling, self.head,
+                self.nxt, s, self.nbx, self.nby, self.state, self.first, self.near, self.cand,
+                self.stack,
             )  # fmt: skip
 
     def solve(self) -> PlanResult:

@@ -118,19 +118,16 @@ def dubins_rrt_kernel(
     free_cells: I, rand: F, it0: int, it_end: int, iterations: int,
     xs: F, ys: F, ths: F, cost: F, parent: I, child: I, sibling: I, word: I, prm: F,
     head: I, nxt: I, cell: float, nbx: int, nby: int, state: I, first_cost: F,
+    near: I, cand: F, cword: I, cprm: F, stack: I,
 ) -> None:  # fmt: skip
     """Run iterations ``state[1]`` .. ``it_end``; ``rand`` holds the random numbers of
     iterations ``it0`` on. RRT returns at its first path, RRT* once it has a path and has
-    drawn ``iterations`` samples."""
+    drawn ``iterations`` samples. ``near`` .. ``stack`` are RRT*'s scratch, one slot (row of
+    ``cprm``) per node, the caller's."""
     nx = blocked.shape[1]
     cap = xs.shape[0]
     gx, gy, gth = goal[0], goal[1], goal[2]
     free_heading = not math.isfinite(gth)
-    near = np.empty(cap, dtype=np.int64)
-    cand = np.empty(cap)
-    cword = np.empty(cap, dtype=np.int64)
-    cprm = np.empty((cap, 3))
-    stack = np.empty(cap, dtype=np.int64)
     signs, lengths = np.empty((1, 3), dtype=np.int64), np.empty((1, 3))  # see _free
     n, it, goal_node, checks = state[0], state[1], state[2], state[3]
     r = radius

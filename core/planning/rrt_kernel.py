@@ -138,15 +138,14 @@ def rrt_kernel(
     free_cells: I, rand: F, it0: int, it_end: int, iterations: int,
     xs: F, ys: F, cost: F, parent: I, child: I, sibling: I,
     head: I, nxt: I, cell: float, nbx: int, nby: int, state: I, first_cost: F,
+    near: I, cand: F, stack: I,
 ) -> None:  # fmt: skip
     """Run iterations ``state[1]`` .. ``it_end``; ``rand`` holds the random numbers of
     iterations ``it0`` on. RRT returns at its first path, RRT* once it has a path and has
-    drawn ``iterations`` samples."""
+    drawn ``iterations`` samples. ``near``, ``cand`` and ``stack`` are RRT*'s scratch, one
+    slot per node (the caller's, so a chunk allocates nothing)."""
     nx = blocked.shape[1]
     cap = xs.shape[0]
-    near = np.empty(cap, dtype=np.int64)
-    cand = np.empty(cap)
-    stack = np.empty(cap, dtype=np.int64)
     n, it, goal_node, checks = state[0], state[1], state[2], state[3]
     while it < it_end and n < cap - 1:
         if star and goal_node >= 0 and it >= iterations:
