@@ -59,6 +59,11 @@ class Pose:
         """This pose expressed in ``frame`` (``frame⁻¹ ⊕ self``)."""
         return frame.inverse().compose(self)
 
+    def carried(self, odom_then: Pose, odom_now: Pose) -> Pose:
+        """This (map) pose moved as the odometry moved from ``odom_then`` to ``odom_now``
+        (``self ⊕ (odom_then⁻¹ ⊕ odom_now)``): where it is now, if it was right then."""
+        return self.compose(odom_now.relative_to(odom_then))
+
     def transform_point(self, x_m: float, y_m: float) -> tuple[float, float]:
         """Map a point given in this pose's frame to the world frame."""
         c, s = math.cos(self.theta), math.sin(self.theta)

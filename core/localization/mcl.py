@@ -202,7 +202,7 @@ class MonteCarloLocalizer:
         """The filter's own mean now (the reported pose follows it smoothly)."""
         if self._odom_ref is None:
             return self._mean_ref
-        return self._mean_ref.compose(self._odom_ref.inverse().compose(self._odom))
+        return self._mean_ref.carried(self._odom_ref, self._odom)
 
     def _cloud_now(self) -> NDArray[np.float64]:
         if self._odom_ref is None:

@@ -36,7 +36,7 @@ class SetPosePrior:
 
     def carried(self, odom: Pose) -> Pose:
         """Where the set pose, carried on by the odometry to ``odom``, puts the robot."""
-        return self.pose if self.at is None else self.pose.compose(odom.relative_to(self.at))
+        return self.pose if self.at is None else self.pose.carried(self.at, odom)
 
     def gate_m(self, floor_m: float, travel_m: float) -> float:
         """How far from :meth:`carried` the robot may be after ``travel_m`` of driving:

@@ -62,8 +62,7 @@ def may_resume(estimate: PoseEstimate, odom: Pose, before: tuple[Pose, Pose] | N
     if estimate.status != "uncertain" or before is None:
         return False
     pose, at = before
-    carried = pose.compose(odom.relative_to(at))
-    return estimate.pose.distance_to(carried) <= RESUME_NEAR_M
+    return estimate.pose.distance_to(pose.carried(at, odom)) <= RESUME_NEAR_M
 
 
 @dataclass(frozen=True, slots=True)
