@@ -86,7 +86,10 @@ def test_main_mode_is_the_cluster_whatever_far_outliers_hold(
     assert not mode[:outliers].any()
     assert mode[outliers:].all()
     centre = weighted_mean(cloud[mode], weights[mode] / weights[mode].sum())
-    assert math.hypot(centre.x - x, centre.y - y) <= 4 * sigma_m / math.sqrt(n - outliers)
+    # the cluster's own mean, not the one it was drawn around: a sample of 500 strays past
+    # 4 σ/√n from that once in a few thousand draws (x = y = 0, σ 0.0625, seed 98)
+    cx, cy = cloud[outliers:, 0].mean(), cloud[outliers:, 1].mean()
+    assert math.hypot(centre.x - cx, centre.y - cy) <= 1e-9
 
 
 def test_main_mode_takes_the_heavier_of_two_clusters() -> None:
