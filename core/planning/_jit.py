@@ -17,30 +17,24 @@ KERNEL: dict[str, Any] = {"cache": True, "_nrt": False}
 INLINE: dict[str, Any] = {**KERNEL, "inline": "always"}
 
 
-def _ctlz(typingctx: Any, x: Any) -> Any:
-    """Leading zeros of a uint64, 64 for 0 (no branch: LZCNT, or BSR and a select)."""
-    sig = types.uint64(types.uint64)
+def _zero_count(op: str) -> Any:
+    """An intrinsic counting the leading (``ctlz``) or trailing (``cttz``) zero bits of a
+    uint64, 64 for 0, without a branch (LZCNT / TZCNT, or BSR / BSF and a select)."""
 
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.ctlz(args[0], ir.Constant(ir.IntType(1), 0))
+    def typer(typingctx: Any, x: Any) -> Any:
+        sig = types.uint64(types.uint64)
 
-    return sig, codegen
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            return getattr(builder, op)(args[0], ir.Constant(ir.IntType(1), 0))
 
+        return sig, codegen
 
-ctlz: Any = intrinsic(_ctlz)
-
-
-def _cttz(typingctx: Any, x: Any) -> Any:
-    """Trailing zeros of a uint64, 64 for 0 (TZCNT, or BSF and a select)."""
-    sig = types.uint64(types.uint64)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.cttz(args[0], ir.Constant(ir.IntType(1), 0))
-
-    return sig, codegen
+    typer.__name__ = f"_{op}"
+    return intrinsic(typer)
 
 
-cttz: Any = intrinsic(_cttz)
+ctlz: Any = _zero_count("ctlz")
+cttz: Any = _zero_count("cttz")
 
 
 def _load8(typingctx: Any, array: Any, index: Any) -> Any:
