@@ -66,8 +66,9 @@ def test_jps_is_optimal_between_any_two_cells(seed: int, nx: int, ny: int, densi
 
 @pytest.mark.parametrize("nx", range(1, 12))
 def test_east_and_west_scans_on_rows_narrower_than_their_eight_cell_reads(nx: int) -> None:
-    """The east and west scans read eight cells at a time: on a grid narrower than that they
-    must still stop at the border (the reads run into the slack around the grid)."""
+    """The east and west scans read eight cells at a time: on rows narrower than that each
+    read spans the row's border (and, at the grid's ends, the slack around it), and the scan
+    must stop at the nearest flagged cell of the eight (west: the highest byte)."""
     for ny in (1, 2, 3):
         occ = np.zeros((ny, nx), dtype=bool)
         for a, b in ((0, ny * nx - 1), (ny * nx - 1, 0), (nx - 1, (ny - 1) * nx)):
