@@ -12,8 +12,11 @@ Thrun et al. *Probabilistic Robotics* §8.3.5) so that a robot carried away can 
 ``localized`` filter injects none (beside unmapped pallets random particles in a look-alike
 aisle took 20–40 % of a right cloud's weight: a spurious ``lost``); a kidnap ends ``localized``
 through the scouts' test (below) or the strict score (see :mod:`core.localization.status`).
-While suspect, a small share of the cloud is always random, so a cloud on a look-alike pose
-keeps meeting the right one.
+While ``lost`` and suspect, a small share of the cloud is always random (each the best of a
+few draws against the readings), so a cloud on a look-alike pose keeps meeting the right one.
+An ``uncertain`` filter injects only by w_fast / w_slow, uniform: among unmapped clutter the
+strict score makes a right cloud doubtful (``uncertain``), and there guided look-alikes took
+its weight within seconds and spread it over metres (``lost``, for good: missions 4, 99, 161).
 
 A kidnap is found by comparison, not by a threshold on the score: a small second filter of
 scout poses around the estimate (:mod:`core.localization.scouts`) runs a CUSUM test of its
@@ -278,6 +281,7 @@ class MonteCarloLocalizer:
         sets = len(self._readings)
         self._readings = []
         inject, strict, predictive, short = 0.0, math.nan, 0.0, 0.0
+        searching = self._tracker.searching  # as the previous update left the verdict
         if beams is not None:
             self.updates += 1
             scores = self._field.score(cloud, beams)
@@ -290,7 +294,7 @@ class MonteCarloLocalizer:
             inject = self._recovery(w_avg)
             if self._tracker.status == "localized":
                 inject = 0.0  # a kidnap shows in the scouts and the strict score, not here
-            if self._tracker.suspect:
+            if searching:
                 inject = max(inject, o.suspect_inject_frac)
             weights = normalized(np.log(np.maximum(weights, 1e-300)) + log_w)
             agreement = scores.agreement(weights)
@@ -311,7 +315,7 @@ class MonteCarloLocalizer:
             k = int(self._rng.binomial(n, inject)) if inject > 0.0 else 0
             if k:
                 slots = self._rng.choice(n, k, replace=False)
-                guided = beams if self._tracker.suspect else None
+                guided = beams if searching else None
                 cloud[slots] = self._guided_poses(k, guided)
         self._cloud, self._weights = cloud, weights
 

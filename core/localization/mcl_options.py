@@ -31,11 +31,13 @@ class MCLOptions:
         alpha_fast: rate of the short-term average weight (AMCL ``recovery_alpha_fast``).
         max_inject_frac: at most this fraction of the cloud is replaced by random particles
             per update (none while the verdict is ``localized``).
-        suspect_inject_frac: at least this fraction is, while the verdict is suspect.
-        inject_candidates: while the verdict is suspect, each injected particle is the best
-            of this many random poses scored against the update's readings (1: uniform). A
-            filter that is not suspect injects uniform poses: guided look-alikes took the
-            weight from a placed robot beside unmapped pallets and made it lost.
+        suspect_inject_frac: at least this fraction is, while the verdict is ``lost`` and
+            suspect (an ``uncertain`` filter injects by the weights' averages alone).
+        inject_candidates: while ``lost`` and suspect, each injected particle is the best
+            of this many random poses scored against the update's readings (1: uniform).
+            Otherwise injected poses are uniform: guided look-alikes took the weight from a
+            placed robot beside unmapped pallets, and from a doubtful one among the missions'
+            clutter, and made it lost.
         stalled_update_period_s: a stalled robot (pushing, its odometry creeping) is updated
             this often standing still, so that the sonars can place it.
         lost_update_period_s: the same for a ``lost`` robot (stopped by the navigator). Off

@@ -162,6 +162,12 @@ class StatusTracker:
         self._streak_score_sum = 0.0
         self._streak_travel_m = 0.0
 
+    @property
+    def searching(self) -> bool:
+        """``lost`` and suspect: the filter looks for the robot elsewhere (guided injection).
+        A merely doubtful (``uncertain``) filter does not: its cloud is as likely right."""
+        return self.suspect and self.status == "lost"
+
     def declare_kidnap(self) -> None:
         """The scouts' ratio test found a better place far from the estimate: ``lost`` (the
         navigator stops), and only the relocalization streak ends it (a look-alike that a

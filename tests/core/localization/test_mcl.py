@@ -10,6 +10,7 @@ import pytest
 from core.errors import InvalidParameter
 from core.geometry import Pose, angle_diff
 from core.localization import MonteCarloLocalizer, OdometryLocalizer, PoseSpread, make_localizer
+from core.localization.base import LocalizationStatus
 from core.localization.mcl_options import MCLOptions
 from core.messages import DriveCommand, Observation
 from core.robot import P3DX
@@ -253,3 +254,31 @@ def test_the_set_pose_gate_follows_the_odometry_and_widens_with_spread_and_trave
     assert prior.gate_m(0.6, 4.0) == pytest.approx(0.6 + 4.0 * per_m)
     odom = Pose(1.0, 0.0, 0.0)
     assert prior.admits(5.0, 2.59, odom, 0.6, 0.0) and not prior.admits(5.0, 2.61, odom, 0.6, 0.0)
+
+
+@pytest.mark.parametrize("status", ["uncertain", "lost"])
+def test_only_a_lost_filter_injects_poses_guided_by_the_readings(
+    status: LocalizationStatus, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # a doubtful filter among unmapped clutter (mission seeds 4, 99, 161 of `carga bench
+    # missions`) had its right cloud taken by guided look-alikes; it injects uniform poses
+    grid, world = load("courtyard", with_world=True)
+    mcl = MonteCarloLocalizer(grid, P3DX, COURTYARD_START, seed=0)
+    guided: list[bool] = []
+    real_guided, real_locate = mcl._guided_poses, mcl.locate
+
+    def spy(count: int, beams: np.ndarray | None) -> np.ndarray:
+        guided.append(beams is not None)
+        return real_guided(count, beams)
+
+    def held(obs: Observation) -> Observation:  # the verdict held, suspect, at every report
+        mcl._tracker.status, mcl._tracker.suspect = status, True
+        return real_locate(obs)
+
+    monkeypatch.setattr(mcl, "_guided_poses", spy)
+    monkeypatch.setattr(mcl, "locate", held)
+    drive(world, COURTYARD_START, COURTYARD_LOOP, mcl, 120)
+    if status == "lost":
+        assert guided and all(guided)  # the suspect floor injects at every update
+    else:
+        assert not any(guided)

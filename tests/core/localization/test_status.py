@@ -74,3 +74,17 @@ def test_bad_kidnap_options_are_refused_with_the_option_named(
 ) -> None:
     with pytest.raises(InvalidParameter, match=named.replace("[", r"\[").replace("]", r"\]")):
         StatusOptions(**{field: value})  # type: ignore[arg-type]
+
+
+def test_only_a_lost_suspect_filter_is_searching() -> None:
+    """A doubtful (``uncertain``) filter is suspect but does not look for the robot elsewhere;
+    a kidnap verdict, or a cloud spread wider than ``lost_std_xy_m``, does."""
+    o = StatusOptions()
+    tracker = _localized(o)
+    _feed(tracker, [o.kidnap_strict_score - 0.1] * o.kidnap_after_updates)
+    assert (tracker.status, tracker.suspect, tracker.searching) == ("uncertain", True, False)
+    tracker.declare_kidnap()
+    assert (tracker.status, tracker.searching) == ("lost", True)
+    spread = StatusTracker(o, status="uncertain")
+    spread.update(o.lost_std_xy_m + 0.5, TIGHT_THETA_RAD, 0.9, 0.2)
+    assert (spread.status, spread.searching) == ("lost", True)
