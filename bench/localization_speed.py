@@ -5,7 +5,10 @@ person and the low pallet of ``warehouse.world.yaml``) and its reports are recor
 the localizer replays them, timed per report after a JIT warm-up. Two gates: the default
 (an update after 0.2 m or 5°) and an update at every SIP (the worst case). The target is
 ≤ 2 ms per SIP on average on this 2-core machine (the scouts of the kidnap test included;
-``--scouts 0`` measures the filter without them).
+``--scouts 0`` measures the filter without them). Each report is ``locate()`` then
+``refine()``, as the console's loop runs them; the "pose" columns time ``locate()`` alone on the
+reports with an update: the part the robot's command waits for (the scouts' kidnap test is in
+``refine()``).
 
 Usage: .venv/bin/python bench/localization_speed.py [--reports 1500] [--particles 500]
        [--scouts 250] [--json]
@@ -68,16 +71,19 @@ def replay(
     for obs in observations[:50]:  # compile (or load from the numba cache) every kernel
         warm.locate(obs)
     mcl = MonteCarloLocalizer(grid, P3DX, START, options, seed=0)
-    with_update, without, update_cpu, errors, cpu_ms = [], [], [], [], []
+    with_update, without, update_cpu, errors, cpu_ms, to_pose = [], [], [], [], [], []
     for obs, true_pose in zip(observations, truth, strict=True):
         before = mcl.updates
         c0, t0 = time.thread_time(), time.perf_counter()
         mcl.locate(obs)
+        t1 = time.perf_counter()
+        mcl.refine()  # what the console does once the command is out
         dt, dc = time.perf_counter() - t0, time.thread_time() - c0
         cpu_ms.append(dc * 1e3)
         if mcl.updates > before:
             with_update.append(dt * 1e3)
             update_cpu.append(dc * 1e3)
+            to_pose.append((t1 - t0) * 1e3)
         else:
             without.append(dt * 1e3)
         errors.append(mcl.estimate.pose.distance_to(true_pose))
@@ -89,6 +95,8 @@ def replay(
         "update_ms_p95": float(np.percentile(with_update, 95)),
         "update_cpu_ms_p50": float(np.median(update_cpu)),
         "update_cpu_ms_p95": float(np.percentile(update_cpu, 95)),
+        "update_to_pose_ms_p50": float(np.median(to_pose)),
+        "update_to_pose_ms_p95": float(np.percentile(to_pose, 95)),
         "no_update_ms_p50": float(np.median(without)) if without else math.nan,
         "per_sip_ms_mean": float(np.mean(all_ms)),
         "per_sip_ms_p95": float(np.percentile(all_ms, 95)),
@@ -131,18 +139,21 @@ def main() -> None:
         f"{args.particles} particles, {args.scouts} scouts, {result['sonars']} sonars, "
         f"warehouse, {args.reports} SIPs"
     )
-    cols = ("updates", "upd p50", "upd p95", "cpu p50", "cpu p95", "SIP mean", "SIP p95", "SIP cpu")
+    cols = ("updates", "upd p50", "upd p95", "pose p50", "pose p95", "cpu p50", "cpu p95",
+            "SIP mean", "SIP p95", "SIP cpu")  # fmt: skip
     print(f"{'gate':10s} " + " ".join(f"{c:>8s}" for c in cols) + "  err p50  err p95")
     for name, r in rows.items():
         print(
             f"{name:10s} {r['updates']:8d} {r['update_ms_p50']:6.3f}ms {r['update_ms_p95']:6.3f}ms "
+            f"{r['update_to_pose_ms_p50']:6.3f}ms {r['update_to_pose_ms_p95']:6.3f}ms "
             f"{r['update_cpu_ms_p50']:6.3f}ms {r['update_cpu_ms_p95']:6.3f}ms "
             f"{r['per_sip_ms_mean']:6.3f}ms {r['per_sip_ms_p95']:6.3f}ms "
             f"{r['per_sip_cpu_ms_mean']:6.3f}ms "
             f"{r['error_m_p50']:7.3f}m {r['error_m_p95']:7.3f}m"
         )
     print(
-        "(update = a report that weighed the cloud with the sonars; err = estimate vs truth)",
+        "(update = a report that weighed the cloud with the sonars, locate() and refine(); "
+        "pose = its locate() alone, the part before the command; err = estimate vs truth)",
         file=sys.stderr,
     )
 

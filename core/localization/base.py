@@ -96,6 +96,12 @@ class Localizer(Protocol):
         """Take the robot's report (odometric pose) and return it with the pose on the map."""
         ...
 
+    def refine(self) -> None:
+        """Do the work of the latest report that may wait until its command is out (the MCL's
+        kidnap and near-scout tests); a pose it changes is reported from the next report on.
+        :meth:`locate` does it first if nobody did."""
+        ...
+
     def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
         """Tell the localizer where the robot is on the map now (an operator's "set pose")."""
         ...
@@ -165,6 +171,9 @@ class OdometryLocalizer:
         self._odom = obs.pose
         self._estimate = self._make(obs.t_s)
         return replace(obs, pose=self._estimate.pose)
+
+    def refine(self) -> None:
+        """Nothing waits: the frame is fixed."""
 
     def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
         """Re-anchor the frame so the current odometric pose maps to ``pose``."""

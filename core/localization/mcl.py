@@ -26,7 +26,10 @@ every place the scouts hold when look-alikes tie). In the first metres after a s
 scouts that keep explaining the readings better than the cloud draw it onto them instead (a
 rough start pose's cloud that settled on a look-alike beside the truth). The scouts draw from
 their own random stream, so a filter they never alarm makes the same estimates as one without
-them.
+them. Their step of an update waits for :meth:`MonteCarloLocalizer.refine`, which the
+console's loop calls once the tick's command is out and its telemetry queued (the scouts are
+about half of an update's cost in ``bench/localization_speed.py``); a cloud they draw again
+moves the reported pose from the next report on.
 
 Each update weighs the cloud with the readings of the last few SIPs, each placed where the
 odometry says the robot stood then (16 sonars a SIP, several SIPs per 0.2 m of travel: more
@@ -44,6 +47,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,6 +83,19 @@ from core.localization.status import ModeSpread, StatusTracker
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.robot import RobotModel
+
+
+class _ScoutStep(NamedTuple):
+    """What the scouts' step of one sensor update needs (see :meth:`MonteCarloLocalizer.refine`).
+
+    ``evidence``: the log of the cloud's predictive likelihood of the readings and the share
+    of its echoes that are short (something the map lacks, in front of it)."""
+
+    ref: Pose
+    odom: Pose
+    beams: NDArray[np.float64]
+    sets: int
+    evidence: tuple[float, float]
 
 
 class MonteCarloLocalizer:
@@ -130,6 +147,9 @@ class MonteCarloLocalizer:
         self._score = math.nan
         #: sensor updates made so far (each weighed the cloud against one set of ranges)
         self.updates = 0
+        self._scouting: _ScoutStep | None = None  # the scouts' step that refine() makes
+        self._cloud: NDArray[np.float64]  # (N, 3) at the odometric pose _odom_ref; set_pose
+        self._weights: NDArray[np.float64]
         self._set: SetPosePrior  # the set pose, made by set_pose
         self.set_pose(initial_pose, o.initial_spread)
 
@@ -141,7 +161,9 @@ class MonteCarloLocalizer:
         return self._estimate
 
     def locate(self, obs: Observation) -> Observation:
-        """Predict with the odometry, update with the sonars once moved enough, report."""
+        """Predict with the odometry, update with the sonars once moved enough, report (the
+        kidnap test of an update waits for :meth:`refine`, or runs first at the next report)."""
+        self.refine()
         self._t_s = obs.t_s
         first = self._odom_ref is None
         if first:  # the first report anchors the cloud's odometric frame
@@ -161,9 +183,21 @@ class MonteCarloLocalizer:
         self._estimate = self._make_estimate()
         return replace(obs, pose=self._estimate.pose)
 
+    def refine(self) -> None:
+        """The scouts' step of the latest sensor update (their kidnap and near tests), off the
+        path from report to command. Unless a test fires it draws only from the scouts' own
+        stream and changes nothing of the cloud; when one fires the cloud is drawn again (the
+        filter's stream), the verdict and the estimate's covariance change at once, and the
+        reported pose follows from the next report on."""
+        step, self._scouting = self._scouting, None
+        if step is not None:
+            self._cloud, self._weights = self._scout(step, self._cloud, self._weights)
+            self._estimate = self._make_estimate()  # the same pose; the verdict, if it changed
+
     def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
         """Start the cloud again as a Gaussian around ``pose`` (the report jumps there)."""
         o = self.options
+        self._scouting = None
         s = spread or PoseSpread()
         n = o.particle_count
         self._cloud = gaussian_cloud(pose, s.xy_m, s.theta_rad, n, self._rng)
@@ -306,8 +340,7 @@ class MonteCarloLocalizer:
         if beams is not None and not math.isnan(self._score):
             self._tracker.update(std_xy, std_th, self._score, travel_m, mode, strict)
         if beams is not None and o.scouts.count:
-            evidence = (predictive, short)
-            cloud, weights = self._scout(ref, obs.pose, beams, sets, evidence, cloud, weights)
+            self._scouting = _ScoutStep(ref, obs.pose, beams, sets, (predictive, short))
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
             cloud = cloud[low_variance_indices(weights, self._rng)]
@@ -326,20 +359,11 @@ class MonteCarloLocalizer:
         return log_w + np.where(scores.inside_obstacle, o.inside_log_penalty, 0.0)
 
     def _scout(
-        self,
-        ref: Pose,
-        odom: Pose,
-        beams: NDArray[np.float64],
-        sets: int,
-        evidence: tuple[float, float],
-        cloud: NDArray[np.float64],
-        weights: NDArray[np.float64],
+        self, step: _ScoutStep, cloud: NDArray[np.float64], weights: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Move and weigh the scouts, test them against the estimate; on a kidnap the robot is
-        ``lost`` and the cloud is drawn again around the winning scouts (the cloud returned).
-
-        ``evidence``: the log of the cloud's predictive likelihood of the readings and the
-        share of its echoes that are short (something the map lacks, in front of it)."""
+        ``lost`` and the cloud is drawn again around the winning scouts (the cloud returned)."""
+        ref, odom, beams, sets, evidence = step
         sc, o = self._scouts, self.options
         rng = self._scout_rng
         moved = sample_odometry_motion(sc.poses, ref, odom, o.motion, rng)

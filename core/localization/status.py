@@ -12,8 +12,8 @@ like the right one: in a warehouse of parallel aisles a cloud metres off scores 
 single updates. Such a *suspect* filter becomes ``localized`` again only after a streak: a
 compact cloud and a high score at every update over several metres of travel (the symmetric
 look-alikes stop agreeing as the robot drives past the end of an aisle or a turn). The streak
-judges the cloud's main mode (its heaviest cluster), since a suspect filter keeps
-injecting look-alike poses that widen the whole cloud: the mode must hold nearly all the weight.
+judges the cloud's main mode (its heaviest cluster), since a lost filter keeps injecting
+look-alike poses that widen the whole cloud: the mode must hold nearly all the weight.
 """
 
 from __future__ import annotations

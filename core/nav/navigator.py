@@ -297,6 +297,11 @@ class Navigator(NavigatorParts):
         self.contacts.sent(cmd)  # the next report tells whether it pushed against something
         return cmd
 
+    def refine(self) -> None:
+        """Once this cycle's command is out: the localizer's work that may wait (its kidnap
+        test), whose verdict the next cycle uses."""
+        self.localizer.refine()
+
     def _cycle(self, obs: Observation) -> DriveCommand:
         odom, obs = obs, self.localizer.locate(obs)
         estimate = self.localizer.estimate

@@ -337,6 +337,7 @@ class _Episode:
             if nav.status == "moving":
                 max_err = max(max_err, nav.state().error_m)
             self.obs = robot.step(cmd)
+            nav.refine()
             self._record(self.obs)
             if self.observer is not None:
                 view = StepView(

@@ -294,6 +294,7 @@ class Runtime:
         if not self.estopped:
             await self.robot.drive(cmd.v_mps, cmd.omega_radps)
         self._after_tick(obs, cmd)
+        self.nav.refine()  # the kidnap test, once the command is out (telemetry queued)
 
     def _after_tick(self, obs: Observation, cmd: DriveCommand) -> None:
         self.ticks += 1

@@ -214,7 +214,7 @@ def test_near_scouts_beyond_the_set_pose_gate_do_not_pull_a_right_estimate_away(
     # cloud settles within 0.2 m while the robot turns on the spot; near scouts 0.7 m along
     # the aisle, where an unmapped box fits the echoes better, then pass the near test. The
     # gate keeps the cloud where the set pose, carried on by the odometry, says the robot is;
-    # without it (inf) the cloud is drawn onto the look-alike (measured: 0.69 m at 4.2 s)
+    # without it (inf) the cloud is drawn onto the look-alike (measured: 0.70 m at 4.2 s)
     from core.nav.config import NavigatorConfig
     from core.scenarios.episode import EpisodeSetup, StepView, run_episode
     from core.scenarios.missions import random_mission
@@ -233,11 +233,11 @@ def test_near_scouts_beyond_the_set_pose_gate_do_not_pull_a_right_estimate_away(
         world=m.world, plant=plant_profile("uncalibrated"), seed=118, time_limit_s=12.0,
     )  # fmt: skip
     run_episode(setup, mcl, watch)
-    settled = [e for t, e in errors if t >= 4.0]
+    settled = [e for t, e in errors if t >= 4.2]
     if math.isfinite(settle_gate_m):
         assert max(settled) <= 0.2  # measured: 0.10 m at 4.2 s, 0.08 m at 6.3 s
-    else:
-        assert min(settled) >= 0.5  # measured: 0.67-0.74 m
+    else:  # redrawn by the update at 3.9 s, taken by the report after the next
+        assert min(settled) >= 0.5  # measured: 0.68-0.80 m
 
 
 def test_the_set_pose_gate_follows_the_odometry_and_widens_with_spread_and_travel() -> None:
@@ -261,24 +261,52 @@ def test_only_a_lost_filter_injects_poses_guided_by_the_readings(
     status: LocalizationStatus, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # a doubtful filter among unmapped clutter (mission seeds 4, 99, 161 of `carga bench
-    # missions`) had its right cloud taken by guided look-alikes; it injects uniform poses
+    # missions`) had its right cloud taken by guided look-alikes; it injects uniform poses.
+    # The verdict is held, suspect, as each update reads it, and the averages of the weights
+    # always ask for the largest injection, so both kinds of injected pose are drawn
     grid, world = load("courtyard", with_world=True)
     mcl = MonteCarloLocalizer(grid, P3DX, COURTYARD_START, seed=0)
     guided: list[bool] = []
-    real_guided, real_locate = mcl._guided_poses, mcl.locate
+    real_guided, real_update = mcl._guided_poses, mcl._update
 
     def spy(count: int, beams: np.ndarray | None) -> np.ndarray:
         guided.append(beams is not None)
         return real_guided(count, beams)
 
-    def held(obs: Observation) -> Observation:  # the verdict held, suspect, at every report
+    def held(obs: Observation) -> None:
         mcl._tracker.status, mcl._tracker.suspect = status, True
-        return real_locate(obs)
+        real_update(obs)
 
     monkeypatch.setattr(mcl, "_guided_poses", spy)
-    monkeypatch.setattr(mcl, "locate", held)
+    monkeypatch.setattr(mcl, "_update", held)
+    monkeypatch.setattr(mcl, "_recovery", lambda w_avg: mcl.options.max_inject_frac)
     drive(world, COURTYARD_START, COURTYARD_LOOP, mcl, 120)
-    if status == "lost":
-        assert guided and all(guided)  # the suspect floor injects at every update
-    else:
-        assert not any(guided)
+    assert len(guided) >= 10  # an injection at every update
+    assert all(guided) if status == "lost" else not any(guided)
+
+
+def test_the_kidnap_test_waits_for_refine_or_the_next_report() -> None:
+    # the scouts' step is off the path from report to command: locate() leaves it to
+    # refine(), and a caller that never refines gets it first thing at the next report, with
+    # the same estimates
+    grid, world = load("courtyard", with_world=True)
+    robot = SimulatedRobot(
+        world, COURTYARD_START, P3DX, NOISY_PLANT, SonarOptions(poses=P3DX.sonar_poses), seed=1
+    )
+    refined = MonteCarloLocalizer(grid, P3DX, COURTYARD_START, seed=3)
+    plain = MonteCarloLocalizer(grid, P3DX, COURTYARD_START, seed=3)
+    waited = 0
+    for _ in range(60):  # 1.8 m east along the courtyard's north side
+        obs = robot.step(DriveCommand(0.3, 0.0))
+        updates, scouts = refined.updates, refined._scouts.poses.copy()
+        refined.locate(obs)
+        plain.locate(obs)  # runs the step its last update left, before this report
+        assert np.array_equal(refined._scouts.poses, plain._scouts.poses)
+        assert refined.estimate.pose == plain.estimate.pose
+        if refined.updates > updates:
+            assert np.array_equal(refined._scouts.poses, scouts)  # not moved yet
+            waited += 1
+        refined.refine()
+        if refined.updates > updates:
+            assert not np.array_equal(refined._scouts.poses, scouts)
+    assert waited >= 6  # an update every 0.2 m, after the start (measured: 7)

@@ -50,6 +50,9 @@ class ScriptedLocalizer:
         self.calls += 1
         return self.inner.locate(obs)
 
+    def refine(self) -> None:
+        """Nothing waits."""
+
     def set_pose(self, pose: Pose, spread: PoseSpread | None = None) -> None:
         self.inner.set_pose(pose, spread)
         self.lost_calls = self.uncertain_calls = range(0)
