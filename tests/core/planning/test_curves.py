@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from core.geometry import Pose, angle_diff
@@ -33,6 +33,7 @@ def test_dubins_known_lengths(goal: Pose, r: float, length: float) -> None:
 
 @settings(max_examples=300, deadline=None)
 @given(coord, coord, angle, coord, coord, angle, radius)
+@example(0.0, 0.0, 0.0, 3.9084937146448915e-09, 0.0, 0.0, 1.0)  # a goal 4 nm off: length 0
 def test_every_dubins_word_ends_exactly_at_the_goal(
     x0: float, y0: float, t0: float, x1: float, y1: float, t1: float, r: float
 ) -> None:
@@ -43,7 +44,8 @@ def test_every_dubins_word_ends_exactly_at_the_goal(
         e = p.end
         assert math.hypot(e.x - b.x, e.y - b.y) < 1e-8
         assert abs(angle_diff(e.theta, b.theta)) < 1e-8
-        assert p.length_m >= math.hypot(x1 - x0, y1 - y0) - 1e-9
+        # no shorter than the straight line, less what the end may miss the goal by
+        assert p.length_m >= math.hypot(x1 - x0, y1 - y0) - 1e-8
         assert all(q >= 0 for q in p.params)
 
 
