@@ -3,8 +3,10 @@
 Keys are non-negative int64 (f in fixed point) that never fall below the last key popped: a
 successor's f is at least its parent's. Bucket b holds the entries whose key first differs
 from the last popped key at bit b - 1 (bucket 0: equal to it). A push is a few integer
-operations; a pop takes from bucket 0, or else finds the minimum of the lowest non-empty
-bucket, makes it the last key and moves that bucket's entries to lower ones. Each entry moves
+operations; a pop takes from bucket 0, or else makes the minimum of the lowest non-empty
+bucket the last key and moves that bucket's entries to lower ones. Each bucket keeps its
+smallest key as entries arrive, so that move is the only walk of its list (finding the minimum
+by a second walk cost about 5 % of a JPS search on a 1000² random map). Each entry moves
 a few times at most, with no comparisons that branch unpredictably, which is what makes it
 several times faster here than a binary heap. Equal keys come out last-in first-out (the
 deepest first on a plateau of equal f).
@@ -12,9 +14,10 @@ deepest first on a plateau of equal f).
 Storage: each bucket is a singly linked list through a pool of entries (``keys``, ``pays``,
 ``nexts`` int64 and ``vals`` float64, one slot per entry) recycled through a free list, so the
 memory touched stays the size of the queue, not of the map. ``rq`` (int64) holds the 64
-bucket heads (slot + 1, 0 = empty), then the last key, the mask of non-empty buckets (0 when
-the queue is empty), the free-list head (slot + 1) and the slots used so far, which only
-grows when every used slot is live: the caller keeps it below the pool's size.
+bucket heads (slot + 1, 0 = empty), then the last key, a spare slot, the free-list head
+(slot + 1), the slots used so far (which only grows when every used slot is live: the caller
+keeps it below the pool's size) and the 64 buckets' smallest keys (valid while the bucket is
+not empty).
 
 Editing this file: the JPS kernel inlines these functions and numba caches it on disk keyed
 on jps.py alone (numba does not track the files a cached function calls into: its pull
@@ -34,7 +37,7 @@ Ids = NDArray[np.int64]
 Floats = NDArray[np.float64]
 #: (keys, pays, vals, nexts, rq), passed around as one tuple
 Queue = tuple[Ids, Ids, Floats, Ids, Ids]
-LAST, MASK, FREE, USED = 64, 65, 66, 67
+LAST, FREE, USED, MIN = 64, 66, 67, 68  # MIN + b: bucket b's smallest key
 
 
 def new_radix(capacity: int) -> Queue:
@@ -44,7 +47,7 @@ def new_radix(capacity: int) -> Queue:
         np.empty(capacity, dtype=np.int64),
         np.empty(capacity, dtype=np.float64),
         np.empty(capacity, dtype=np.int64),
-        np.zeros(68, dtype=np.int64),
+        np.zeros(MIN + 64, dtype=np.int64),
     )
 
 
@@ -71,6 +74,16 @@ def _bucket(k: int, last: int) -> int:
 
 
 @njit(**INLINE)
+def _link(keys: Ids, nexts: Ids, rq: Ids, e: int, k: int, b: int) -> None:
+    """Put slot ``e`` (key ``k``) at the head of bucket ``b`` and keep the bucket's minimum."""
+    head = rq[b]
+    nexts[e] = head
+    rq[b] = e + 1
+    if head == 0 or k < rq[MIN + b]:
+        rq[MIN + b] = k
+
+
+@njit(**INLINE)
 def radix_push(q: Queue, k: int, p: int, v: float) -> None:
     """Queue payload ``p`` and value ``v`` under key ``k`` (raised to the last key popped if
     rounding put it below)."""
@@ -84,10 +97,8 @@ def radix_push(q: Queue, k: int, p: int, v: float) -> None:
     else:
         e = rq[USED]
         rq[USED] = e + 1
-    b = _bucket(k, last)
     keys[e], pays[e], vals[e] = k, p, v
-    nexts[e] = rq[b]
-    rq[b] = e + 1
+    _link(keys, nexts, rq, e, k, _bucket(k, last))
 
 
 @njit(**INLINE)
@@ -101,19 +112,14 @@ def radix_pop(q: Queue) -> tuple[int, float]:
             i += 1
         if i == 64:
             return -1, 0.0
-        e = rq[i] - 1
-        m = keys[e]
-        while e >= 0:
-            m = min(m, keys[e])
-            e = nexts[e] - 1
+        m = rq[MIN + i]
         rq[LAST] = m
         e = rq[i] - 1
         rq[i] = 0
         while e >= 0:
             nxt = nexts[e] - 1
-            b = _bucket(keys[e], m)  # < i: the key and m agree on every bit from i - 1 up
-            nexts[e] = rq[b]
-            rq[b] = e + 1
+            k = keys[e]
+            _link(keys, nexts, rq, e, k, _bucket(k, m))  # < i: k and m agree from bit i - 1 up
             e = nxt
     e = rq[0] - 1
     rq[0] = nexts[e]

@@ -19,11 +19,12 @@ walks the whole ray and queues the jump points its straight scans find, each wit
 edge (diagonal first, then straight) from the expanded cell; so every queued cell except the
 goal is reached straight, and the direction that reached it follows from its parent.
 
-Queue: a radix heap (:mod:`core.planning._radix`) on f in fixed point, without decrease-key:
-an improved cell is queued again and its stale entry skipped, because the cell is closed by
-the time that entry comes out. The search state of a cell (seen, closed) lives in spare bits
-of its grid byte, which the scan that reaches the cell has just read, so the check costs no
-memory access of its own; g and parent are read only for cells already queued.
+Queue: a radix heap (:mod:`core.planning._radix`, each bucket keeping its least key) on f in
+fixed point, without decrease-key: an improved cell is queued again and its stale entry
+skipped, because the cell is closed by the time that entry comes out. The search state of a
+cell (seen, closed) lives in spare bits of its grid byte, which the scan that reaches the cell
+has just read, so the check costs no memory access of its own; g and parent are read only
+for cells already queued.
 
 The search runs on a copy of the grid with a blocked border, so scans need no bounds checks
 (and 8 bytes of slack either side for the east and west scans' 8-byte loads),
