@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import cache
+from importlib.metadata import version
 from typing import Literal
 
 from fastapi import APIRouter, Request
@@ -29,16 +31,21 @@ class HealthPublic(BaseModel):
     )
 
 
+@cache
+def _version() -> str:
+    """The installed package's version, read once: the metadata lookup scans the
+    installation (about 0.4 ms a request, while load balancers poll this route)."""
+    return version("carga")
+
+
 @router.get("/health", operation_id="get_health", response_model=HealthPublic)
 async def get_health(request: Request) -> HealthPublic:
     """The console is up."""
-    from importlib.metadata import version
-
     bridge = getattr(request.app.state, "vda5050", None)
     link = bridge.status()["connection"] if bridge is not None else "DISABLED"
     return HealthPublic(
         status="ok",
-        version=version("carga"),
+        version=_version(),
         auth=request.app.state.settings.auth,
         work_source=console_work_source(request),
         vda5050=link,
