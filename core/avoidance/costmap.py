@@ -28,10 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from core.avoidance._costmap_passes import fade, fold, see
 from core.geometry import Pose
+from core.maps.edt import distance_cells
 from core.maps.grid import FREE, OCCUPIED, OccupancyGrid
 
 
@@ -309,9 +309,9 @@ class ObstacleLayer:
         marked = self.marked()
         res = self.static.resolution_m
         if grow_m > 0 and marked.any():
-            marked = ndimage.distance_transform_edt(~marked) * res <= grow_m
+            marked = distance_cells(marked) * res <= grow_m
         elif grow_m < 0 and marked.any():
-            marked = ndimage.distance_transform_edt(marked) * res > -grow_m
+            marked = distance_cells(~marked) * res > -grow_m  # depth inside the echoes
         cells = self.static.cells.copy()
         cells[marked & (cells == FREE)] = OCCUPIED
         return self.static.with_cells(cells)

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage
 
+from core.maps.edt import distance_cells
 from core.maps.raycast import cast_fans, cast_rays
 
 FREE: int = 0
@@ -133,22 +133,29 @@ class OccupancyGrid:
 
     def distance_to_obstacle_m(self, unknown_is_occupied: bool = True) -> NDArray[np.float64]:
         """Per cell, the distance in metres from its centre to the nearest blocked cell's centre."""
-        blocked = self.occupied(unknown_is_occupied)
-        if not blocked.any():
-            return np.full(self.shape, np.inf)
-        return (
-            np.asarray(ndimage.distance_transform_edt(~blocked), dtype=np.float64)
-            * self.resolution_m
-        )
+        return distance_cells(self.occupied(unknown_is_occupied)) * self.resolution_m
 
-    def inflate(self, radius_m: float, unknown_is_occupied: bool = True) -> OccupancyGrid:
+    def inflate(
+        self,
+        radius_m: float,
+        unknown_is_occupied: bool = True,
+        distance_m: NDArray[np.float64] | None = None,
+    ) -> OccupancyGrid:
         """A copy with every cell within ``radius_m`` of a blocked cell occupied.
 
         This is the configuration space of a circular robot of that radius (centre distances).
+        ``distance_m``: this grid's :meth:`distance_to_obstacle_m` (same ``unknown_is_occupied``)
+        when the caller has it already, e.g. to inflate one grid by two radii.
         """
         if radius_m < 0 or not math.isfinite(radius_m):
             raise ValueError(f"inflation radius must be a finite number ≥ 0; got {radius_m}")
-        dist = self.distance_to_obstacle_m(unknown_is_occupied)
+        if distance_m is not None and distance_m.shape != self.shape:
+            raise ValueError(f"distance field shape {distance_m.shape} differs from {self.shape}")
+        dist = (
+            distance_m
+            if distance_m is not None
+            else self.distance_to_obstacle_m(unknown_is_occupied)
+        )
         cells = self.cells.copy()
         cells[(dist <= radius_m) & (cells == FREE)] = OCCUPIED
         return self.with_cells(cells)

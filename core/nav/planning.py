@@ -12,6 +12,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import ndimage
 
 from core.errors import NoPath, PlanningError, PlanningTimeout
@@ -83,9 +84,15 @@ def compute_plan(request: ReplanRequest) -> PlanResult:
     inflation (but not in an obstacle) gets a way out carved (see :func:`carve`)."""
     inflate = float(request.options.get("inflate_m", 0.0))
     options = {**dict(request.options), "inflate_m": 0.0}
+    fields: dict[int, NDArray[np.float64]] = {}  # per grid: its distance field, made once
 
     def attempt(grid: OccupancyGrid, margin: float) -> PlanResult | PlanningError:
-        work = grid.inflate(margin) if margin > 0 else grid
+        if margin > 0:
+            if id(grid) not in fields:
+                fields[id(grid)] = grid.distance_to_obstacle_m()
+            work = grid.inflate(margin, distance_m=fields[id(grid)])
+        else:
+            work = grid
         work = carve(grid, carve(grid, work, request.start), request.goal)
         try:
             return plan_or_fallback(work, request, options)

@@ -13,12 +13,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy import ndimage
-
 from core.avoidance.costmap import ObstacleLayer
 from core.avoidance.pathcheck import PathTracker
 from core.errors import CargaError, StartOccupied
 from core.geometry import Pose
+from core.maps.edt import distance_cells
 from core.maps.grid import OccupancyGrid
 from core.messages import Observation
 from core.nav.config import NavigatorConfig
@@ -143,7 +142,7 @@ class ReplanningPolicy:
         clearance = self.model.radius_m + 0.5 * self.grid.resolution_m
         marked = self.layer.marked()
         if shrink_m > 0 and marked.any():
-            inside = ndimage.distance_transform_edt(marked) * self.grid.resolution_m
+            inside = distance_cells(~marked) * self.grid.resolution_m
             marked = inside > shrink_m
         blocked = tracker.blocked_at(marked, self.grid, clearance, c.block_lookahead_m)
         if math.isinf(blocked) or blocked < MIN_BLOCK_M:

@@ -57,6 +57,16 @@ def test_inflate_matches_brute_force(
     got = grid.inflate(radius, unknown_is_occupied=unknown_blocked).cells
     np.testing.assert_array_equal(got == OCCUPIED, (cells == OCCUPIED) | expect_occ)
     np.testing.assert_array_equal(got == UNKNOWN, cells == UNKNOWN)
+    # the same from the distance field made beforehand (compute_plan inflates by two radii)
+    field = grid.distance_to_obstacle_m(unknown_blocked)
+    again = grid.inflate(radius, unknown_is_occupied=unknown_blocked, distance_m=field).cells
+    np.testing.assert_array_equal(again, got)
+
+
+def test_inflate_refuses_a_distance_field_of_another_shape() -> None:
+    grid = OccupancyGrid(np.zeros((4, 5), np.uint8), 1.0)
+    with pytest.raises(ValueError, match=r"shape \(5, 4\) differs from \(4, 5\)"):
+        grid.inflate(1.0, distance_m=np.zeros((5, 4)))
 
 
 @settings(max_examples=60)
