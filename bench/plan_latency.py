@@ -6,6 +6,9 @@ the control loop.
 * ``compute_plan``: what the console's planning worker runs for a goal: the map inflated by
   the robot's radius and by the extra clearance, the planner on each, the roomier path kept
   (:func:`core.nav.planning.compute_plan`); A* and Hybrid A* between three station pairs.
+  Hybrid A* keeps its 2-D heuristic per map and goal, so it is timed twice: to a goal it has
+  planned to before (``_again``) and to one it has not (``_new_goal``: the cache emptied
+  first), which is what an operator's new goal, or a replan among fresh echoes, costs.
 * ``plan_request``: what the control loop builds before handing a replan to the worker: the
   map with the live echoes grown for hysteresis, as they are and shrunk
   (:meth:`core.nav.parts.NavigatorParts.plan_request`), here with two patches of echoes.
@@ -34,8 +37,9 @@ from scipy import ndimage
 
 from core.geometry import Pose
 from core.maps.io import load_map
-from core.nav.navigator import Navigator, NavigatorConfig
+from core.nav.navigator import Navigator, NavigatorConfig, ReplanRequest
 from core.nav.planning import compute_plan
+from core.planning.hybrid_astar import _heuristic_cache
 from core.robot import P3DX
 
 MAP = Path(__file__).resolve().parents[1] / "maps" / "warehouse.yaml"
@@ -63,9 +67,19 @@ def run(reps: int) -> dict[str, Any]:
         nav = Navigator(grid, P3DX, NavigatorConfig(planner=planner))
         requests = [nav.start_goal(stations[b], stations[a]) for a, b in PAIRS]
         print(f"compute_plan, {planner} ...", file=sys.stderr)
-        out[f"compute_plan_{planner}"] = _median_ms(
+        again = "_again" if planner == "hybrid_astar" else ""
+        out[f"compute_plan_{planner}{again}"] = _median_ms(
             [lambda r=r: compute_plan(r) for r in requests], reps
         )
+        if planner == "hybrid_astar":
+
+            def new_goal(r: ReplanRequest) -> None:
+                _heuristic_cache.clear()
+                compute_plan(r)
+
+            out["compute_plan_hybrid_astar_new_goal"] = _median_ms(
+                [lambda r=r: new_goal(r) for r in requests], reps
+            )
     nav = Navigator(grid, P3DX, NavigatorConfig(planner="astar"))
     echoes = np.zeros(grid.shape, dtype=bool)
     echoes[200:210, 300:310] = echoes[100:104, 50:60] = True

@@ -76,7 +76,7 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
     sptr,
     sdx,
     sdy,
-    goal: int,  # flat index, or -1 for a full Dijkstra
+    goal: int,  # flat index
     octile: bool,
     g,  # float64[n]
     hf,  # float64[n], heap keys f
@@ -90,7 +90,7 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
     max_expansions: int,
 ) -> int:
     ny, nx = blocked.shape
-    gx, gy = (goal % nx, goal // nx) if goal >= 0 else (0, 0)
+    gx, gy = goal % nx, goal // nx
     size = state[0]
     done = 0
     while size > 0:
@@ -129,13 +129,11 @@ def _astar_kernel(  # type: ignore[no-untyped-def]
                 g[v] = ng
                 parent[v] = u
                 pdir[v] = m
-                h = 0.0
-                if goal >= 0:
-                    ddx, ddy = abs(vx - gx), abs(vy - gy)
-                    if octile:
-                        h = ddx + ddy + (math.sqrt(2.0) - 2.0) * min(ddx, ddy)
-                    else:
-                        h = math.sqrt(ddx * ddx + ddy * ddy)
+                ddx, ddy = abs(vx - gx), abs(vy - gy)
+                if octile:
+                    h = ddx + ddy + (math.sqrt(2.0) - 2.0) * min(ddx, ddy)
+                else:
+                    h = math.sqrt(ddx * ddx + ddy * ddy)
                 fv = ng + h
                 size = heap_push(hf, hg, heap, pos, size, v, seen == 0, fv, ng)
             elif ng <= g[v] + 1e-9 * (1.0 + ng) and pdir[u] == m and pdir[v] != m:
@@ -180,20 +178,6 @@ class _Search:
         while cells[-1] != start:
             cells.append(int(self.parent[cells[-1]]))
         return cells[::-1]
-
-
-def distance_field_cells(
-    blocked: NDArray[np.uint8], sources: list[int], table: MoveTable
-) -> NDArray[np.float64]:
-    """Shortest path cost (cells) from the sources to every node of ``blocked`` under the
-    moves of ``table``; nodes cut off from every source stay at inf.
-
-    A Dijkstra run of the A* kernel; Hybrid A*'s 2-D heuristic runs it on the corner lattice
-    (:mod:`core.planning.corner_lattice`).
-    """
-    search = _Search(np.ascontiguousarray(blocked, dtype=np.uint8), table, sources)
-    search.run(-1, math.inf)
-    return np.where(search.status == 2, search.g, np.inf).reshape(blocked.shape)
 
 
 class AStarPlanner:
