@@ -19,10 +19,11 @@ bucket heads (slot + 1, 0 = empty), then the last key, a spare slot, the free-li
 keeps it below the pool's size) and the 64 buckets' smallest keys (valid while the bucket is
 not empty).
 
-Editing this file: the JPS kernel inlines these functions and numba caches it on disk keyed
-on jps.py alone (numba does not track the files a cached function calls into: its pull
-requests 8396 and 9563 to do so were never merged), so touch jps.py after a change here, or
-the cached kernel keeps the old queue code and its old ``rq`` layout.
+Editing this file: the JPS kernel and the corner lattice's Dijkstra inline these functions,
+and numba caches each on disk keyed on its own file alone (numba does not track the files a
+cached function calls into: its pull requests 8396 and 9563 to do so were never merged), so
+touch jps.py and corner_lattice.py after a change here, or the cached kernels keep the old
+queue code and its old ``rq`` layout.
 """
 
 from __future__ import annotations
