@@ -47,7 +47,8 @@ PAIRS = [("dock", "pickup_1"), ("pickup_2", "dropoff_1"), ("pickup_5", "dock")]
 
 
 def _median_ms(fns: list[Callable[[], object]], reps: int) -> dict[str, float]:
-    """Median and max wall time (ms) of each call in ``fns``, ``reps`` rounds, after a warm-up."""
+    """Median and max wall time (ms) over every call of ``fns`` pooled (``reps`` rounds of
+    each, after one warm-up call of each)."""
     for fn in fns:
         fn()
     times = []

@@ -4,8 +4,9 @@ Felzenszwalb & Huttenlocher, "Distance Transforms of Sampled Functions" (Theory 
 8, 2012): squared distances along each column by two scans, then along each row the lower
 envelope of the parabolas ``g(q) + (p - q)²``; linear in the cells. Squared distances are
 whole numbers held exactly in float64, so the result equals SciPy's
-``ndimage.distance_transform_edt`` to the last bit (checked in the tests) at a fraction of
-its time: 1.1 ms against 10 ms on the 408 × 608 warehouse map, which every plan inflates.
+``ndimage.distance_transform_edt`` to the last bit (checked in the tests) in about a quarter
+of its time: 1.8–1.9 ms against 7.8–8.4 ms on the 408 × 608 warehouse map, which every plan
+inflates (``bench.plan_latency``).
 """
 
 from __future__ import annotations
@@ -89,8 +90,9 @@ def distance_cells(targets: NDArray[np.bool_]) -> Field:
     """Per cell, the distance (cells, centre to centre) to the nearest ``True`` cell of
     ``targets``: 0 on them, ``inf`` everywhere when there is none.
 
-    SciPy's ``distance_transform_edt(~targets)``, which measures from a corner off the grid
-    instead when ``targets`` is all ``False``.
+    SciPy's ``distance_transform_edt(~targets)``, which measures from a cell off the grid
+    instead when ``targets`` is all ``False`` (so depths inside a mask that covers the whole
+    grid, ``distance_cells(~mask)``, are all inf here: nothing is near its edge).
     """
     mask = np.ascontiguousarray(targets, dtype=np.bool_)
     if mask.ndim != 2:

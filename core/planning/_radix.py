@@ -8,8 +8,10 @@ bucket the last key and moves that bucket's entries to lower ones. Each bucket k
 smallest key as entries arrive, so that move is the only walk of its list (finding the minimum
 by a second walk cost about 5 % of a JPS search on a 1000² random map). Each entry moves
 a few times at most, with no comparisons that branch unpredictably, which is what makes it
-several times faster here than a binary heap. Equal keys come out last-in first-out (the
-deepest first on a plateau of equal f).
+several times faster here than a binary heap. Equal keys queued while they equal the last
+key popped come out last-in first-out (the deepest first on a plateau of equal f); equal keys
+moved down together from a higher bucket come out in the order they were queued (the move
+reverses the bucket's list).
 
 Storage: each bucket is a singly linked list through a pool of entries (``keys``, ``pays``,
 ``nexts`` int64 and ``vals`` float64, one slot per entry) recycled through a free list, so the

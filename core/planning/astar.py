@@ -11,7 +11,8 @@
   cell keeps the one it reaches without turning, so equal-length paths come out straight.
 * 8 directions run as Jump Point Search (:mod:`core.planning.jps`): the same optimum, and of
   the equal-length paths a diagonal-first one (straight: it turns only where it must), with
-  far fewer queue operations; equal f there come out last-in first-out.
+  far fewer queue operations; the order of equal f there is the radix heap's
+  (:mod:`core.planning._radix`).
 
 The kernel is resumable: all state lives in arrays owned by the caller, and it returns after
 ``max_expansions`` so the caller can check the wall clock.

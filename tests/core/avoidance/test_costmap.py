@@ -172,3 +172,19 @@ def test_changing_the_returned_mask_does_not_change_the_layer() -> None:
     count = int(mask.sum())
     mask[:] = False
     assert int(layer.marked().sum()) == count > 0
+
+
+def test_shrunk_echoes_keep_only_the_cells_deeper_inside_than_the_shrink() -> None:
+    layer = ObstacleLayer(EMPTY)  # 0.1 m cells
+    marked = np.zeros(EMPTY.shape, dtype=bool)
+    marked[40:47, 40:47] = True  # 7 × 7 cells of echoes
+    layer._marked = marked  # as the layer's updates would leave them
+    # a cell's depth is the distance to the nearest unmarked cell centre: 0.1 m on the rim,
+    # 0.4 m at the centre; shrinking by 0.25 m keeps the cells deeper than that (the 3 × 3 core)
+    shrunk = layer.combined(grow_m=-0.25).occupied()
+    expected = np.zeros(EMPTY.shape, dtype=bool)
+    expected[42:45, 42:45] = True
+    np.testing.assert_array_equal(shrunk, expected)
+    # echoes that cover the whole map have no rim to shrink from: they all stay
+    layer._marked = np.ones(EMPTY.shape, dtype=bool)
+    assert layer.combined(grow_m=-0.25).occupied().all()

@@ -22,7 +22,7 @@ def test_equals_scipys_exact_transform_to_the_last_bit(mask: np.ndarray) -> None
     ours = distance_cells(mask)
     if mask.any():
         assert np.array_equal(ours, ndimage.distance_transform_edt(~mask))
-    else:  # SciPy measures from a corner off the grid here; there is nothing to measure to
+    else:  # SciPy measures from a cell off the grid here; there is nothing to measure to
         assert np.isinf(ours).all()
 
 

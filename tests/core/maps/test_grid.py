@@ -46,7 +46,9 @@ small_grids = arrays(
 )
 
 
-@settings(max_examples=60)
+# no deadline: the first draw may compile the numba distance transform (seconds, in a fresh
+# clone when this file runs alone)
+@settings(max_examples=60, deadline=None)
 @given(cells=small_grids, radius=st.floats(0.0, 6.0), unknown_blocked=st.booleans())
 def test_inflate_matches_brute_force(
     cells: np.ndarray, radius: float, unknown_blocked: bool
@@ -63,13 +65,22 @@ def test_inflate_matches_brute_force(
     np.testing.assert_array_equal(again, got)
 
 
+def test_inflate_takes_the_distance_field_it_is_given() -> None:
+    cells = np.zeros((4, 5), np.uint8)
+    cells[0, 0] = OCCUPIED
+    grid = OccupancyGrid(cells, 1.0)
+    near_everywhere = np.zeros((4, 5))  # as if every cell touched an obstacle
+    assert (grid.inflate(1.0, distance_m=near_everywhere).cells == OCCUPIED).all()
+    assert (grid.inflate(1.0).cells == OCCUPIED).sum() == 3  # the corner and its two neighbours
+
+
 def test_inflate_refuses_a_distance_field_of_another_shape() -> None:
     grid = OccupancyGrid(np.zeros((4, 5), np.uint8), 1.0)
     with pytest.raises(ValueError, match=r"shape \(5, 4\) differs from \(4, 5\)"):
         grid.inflate(1.0, distance_m=np.zeros((5, 4)))
 
 
-@settings(max_examples=60)
+@settings(max_examples=60, deadline=None)  # the distance transform, as above
 @given(cells=small_grids, inscribed=st.floats(0.0, 3.0), decay=st.floats(0.0, 5.0))
 def test_cost_layer_matches_brute_force(cells: np.ndarray, inscribed: float, decay: float) -> None:
     res = 0.1

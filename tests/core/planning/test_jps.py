@@ -130,3 +130,16 @@ def test_radix_heap_pops_in_key_order(ops: list[tuple[bool, int]]) -> None:
     while queued:
         pop()
     assert radix_pop(q) == (-1, 0.0)
+
+
+def test_radix_heap_order_of_equal_keys() -> None:
+    """Equal keys queued while they equal the last key popped come out last-in first-out;
+    equal keys moved down together from a higher bucket come out in the order they were queued
+    (the order JPS's ties follow; the same before and after each bucket kept its least key)."""
+    q = new_radix(8)
+    for payload, key in enumerate([5, 5, 9, 9, 9, 7]):
+        radix_push(q, key, payload, 0.0)  # the last key is 0: each goes to a higher bucket
+    assert [radix_pop(q)[0] for _ in range(6)] == [0, 1, 5, 2, 3, 4]
+    radix_push(q, 9, 6, 0.0)  # equal to the last popped: bucket 0
+    radix_push(q, 9, 7, 0.0)
+    assert [radix_pop(q)[0] for _ in range(2)] == [7, 6]
