@@ -159,9 +159,8 @@ def lattice_distances(nodes: NDArray[np.uint8], sources: list[int]) -> NDArray[n
         radix_push(q, 0, node, 0.0)
     while _dijkstra(flat, dist, moves, table.cost, table.sweep_ptr, sweeps, q, scale):
         q = grow_radix(q)
-    inside = (slice(_PAD, _PAD + h), slice(_PAD, _PAD + w))
-    settled = (z[inside] & _CLOSED) != 0
-    return np.where(settled, dist.reshape(z.shape)[inside], np.inf)
+    # the queue ran empty, so every node given a distance was settled with it
+    return dist.reshape(z.shape)[_PAD : _PAD + h, _PAD : _PAD + w]
 
 
 def lower_bound_cells(blocked: NDArray[np.uint8], goal_cell: int) -> NDArray[np.float64]:
