@@ -8,6 +8,8 @@ COPY web web
 COPY maps maps
 # editable: the default maps (maps/) are found beside the code
 RUN pip install --no-cache-dir -e .
+# compile the numba kernels into the image, so a container's first start does not
+RUN carga warmup
 ENV CARGA_DATA_DIR=/data
 EXPOSE 8000
 CMD ["carga", "serve", "--host", "0.0.0.0", "--port", "8000", "--map", "maps/warehouse.yaml"]

@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "mission": ("mission", "drive the simulated robot to a goal (plan, track, avoid, replan)"),
     "bench": ("bench", "run a benchmark"),
     "calibrate": ("calibrate", "calibrate odometry (UMBmark)"),
+    "warmup": ("warmup", "compile the numba kernels into their cache (make install runs it)"),
     "vda5050": (
         "vda5050",
         "a tiny VDA 5050 master control: send orders and instant actions, watch state",
