@@ -129,6 +129,7 @@ def run_missions(args: argparse.Namespace) -> int:
         "n": args.n,
         "success_rate": round(len(reached) / args.n, 4),
         "collisions": sum(r["collisions"] for r in rows),
+        "collided": [r["seed"] for r in rows if r["collisions"]],
         "mean_time_s": round(sum(r["time_s"] for r in reached) / len(reached), 2)
         if reached
         else None,

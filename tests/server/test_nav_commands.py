@@ -58,10 +58,11 @@ def test_bench_missions_json(capsys: pytest.CaptureFixture[str]) -> None:
                         "--json")  # fmt: skip
     doc = json.loads(out)
     assert code == 0 and list(doc) == [
-        "n", "success_rate", "collisions", "mean_time_s", "failures", "true_error_m",
-        "localization_error_m",
+        "n", "success_rate", "collisions", "collided", "mean_time_s", "failures",
+        "true_error_m", "localization_error_m",
     ]  # fmt: skip
     assert doc["n"] == 2 and 0.0 <= doc["success_rate"] <= 1.0
+    assert set(doc["collided"]) <= {3, 4} and len(doc["collided"]) <= doc["collisions"]
     assert all(set(f) == {"seed", "reason"} for f in doc["failures"])
     assert set(doc["true_error_m"]) == {"p50", "p95", "max"}
 
