@@ -63,6 +63,7 @@ def test_bench_missions_json(capsys: pytest.CaptureFixture[str]) -> None:
     ]  # fmt: skip
     assert doc["n"] == 2 and 0.0 <= doc["success_rate"] <= 1.0
     assert set(doc["collided"]) <= {3, 4} and len(doc["collided"]) <= doc["collisions"]
+    assert bool(doc["collided"]) == (doc["collisions"] > 0)
     assert all(set(f) == {"seed", "reason"} for f in doc["failures"])
     assert set(doc["true_error_m"]) == {"p50", "p95", "max"}
 
