@@ -8,7 +8,7 @@ COPY web web
 COPY maps maps
 # editable: the default maps (maps/) are found beside the code
 RUN pip install --no-cache-dir -e .
-# compile the numba kernels into the image, so a container's first start does not
+# compile the numba kernels into the image, so that a container does not compile them at its first start
 RUN carga warmup
 ENV CARGA_DATA_DIR=/data
 EXPOSE 8000
