@@ -12,8 +12,9 @@ both share the machine's cores. Every request goes to loopback and the run ends 
 
 The generator is one process on one uvloop event loop: raw WebSocket clients (an asyncio
 protocol each, no compression, callbacks only) that read a tick's sequence number and wall time
-from the head of its text, and one HTTP/1.1 client; its own CPU is reported so that the
-server's numbers are not its limits.
+from the head of its text, and raw keep-alive HTTP/1.1 connections for the REST requests (an
+asyncio protocol each, too: httpx, used before, added 2–3 ms of its own to every request); its
+own CPU is reported so that the server's numbers are not its limits.
 
 Usage: .venv/bin/python -m bench.console_load [--clients 20] [--rps 50] [--seconds 30]
        [--loop-hz 20] [--json]
@@ -48,6 +49,8 @@ _TICK_HEAD = b'{"seq":'
 SLOW_S = 0.05
 #: A tick interval longer than this many loop periods is counted as late, by second.
 LATE_TICK = 1.5
+#: A REST request unanswered after this long counts as an error (status 0).
+REQUEST_TIMEOUT_S = 10.0
 
 
 def free_port() -> int:
@@ -164,6 +167,93 @@ class TelemetryClient(asyncio.Protocol):
             self.transport.close()
 
 
+class HttpConnection(asyncio.Protocol):
+    """One keep-alive HTTP/1.1 connection that carries one request at a time and reads the
+    answer by its Content-Length (what uvicorn sends for a JSON body); callbacks only, so the
+    time measured is the server's and the loopback's, not a client library's. (One GET after
+    another on an idle console, session 12: httpx 2.3–4.2 ms at the median, this 0.4–1.3 ms.)"""
+
+    def __init__(self) -> None:
+        self.transport: Any = None
+        self.buffer = bytearray()
+        self.answer: asyncio.Future[int] | None = None
+        self.closed = False
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = transport
+        sock = transport.get_extra_info("socket")
+        if sock is not None:
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self.closed = True
+        if self.answer is not None and not self.answer.done():
+            self.answer.set_exception(ConnectionError(f"the console closed the connection: {exc}"))
+
+    def request(self, head: bytes, body: bytes = b"") -> asyncio.Future[int]:
+        """Send one request; the future gives the answer's status once its body has come."""
+        self.answer = asyncio.get_running_loop().create_future()
+        self.transport.write(head + body)
+        return self.answer
+
+    def data_received(self, data: bytes) -> None:
+        self.buffer += data
+        head_end = self.buffer.find(b"\r\n\r\n")
+        if head_end < 0 or self.answer is None:
+            return
+        head = bytes(self.buffer[:head_end]).split(b"\r\n")
+        fields = dict(line.split(b":", 1) for line in head[1:])
+        fields = {k.strip().lower(): v.strip() for k, v in fields.items()}
+        if b"content-length" not in fields:
+            self.answer.set_exception(ValueError(f"an answer without Content-Length: {head[0]!r}"))
+            return
+        end = head_end + 4 + int(fields[b"content-length"])
+        if len(self.buffer) < end:
+            return
+        del self.buffer[:end]
+        self.answer.set_result(int(head[0].split(b" ", 2)[1]))
+
+
+class HttpClient:
+    """Keep-alive HTTP/1.1 connections to one console, as many as there are requests in
+    flight, each reused once its answer has come."""
+
+    def __init__(self, host: str, port: int, headers: dict[str, str]) -> None:
+        self.host, self.port = host, port
+        self.fields = "".join(f"{k}: {v}\r\n" for k, v in headers.items())
+        self.idle: list[HttpConnection] = []
+        self.all: list[HttpConnection] = []
+
+    async def call(self, method: str, path: str, body: Any = None) -> int:
+        """The status of ``method path`` (with ``body`` as JSON)."""
+        data = b"" if body is None else json.dumps(body).encode()
+        head = (
+            f"{method} {path} HTTP/1.1\r\nHost: {self.host}:{self.port}\r\n{self.fields}"
+            + (f"Content-Type: application/json\r\nContent-Length: {len(data)}\r\n" if data else "")
+            + "\r\n"
+        ).encode()
+        conn = None
+        while self.idle and conn is None:
+            candidate = self.idle.pop()
+            conn = None if candidate.closed else candidate
+        if conn is None:
+            loop = asyncio.get_running_loop()
+            _, conn = await loop.create_connection(HttpConnection, self.host, self.port)
+            self.all.append(conn)
+        try:
+            status = await asyncio.wait_for(conn.request(head, data), REQUEST_TIMEOUT_S)
+        except TimeoutError:
+            conn.transport.close()  # its answer may still come: the connection is not reused
+            raise
+        self.idle.append(conn)
+        return status
+
+    def close(self) -> None:
+        for conn in self.all:
+            if conn.transport is not None:
+                conn.transport.close()
+
+
 async def rest_load(
     base: str,
     rps: float,
@@ -172,38 +262,40 @@ async def rest_load(
     errs: list[int],
     slow: list[int],
 ) -> None:
-    headers = {"Authorization": f"Bearer {TOKEN}"}
+    host, port = base.rsplit("/", 1)[1].split(":")
+    client = HttpClient(host, int(port), {"Authorization": f"Bearer {TOKEN}"})
     paths = ["/api/v1/robot", "/api/v1/navigation", "/api/v1/maps", "/api/v1/runs"]
-    limits = httpx.Limits(max_connections=200, max_keepalive_connections=200)
-    async with httpx.AsyncClient(
-        base_url=base, headers=headers, timeout=10, limits=limits
-    ) as client:
-        period, k, next_t = 1.0 / rps, 0, time.perf_counter()
-        start = next_t
+    plan = {"goal": {"x": 7.87, "y": 2.98}, "planner": "astar"}
+    period, k, next_t = 1.0 / rps, 0, time.perf_counter()
+    start = next_t
 
-        async def one(i: int) -> None:
-            t0 = time.perf_counter()
-            if i % 10 == 9:
-                path = "/api/v1/plan"
-                r = await client.post(path, json={"goal": {"x": 7.87, "y": 2.98},
-                                                  "planner": "astar"})  # fmt: skip
+    async def one(i: int) -> None:
+        t0 = time.perf_counter()
+        path = "/api/v1/plan" if i % 10 == 9 else paths[i % len(paths)]
+        try:
+            if path == "/api/v1/plan":
+                status = await client.call("POST", path, plan)
             else:
-                path = paths[i % len(paths)]
-                r = await client.get(path)
-            t1 = time.perf_counter()
-            lat.setdefault(path, []).append(t1 - t0)
-            if t1 - t0 > SLOW_S:
-                slow.append(int(t0 - start))
-            if r.status_code >= 400:
-                errs.append(r.status_code)
+                status = await client.call("GET", path)
+        except (OSError, ValueError):  # no answer (refused, closed, timed out): status 0
+            status = 0
+        t1 = time.perf_counter()
+        lat.setdefault(path, []).append(t1 - t0)
+        if t1 - t0 > SLOW_S:
+            slow.append(int(t0 - start))
+        if status >= 400 or status == 0:
+            errs.append(status)
 
-        tasks = []
+    tasks = []
+    try:
         while not stop.is_set():
             tasks.append(asyncio.create_task(one(k)))
             k += 1
             next_t += period
             await asyncio.sleep(max(0.0, next_t - time.perf_counter()))
         await asyncio.gather(*tasks, return_exceptions=True)
+    finally:
+        client.close()
 
 
 async def wait_healthy(base: str) -> None:
