@@ -44,9 +44,8 @@ class NavigatorConfig:
         avoid: ``costmap`` (mark echoes, replan, slow down), ``impedance`` (the thesis'
             deflection), or ``none``.
         inflate_m: obstacle inflation for planning (robot radius plus a margin).
-        clearance_m: plans first try to keep this much more off obstacles, then half of it
-            (a door too narrow for the whole), and take the ``inflate_m`` plan only where both
-            fail (narrow passages).
+        clearance_m: plans first try to keep this much more off obstacles, and take the
+            ``inflate_m`` plan only where that fails (narrow passages).
         smooth: shortcut polyline plans (A*, straight-edge RRT/RRT*) before timing them,
             unless ``planner_options`` says otherwise.
         max_speed_mps: speed cap of planned references.

@@ -77,8 +77,7 @@ def carve(raw: OccupancyGrid, inflated: OccupancyGrid, at: Pose) -> OccupancyGri
 
 def compute_plan(request: ReplanRequest) -> PlanResult:
     """Plan a request with the plain inflation and with the preferred extra clearance, and
-    take the roomier path unless it is much longer (``DETOUR_FACTOR``), else one with half the
-    clearance (which a door too narrow for the whole still fits); last, on the fallback
+    take the roomier path unless it is much longer (``DETOUR_FACTOR``); last, on the fallback
     grids (the echoes not grown for hysteresis; then shrunk, since a sonar echo looks wider
     than its object until seen up close: the robot goes to look, the monitor keeps it safe);
     such a plan says so in ``stats["fallback"]`` (its index). A start or goal inside the
@@ -104,10 +103,9 @@ def compute_plan(request: ReplanRequest) -> PlanResult:
     if isinstance(plain, PlanResult):
         if request.clearance_m <= 0:
             return plain
-        for share in (1.0, 0.5):  # the whole extra clearance, else half (a door it fits)
-            roomy = attempt(request.grid, inflate + share * request.clearance_m)
-            if isinstance(roomy, PlanResult) and roomy.length_m <= DETOUR_FACTOR * plain.length_m:
-                return roomy
+        roomy = attempt(request.grid, inflate + request.clearance_m)
+        if isinstance(roomy, PlanResult) and roomy.length_m <= DETOUR_FACTOR * plain.length_m:
+            return roomy
         return plain
     for k, grid in enumerate(request.fallback_grids):
         fallback = attempt(grid, inflate)

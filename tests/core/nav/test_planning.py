@@ -62,30 +62,3 @@ def test_a_fallback_grid_is_inflated_by_its_own_distance_field() -> None:
         compute_plan(_request(walled))
     result = compute_plan(_request(walled, fallbacks=(_room(),)))  # the fallback has a way
     assert result.stats["fallback"] == 0 and result.length_m > 4.0
-
-
-def _door_clearance_m(clearance_m: float) -> float:
-    """The least distance to a wall along the plan through a 0.9 m door off the straight line
-    (a room 6 × 4 m; the robot's inflation 0.33 m, the extra clearance asked ``clearance_m``)."""
-    occ = np.zeros((80, 120), dtype=bool)
-    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    occ[:, 60] = True
-    occ[52:70, 60] = False  # the door: y from 2.60 to 3.50 m
-    grid = OccupancyGrid.from_array(occ, 0.05)
-    request = ReplanRequest(
-        grid, Pose(1.0, 1.0, 0.0), Pose(5.0, 1.0, 0.0), "astar", {"inflate_m": 0.33}, "test",
-        clearance_m=clearance_m,
-    )  # fmt: skip
-    path = compute_plan(request).poses
-    pairs = zip(path[:-1, :2], path[1:, :2], strict=True)
-    xy = np.concatenate([np.linspace(a, b, 40) for a, b in pairs])
-    field = grid.distance_to_obstacle_m()
-    cells = [grid.world_to_cell(float(x), float(y)) for x, y in xy]
-    return min(float(field[iy, ix]) for ix, iy in cells)
-
-
-def test_a_door_too_narrow_for_the_whole_clearance_still_gets_half_of_it() -> None:
-    # the whole 0.15 m needs a door over 2 × 0.48 = 0.96 m; half of it fits one of 0.9 m
-    plain = _door_clearance_m(0.0)
-    assert plain < 0.37  # the plan rounds the jamb on the inflation's edge (0.33 m; measured 0.35)
-    assert _door_clearance_m(0.15) >= 0.40  # 0.33 + 0.075, less a tenth of a cell (measured 0.43)
