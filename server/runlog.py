@@ -11,6 +11,7 @@ import csv
 import json
 import logging
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -117,7 +118,11 @@ class RunLog:
             self._on_failure(self.failed)
 
     def _save_meta(self) -> None:
-        self.meta_path.write_text(json.dumps(asdict(self.info)))
+        """Replace the meta file whole (written beside it, then renamed over it): a reader
+        never sees half of it, and each save is a new file (see :meth:`RunStore.list`)."""
+        part = self.meta_path.with_name(self.meta_path.name + ".part")
+        part.write_text(json.dumps(asdict(self.info)))
+        os.replace(part, self.meta_path)
 
     def write(self, row: dict[str, Any]) -> None:
         """Append one tick (keys of :data:`COLUMNS`; sonar as a sequence of metres)."""
@@ -169,6 +174,8 @@ class RunStore:
             raise ValueError(f"runs to keep must be at least 1; got {keep}")
         self.directory = directory
         self.keep = keep
+        #: per meta file: its identity (inode, size, time) when read, and what it said
+        self._read: dict[str, tuple[tuple[int, int, int], RunInfo]] = {}
         directory.mkdir(parents=True, exist_ok=True)
 
     def open(self, info: RunInfo, on_failure: Callable[[str], None] | None = None) -> RunLog:
@@ -193,14 +200,34 @@ class RunStore:
         return deleted
 
     def list(self) -> list[RunInfo]:
-        """Every run, newest first."""
-        infos = []
-        for meta in self.directory.glob("*.json"):
+        """Every run, newest first.
+
+        A meta file is read again only when it is another file than last time (its inode,
+        size or modification time differ; a run replaces its file whole at each save), so a
+        listing of 200 runs costs 200 stats, not 200 reads and parses. The answers are shared
+        between calls: read them, do not change them."""
+        try:
+            with os.scandir(self.directory) as scan:
+                entries = [e for e in scan if e.name.endswith(".json")]
+        except OSError:
+            return []
+        read: dict[str, tuple[tuple[int, int, int], RunInfo]] = {}
+        for entry in entries:
             try:
-                infos.append(RunInfo(**json.loads(meta.read_text())))
-            except (ValueError, TypeError):
-                continue  # a half-written file of a run that is starting
-        return sorted(infos, key=lambda r: r.started_at, reverse=True)
+                st = entry.stat()
+                identity = (st.st_ino, st.st_size, st.st_mtime_ns)
+                known = self._read.get(entry.name)
+                if known is not None and known[0] == identity:
+                    read[entry.name] = known
+                else:
+                    read[entry.name] = (
+                        identity,
+                        RunInfo(**json.loads(Path(entry.path).read_text())),
+                    )
+            except (OSError, ValueError, TypeError):
+                continue  # gone since the scan, or not a run's meta file
+        self._read = read  # whole, so a listing in another thread sees one or the other
+        return sorted((info for _, info in read.values()), key=lambda r: r.started_at, reverse=True)
 
     def get(self, run_id: str) -> RunInfo | None:
         """One run's info, or None."""

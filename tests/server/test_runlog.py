@@ -45,3 +45,30 @@ def test_the_store_keeps_the_newest_runs(tmp_path: Path) -> None:
 def test_keeping_no_runs_is_refused() -> None:
     with pytest.raises(ValueError, match="at least 1"):
         RunStore(Path("/nonexistent"), keep=0)
+
+
+def test_a_listing_reads_again_only_the_runs_that_changed_and_sees_their_end(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    store = RunStore(tmp_path)
+    for k in range(5):
+        store.open(_info(f"r{k}", 100.0 + k)).close("arrived", "")
+    live = store.open(_info("r5", 105.0))  # still under way
+    reads: list[str] = []
+    read_text = Path.read_text
+
+    def counted(self: Path, *args: object, **kw: object) -> str:
+        reads.append(self.name)
+        return read_text(self, *args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Path, "read_text", counted)
+    first = store.list()
+    assert [r.id for r in first] == ["r5", "r4", "r3", "r2", "r1", "r0"]
+    assert first[0].status == "moving" and len(reads) == 6
+    reads.clear()
+    assert [r.id for r in store.list()] == [r.id for r in first] and reads == []
+    live.close("failed", "blocked")
+    listed = store.list()
+    assert reads == ["r5.json"]  # only the run whose file was replaced
+    assert (listed[0].id, listed[0].status, listed[0].reason) == ("r5", "failed", "blocked")
+    assert not list(tmp_path.glob("*.part"))  # every save renamed over its file

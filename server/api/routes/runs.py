@@ -26,7 +26,7 @@ async def list_runs(
 ) -> list[RunPublic]:
     """The newest runs first."""
     runs = await asyncio.to_thread(runtime.runs.list)  # file reads stay off the control loop
-    return [RunPublic(**asdict(r)) for r in runs[:limit]]
+    return [RunPublic(**vars(r)) for r in runs[:limit]]  # a shallow view: nothing is changed
 
 
 @router.get(
