@@ -191,7 +191,8 @@ class RunStore:
             return 0
         deleted = 0
         for meta in metas[max(keep, 0) :]:
-            for path in (meta, meta.with_suffix(".csv")):
+            part = meta.with_name(meta.name + ".part")  # a save cut short by a crash
+            for path in (meta, meta.with_suffix(".csv"), part):
                 try:
                     path.unlink(missing_ok=True)
                 except OSError as err:

@@ -35,6 +35,8 @@ def test_the_store_keeps_the_newest_runs(tmp_path: Path) -> None:
     store = RunStore(tmp_path, keep=3)
     for k in range(5):
         store.open(_info(f"r{k}", 100.0 + k)).close("arrived", "")
+        if k == 0:  # a save of r0 that a crash cut short goes with r0
+            (tmp_path / "r0.json.part").write_text('{"id": "r0", "ki')
     kept = [r.id for r in store.list()]
     assert kept == ["r4", "r3", "r2"]
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
