@@ -36,7 +36,6 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-import httpx
 import numpy as np
 import uvloop
 
@@ -51,6 +50,12 @@ SLOW_S = 0.05
 LATE_TICK = 1.5
 #: A REST request unanswered after this long counts as an error (status 0).
 REQUEST_TIMEOUT_S = 10.0
+
+
+def host_port(base: str) -> tuple[str, int]:
+    """The host and port of a base URL such as ``http://127.0.0.1:8000``."""
+    host, port = base.rsplit("/", 1)[1].split(":")
+    return host, int(port)
 
 
 def free_port() -> int:
@@ -224,8 +229,10 @@ class HttpClient:
         self.idle: list[HttpConnection] = []
         self.all: list[HttpConnection] = []
 
-    async def call(self, method: str, path: str, body: Any = None) -> int:
-        """The status of ``method path`` (with ``body`` as JSON)."""
+    async def call(
+        self, method: str, path: str, body: Any = None, timeout_s: float = REQUEST_TIMEOUT_S
+    ) -> int:
+        """The status of ``method path`` (with ``body`` as JSON); OSError if none came."""
         data = b"" if body is None else json.dumps(body).encode()
         head = (
             f"{method} {path} HTTP/1.1\r\nHost: {self.host}:{self.port}\r\n{self.fields}"
@@ -241,7 +248,7 @@ class HttpClient:
             _, conn = await loop.create_connection(HttpConnection, self.host, self.port)
             self.all.append(conn)
         try:
-            status = await asyncio.wait_for(conn.request(head, data), REQUEST_TIMEOUT_S)
+            status = await asyncio.wait_for(conn.request(head, data), timeout_s)
         except TimeoutError:
             conn.transport.close()  # its answer may still come: the connection is not reused
             raise
@@ -262,8 +269,7 @@ async def rest_load(
     errs: list[int],
     slow: list[int],
 ) -> None:
-    host, port = base.rsplit("/", 1)[1].split(":")
-    client = HttpClient(host, int(port), {"Authorization": f"Bearer {TOKEN}"})
+    client = HttpClient(*host_port(base), {"Authorization": f"Bearer {TOKEN}"})
     paths = ["/api/v1/robot", "/api/v1/navigation", "/api/v1/maps", "/api/v1/runs"]
     plan = {"goal": {"x": 7.87, "y": 2.98}, "planner": "astar"}
     period, k, next_t = 1.0 / rps, 0, time.perf_counter()
@@ -299,32 +305,37 @@ async def rest_load(
 
 
 async def wait_healthy(base: str) -> None:
-    async with httpx.AsyncClient(base_url=base) as c:
+    client = HttpClient(*host_port(base), {})
+    try:
         for _ in range(600):
             try:
-                if (await c.get("/api/v1/health")).status_code == 200:
+                if await client.call("GET", "/api/v1/health") == 200:
                     return
-            except httpx.TransportError:
+            except OSError:  # not listening yet
                 pass
             await asyncio.sleep(0.1)
+    finally:
+        client.close()
     raise RuntimeError("the console did not answer /api/v1/health within 60 s")
 
 
 async def load(args: argparse.Namespace, base: str, pid: int) -> dict[str, Any]:
     """Drive a goal, then the load for ``args.seconds``; the raw observations."""
-    headers = {"Authorization": f"Bearer {TOKEN}"}
     goal = {"goal": {"x": 7.87, "y": 2.98}, "planner": "hybrid_astar"}
+    host, port = host_port(base)
     if not args.idle_robot:
-        async with httpx.AsyncClient(base_url=base, headers=headers, timeout=30) as c:
-            await c.post("/api/v1/navigation/goal", json=goal)
+        api = HttpClient(host, port, {"Authorization": f"Bearer {TOKEN}"})
+        try:
+            await api.call("POST", "/api/v1/navigation/goal", goal, timeout_s=30.0)
+        finally:
+            api.close()
     stop = asyncio.Event()
-    host, port = base.rsplit("/", 1)[1].split(":")
     path = f"/api/v1/telemetry?token={TOKEN}&rate_hz={args.loop_hz}"
     loop = asyncio.get_running_loop()
     clients = []
     for _ in range(args.clients):
         _, client = await loop.create_connection(
-            lambda: TelemetryClient(path, f"{host}:{port}"), host, int(port)
+            lambda: TelemetryClient(path, f"{host}:{port}"), host, port
         )
         await asyncio.wait_for(client.upgraded, 10.0)
         clients.append(client)
