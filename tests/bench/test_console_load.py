@@ -63,3 +63,27 @@ async def test_a_connection_closed_without_an_answer_is_an_error() -> None:
     finally:
         client.close()
         server.close()
+
+
+async def test_an_answer_counts_only_once_its_whole_body_has_come() -> None:
+    release = asyncio.Event()
+
+    async def serve(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        await reader.readuntil(b"\r\n\r\n")
+        writer.write(b"HTTP/1.1 200 OK\r\nContent-Length: 10\r\n\r\n12345")  # half the body
+        await writer.drain()
+        await release.wait()
+        writer.write(b"67890")
+        await writer.drain()
+
+    server = await asyncio.start_server(serve, "127.0.0.1", 0)
+    client = HttpClient("127.0.0.1", server.sockets[0].getsockname()[1], {})
+    try:
+        call = asyncio.create_task(client.call("GET", "/a"))
+        await asyncio.sleep(0.05)  # the head and half the body are in by now (loopback)
+        assert not call.done()
+        release.set()
+        assert await call == 200
+    finally:
+        client.close()
+        server.close()
