@@ -16,7 +16,6 @@ from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from core.errors import GoalOccupied, InvalidOption, NoPath, OutOfMap, StartOccupied
 from core.geometry import Pose
@@ -203,6 +202,8 @@ def check_free(
     free = ~blocked
     if not free.any():
         raise error(f"{what} {xy}: no cell of the map is free (inflate_m={inflate_m:g} m)")
+    from scipy import ndimage  # here, not at the top: importing it costs a fresh CLI ~0.2 s
+
     _, (ry, rx) = ndimage.distance_transform_edt(blocked, return_indices=True)
     fx, fy = grid.cell_to_world(int(rx[iy, ix]), int(ry[iy, ix]))
     away = math.hypot(fx - p.x, fy - p.y)
@@ -226,6 +227,8 @@ def check_reachable(grid: OccupancyGrid, start: Pose, goal: Pose) -> None:
     Every planner's moves pass through a 4-connected chain of free cells (a curve that meets
     a corner meets all four cells there), so this is exact for reachability.
     """
+    from scipy import ndimage  # as in check_free: A* (the default) never gets here
+
     labels, _ = ndimage.label(~grid.occupied())
     sx, sy = grid.world_to_cell(start.x, start.y)
     gx, gy = grid.world_to_cell(goal.x, goal.y)

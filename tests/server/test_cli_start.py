@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -11,18 +12,27 @@ from server.cli import build_parser, chosen_command
 from server.commands import COMMANDS
 
 HEAVY = ("numba", "scipy", "matplotlib", "fastapi", "viser")
+ROOT = Path(__file__).resolve().parents[2]
 
 
-def _imported_after(code: str) -> set[str]:
+def _imported_after(code: str, packages_only: bool = True) -> set[str]:
+    """The modules loaded once ``code`` ran in a fresh interpreter (top-level packages only,
+    unless ``packages_only`` is false)."""
     probe = (
         "import sys, contextlib, io\n"
         "from server.cli import main\n"
         f"with contextlib.redirect_stdout(io.StringIO()):\n"
         f"    try:\n        {code}\n    except SystemExit:\n        pass\n"
-        "print(' '.join(sorted(m for m in sys.modules if '.' not in m)))\n"
+        f"top = {packages_only}\n"
+        "print(' '.join(sorted(m for m in sys.modules if not top or '.' not in m)))\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", probe], check=True, capture_output=True, text=True, timeout=120
+        [sys.executable, "-c", probe],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
     )
     return set(out.stdout.split())
 
@@ -36,6 +46,15 @@ def test_a_command_imports_its_own_libraries_and_not_the_console() -> None:
     loaded = _imported_after("main(['plan', '--help'])")
     assert "numba" in loaded  # the planners
     assert not loaded & {"matplotlib", "fastapi", "viser"}, loaded
+
+
+def test_an_astar_plan_does_not_import_scipy_ndimage() -> None:
+    # numba imports scipy's top package itself; ndimage (about 0.2 s of a fresh process) is
+    # needed only for the other planners' reachability test and for error messages
+    argv = ["plan", "--map", "maps/courtyard.yaml", "--start", "home", "--goal", "goal"]
+    loaded = _imported_after(f"main({argv!r})", packages_only=False)
+    assert "core.planning.jps" in loaded  # the plan was made
+    assert "scipy.ndimage" not in loaded
 
 
 def test_the_full_parser_knows_every_command_and_the_lazy_one_names_them_all() -> None:
