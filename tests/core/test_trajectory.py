@@ -36,7 +36,12 @@ def test_snail_has_an_inner_loop() -> None:
     # the limaçon r = R(1/2 + cos φ) passes through its pole twice: a self-intersection
     pole = np.array([0.0, 1.5])  # the pole after placing φ=0 at the origin, rotated by -90°
     d = np.hypot(rows[:, 1] - pole[0], rows[:, 2] - pole[1])
-    assert (d < 0.01).sum() >= 2
+    near = np.flatnonzero(d < 0.01)
+    passes = np.split(near, np.flatnonzero(np.diff(near) > 1) + 1)
+    assert len(passes) == 2  # two separate visits, not one long touch
+    # at a third and two thirds of the 60 s lap (φ = ±2π/3, where 1/2 + cos φ = 0)
+    times = [float(rows[p, 0].mean()) for p in passes]
+    assert times == pytest.approx([20.0, 40.0], abs=0.1)
 
 
 def test_line_reaches_its_end_in_t() -> None:

@@ -61,11 +61,11 @@ def test_bench_missions_json(capsys: pytest.CaptureFixture[str]) -> None:
         "n", "success_rate", "collisions", "collided", "mean_time_s", "failures",
         "true_error_m", "localization_error_m",
     ]  # fmt: skip
-    assert doc["n"] == 2 and 0.0 <= doc["success_rate"] <= 1.0
-    assert set(doc["collided"]) <= {3, 4} and len(doc["collided"]) <= doc["collisions"]
-    assert bool(doc["collided"]) == (doc["collisions"] > 0)
-    assert all(set(f) == {"seed", "reason"} for f in doc["failures"])
+    # seeds 3 and 4 are reached on the truth without a contact (deterministic for the seeds)
+    assert doc["n"] == 2 and doc["success_rate"] == 1.0 and doc["failures"] == []
+    assert doc["collisions"] == 0 and doc["collided"] == []
     assert set(doc["true_error_m"]) == {"p50", "p95", "max"}
+    assert 0.0 < doc["true_error_m"]["max"] <= 0.15  # within the station tolerance
 
 
 def test_bench_barn_json_on_one_world(capsys: pytest.CaptureFixture[str]) -> None:

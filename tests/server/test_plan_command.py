@@ -62,17 +62,37 @@ def test_start_in_the_inflation_is_exit_2_with_kind(
     assert len(err.strip().splitlines()) == 1
 
 
-def test_unreachable_and_outside(capsys: pytest.CaptureFixture[str], room_png: Path) -> None:
+def test_outside_the_map_and_inside_the_inflation(
+    capsys: pytest.CaptureFixture[str], room_png: Path
+) -> None:
     code, _, err = _run(
         capsys, "plan", "--map", str(room_png), "--resolution", "0.05",
         "--start", "1,1", "--goal", "9,1",
     )  # fmt: skip
     assert code == 2 and "outside the map" in err
+    # (1, 1) is 0.9 m from the walls: a 1.6 m inflation covers it
     code, out, _ = _run(
         capsys, "plan", "--map", str(room_png), "--resolution", "0.05",
         "--start", "1,1", "--goal", "5,1", "--inflate", "1.6", "--json",
     )  # fmt: skip
-    assert code == 2 and json.loads(out)["kind"] in ("StartOccupied", "GoalOccupied", "NoPath")
+    assert code == 2 and json.loads(out)["kind"] == "StartOccupied"
+
+
+@pytest.mark.parametrize("planner", ["astar", "hybrid_astar"])
+def test_a_walled_off_goal_is_no_path(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, planner: str
+) -> None:
+    img = np.full((80, 120), 255, dtype=np.uint8)
+    img[:2, :] = img[-2:, :] = 0
+    img[:, :2] = img[:, -2:] = 0
+    img[:, 58:62] = 0  # the wall runs from floor to ceiling: two rooms without a door
+    png = tmp_path / "two_rooms.png"
+    Image.fromarray(img).save(png)
+    code, out, _ = _run(
+        capsys, "plan", "--map", str(png), "--resolution", "0.05",
+        "--start", "1,2", "--goal", "5,2", "--planner", planner, "--json",
+    )  # fmt: skip
+    assert code == 2 and json.loads(out)["kind"] == "NoPath"
 
 
 def test_plot_is_written(

@@ -43,7 +43,7 @@ def test_one_clients_clear_trail_never_changes_anothers_screen(
     watching = with_panel(probes, console, TOKENS["viewer"])
     operator = {"Authorization": f"Bearer {TOKENS['operator']}"}
     r = console.post("/api/v1/navigation/goal", json=GOAL, headers=operator)
-    assert r.status_code in (200, 202), r.text
+    assert r.status_code == 200, r.text
     for probe in (clearing, watching):  # 2 cm a point: 10 segments are 0.2 m travelled
         probe.wait_for(partial(has_segments, probe, 10), why="a trail on each screen")
     assert console.post("/api/v1/robot/stop", headers=operator).status_code == 200

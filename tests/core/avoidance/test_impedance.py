@@ -26,7 +26,9 @@ def test_obstacle_ahead_left_turns_right_and_slows() -> None:
 def test_obstacle_on_the_right_turns_left() -> None:
     ranges = list(FAR)
     ranges[5] = 0.5
-    assert ImpedanceAvoidance().deviation(ranges).phi_rad > 0
+    dev = ImpedanceAvoidance().deviation(ranges)
+    assert dev.active and dev.sensor == 5
+    assert math.isclose(dev.phi_rad, math.atan(8.0 / 0.05))  # 0.5 m, 0.05 m past d_min
 
 
 def test_smaller_k_turns_less() -> None:

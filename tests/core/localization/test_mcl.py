@@ -281,7 +281,7 @@ def test_only_a_lost_filter_injects_poses_guided_by_the_readings(
     monkeypatch.setattr(mcl, "_update", held)
     monkeypatch.setattr(mcl, "_recovery", lambda w_avg: mcl.options.max_inject_frac)
     drive(world, COURTYARD_START, COURTYARD_LOOP, mcl, 120)
-    assert len(guided) >= 10  # an injection at every update
+    assert len(guided) == mcl.updates >= 10  # an injection at every sensor update
     assert all(guided) if status == "lost" else not any(guided)
 
 

@@ -163,7 +163,8 @@ def test_a_lost_robot_found_uncertain_elsewhere_waits_until_localized(
         assert [e.kind for e in nav.drain_events()][:2] == ["relocalized", "replanned"]
     else:
         assert kinds[:3] == ["lost", "relocalized", "replanned"]
-        assert max(cmd.v_mps for cmd in spell) > 0.2  # at the uncertain speed, 0.25 m/s
+        # on at the uncertain speed: near its cap, never above it (the cruise is 0.5 m/s)
+        assert 0.2 < max(cmd.v_mps for cmd in spell) <= UNCERTAIN_SPEED_MPS + 1e-9
     drive(nav, robot, 400)
     assert nav.status == "arrived", nav.reason
 

@@ -33,8 +33,12 @@ def test_path_is_drivable_and_ends_at_the_goal_pose() -> None:
 
 
 def test_larger_radius_gives_gentler_paths() -> None:
-    r = plan(FLOOR, (1.0, 1.0, 0.0), (9.0, 9.0, 0.0), planner="hybrid_astar", turning_radius_m=1.0)
-    assert _max_curvature(r.poses) <= 1.0 + 1e-6
+    a, b = (1.0, 1.0, 0.0), (9.0, 9.0, 0.0)
+    tight = plan(FLOOR, a, b, planner="hybrid_astar", turning_radius_m=0.5)
+    gentle = plan(FLOOR, a, b, planner="hybrid_astar", turning_radius_m=1.0)
+    # each within its own bound, and the 0.5 m path uses turns the 1 m one may not
+    assert _max_curvature(gentle.poses) <= 1.0 + 1e-6 < _max_curvature(tight.poses)
+    assert _max_curvature(tight.poses) <= 2.0 + 1e-6
 
 
 def test_reverse_gets_out_of_a_dead_end() -> None:

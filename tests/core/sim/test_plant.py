@@ -43,10 +43,12 @@ def test_vel2_quantizes_each_wheel_to_20_mm_s_and_clips_a_byte() -> None:
 
 def test_full_circle_in_place_returns_heading() -> None:
     plant = DiffDrivePlant()
-    drive(plant, DriveCommand(0.0, math.radians(30)), 3.0)
+    drive(plant, DriveCommand(0.0, math.radians(30)), 12.0)  # 360° at 30°/s
     drive(plant, DriveCommand(0.0, 0.0), 2.0)
     assert math.hypot(plant.true_pose.x, plant.true_pose.y) < 1e-9
-    assert plant.true_pose.theta > math.radians(60)
+    assert math.degrees(math.remainder(plant.true_pose.theta, 2 * math.pi)) == pytest.approx(
+        0.0, abs=1.0
+    )
 
 
 def test_odometry_departs_from_truth_with_slip_and_noise() -> None:

@@ -85,4 +85,4 @@ async def test_a_goal_over_a_bound_is_refused_and_nothing_moves(
     assert r.status_code == 422, r.text
     assert says in r.json()["detail"]
     state = (await client.get("/api/v1/navigation", headers=auth("viewer"))).json()
-    assert state["status"] in ("idle", "failed")
+    assert state["status"] == "idle"  # refused before anything was submitted

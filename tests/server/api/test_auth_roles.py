@@ -2,7 +2,7 @@ import pytest
 
 from tests.server.api.conftest import auth
 
-#: Every mutating route, a valid-enough body, and the roles allowed to call it.
+#: Every mutating route, a valid body, and the roles allowed to call it (who get a 200).
 MUTATING = [
     ("POST", "/api/v1/navigation/goal", {"goal": {"x": 1.5, "y": 4.8}}, {"operator", "admin"}),
     ("POST", "/api/v1/navigation/trajectory", {"shape": "circle", "duration_s": 40},
@@ -37,7 +37,7 @@ async def test_each_mutating_route_admits_only_its_roles(console) -> None:
         for role in ("viewer", "operator", "mes", "admin"):
             r = await client.request(method, path, json=body, headers=auth(role))
             if role in allowed:
-                assert r.status_code not in (401, 403), (path, role, r.text)
+                assert r.status_code == 200, (path, role, r.text)
             else:
                 assert r.status_code == 403, (path, role, r.text)
                 assert role in r.json()["detail"]

@@ -8,25 +8,32 @@ NAN_BODY = b'{"goal": {"x": NaN, "y": 1.0}}'
 
 
 @pytest.mark.parametrize(
-    ("body", "status", "says"),
+    ("body", "status", "says", "after"),
     [
-        ({"goal": {"x": 70.0, "y": 3.0}}, 422, "outside the map"),
-        ({"goal": {"x": 3.2, "y": 1.5}}, 422, "occupied"),
-        ({"goal": {"x": "east", "y": 3.0}}, 422, "valid number"),
-        ({"goal": {"x": 1.0}}, 422, "Field required"),
-        ({"goal": {"x": 1.5, "y": 4.8}, "planner": "dijkstra"}, 422, "astar"),
-        ({"goal": {"x": 1.5, "y": 4.8}, "controller": "mpc9"}, 422, "kanayama-pred"),
-        ({"goal": {"x": 1.5, "y": 4.8}, "options": {"connect": 7}}, 422, "connect"),
-        ({"goal": {"x": 1.5, "y": 4.8}, "speed": 3}, 422, "Extra inputs"),
+        ({"goal": {"x": 70.0, "y": 3.0}}, 422, "outside the map", "idle"),
+        # a goal in an obstacle is found by the plan: the mission fails, saying why
+        ({"goal": {"x": 3.2, "y": 1.5}}, 422, "occupied", "failed"),
+        ({"goal": {"x": "east", "y": 3.0}}, 422, "valid number", "idle"),
+        ({"goal": {"x": 1.0}}, 422, "Field required", "idle"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "planner": "dijkstra"}, 422, "astar", "idle"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "controller": "mpc9"}, 422, "kanayama-pred", "idle"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "options": {"connect": 7}}, 422, "connect", "idle"),
+        ({"goal": {"x": 1.5, "y": 4.8}, "speed": 3}, 422, "Extra inputs", "idle"),
     ],
 )
-async def test_bad_goals_get_4xx_with_a_message_and_nothing_moves(console, body, status, says):
+async def test_bad_goals_get_4xx_with_a_message_and_nothing_moves(
+    console, body, status, says, after
+):
     _, client = console
     r = await client.post("/api/v1/navigation/goal", json=body, headers=auth("operator"))
     assert r.status_code == status, r.text
     assert says in r.text
-    assert (await client.get("/api/v1/navigation", headers=auth("viewer"))).json()["status"] in (
-        "idle", "failed")  # fmt: skip
+    state = (await client.get("/api/v1/navigation", headers=auth("viewer"))).json()
+    assert state["status"] == after  # idle: refused before anything was submitted
+    if after == "failed":
+        assert says in state["reason"]
+    robot = (await client.get("/api/v1/robot", headers=auth("viewer"))).json()
+    assert robot["v_mps"] == 0.0 and robot["omega_radps"] == 0.0
 
 
 async def test_nan_is_refused(console) -> None:

@@ -56,7 +56,8 @@ async def test_a_rose_runs_and_its_log_has_small_error(console) -> None:
     state = await wait_for_status(client, {"arrived", "failed"}, sim_s=80)
     assert state["status"] == "arrived", state
     run = (await client.get("/api/v1/runs", headers=auth("viewer"))).json()[0]
-    assert run["kind"] == "trajectory" and run["max_error_m"] < 0.3
+    # measured 0.145 m (the localized pose on the drifting plant; 0.5 m is the rose's size)
+    assert run["kind"] == "trajectory" and run["max_error_m"] < 0.2
 
 
 async def test_cancel_mid_way_stops_the_robot(console) -> None:
@@ -66,13 +67,19 @@ async def test_cancel_mid_way_stops_the_robot(console) -> None:
         json={"goal": {"x": 7.87, "y": 2.98}, "planner": "astar"},
         headers=auth("operator"),
     )
-    await asyncio.sleep(0.4)
+    for _ in range(2000):  # under way: the cancel comes while the robot drives
+        if abs(app.state.runtime.observation.v_mps) >= 0.1:
+            break
+        await asyncio.sleep(0.005)
+    assert abs(app.state.runtime.observation.v_mps) >= 0.1, "the robot never got under way"
     r = await client.post("/api/v1/navigation/cancel", headers=auth("operator"))
     assert r.json()["status"] == "cancelled"
     await asyncio.sleep(0.3)
     robot = (await client.get("/api/v1/robot", headers=auth("viewer"))).json()
     assert abs(robot["v_mps"]) < 0.05
     assert (await nav(client))["status"] == "cancelled"
+    pose = app.state.runtime.observation.pose  # mid way: well short of the goal
+    assert math.hypot(pose.x - 7.87, pose.y - 2.98) > 0.5
 
 
 async def test_estop_blocks_motion_until_reset(console) -> None:

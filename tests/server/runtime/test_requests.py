@@ -76,7 +76,11 @@ async def test_requests_that_move_the_robot_are_refused_at_once_while_the_link_i
             await runtime.submit(request, timeout_s=5.0)
     # what stops the robot is still answered while the link is down, not left to time out
     state = await runtime.submit(Stop(), timeout_s=5.0)
-    assert state.status in ("idle", "failed", "cancelled")
+    # the link loss failed the (idle) navigator, saying why, and the stop leaves that so
+    assert state.status == "failed" and state.reason.startswith("robot link lost: no SIP"), (
+        state.status,
+        state.reason,
+    )
     robot.down = None
     robot.report()
     await until(lambda: runtime.link_ok, "the link back")
