@@ -169,6 +169,7 @@ class EpisodeResult:
         events: (t_s, kind, detail) of every navigator event.
         marked: the obstacle layer's cells at the end.
         stop: the observer's stop, if it ended the episode.
+        contacts: (robot time, true pose) where each of the ``collisions`` began.
     """
 
     legs: tuple[LegResult, ...]
@@ -185,6 +186,7 @@ class EpisodeResult:
     events: list[tuple[float, str, str]]
     marked: NDArray[np.bool_] | None = field(repr=False)
     stop: Stop | None = None
+    contacts: tuple[tuple[float, Pose], ...] = ()
 
     @property
     def distance_m(self) -> NDArray[np.float64]:
@@ -410,6 +412,9 @@ class _Episode:
             events=self.events,
             marked=self.nav.layer.marked(),
             stop=self.stop,
+            contacts=tuple(
+                zip(self.robot.collisions.times_s, self.robot.collisions.poses, strict=True)
+            ),
         )
 
 

@@ -131,6 +131,15 @@ class ShiftResult:
     episode: EpisodeResult
     kidnap: KidnapReport | None = None
 
+    def _contact(self, t_s: float, pose: Pose) -> dict[str, Any]:
+        """A contact as the JSON names it: the leg under way then, its goal, time and place."""
+        leg = next(
+            (k for k, g in enumerate(self.episode.legs) if g.t_start_s <= t_s <= g.t_end_s), None
+        )
+        goal = self.stations[leg] if leg is not None and leg < len(self.stations) else None
+        return {"leg": leg, "goal": goal, "t_s": round(t_s, 1),
+                "x_m": round(pose.x, 2), "y_m": round(pose.y, 2)}  # fmt: skip
+
     def summary(self, wall_s: float) -> dict[str, Any]:
         """The JSON of ``carga bench shift`` (issue 11's keys, in its order)."""
         legs = self.episode.legs
@@ -152,6 +161,7 @@ class ShiftResult:
                 if not leg.verdict.reached
             ],
             "wall_s": round(wall_s, 1),
+            "collided": [self._contact(t_s, pose) for t_s, pose in self.episode.contacts],
         }
         if self.kidnap is not None:
             out["kidnap"] = self.kidnap.summary()

@@ -86,12 +86,13 @@ class MapWorld:
 
 @dataclass
 class CollisionLog:
-    """Collisions so far: how many distinct contacts and where the first one was."""
+    """Collisions so far: how many distinct contacts, where and when each began."""
 
     count: int = 0
     in_contact: bool = False
     first_pose: Pose | None = None
     poses: list[Pose] = field(default_factory=list)
+    times_s: list[float] = field(default_factory=list)
 
 
 class SimulatedRobot:
@@ -177,6 +178,7 @@ class SimulatedRobot:
             if not self.collisions.in_contact:
                 self.collisions.count += 1
                 self.collisions.poses.append(after)
+                self.collisions.times_s.append(t)
                 self.collisions.first_pose = self.collisions.first_pose or after
         # one contact lasts until the robot has backed off a little (pushing is one collision)
         grid = self.world.blocking(t)

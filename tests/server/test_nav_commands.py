@@ -108,7 +108,7 @@ def test_bench_shift_json_has_exactly_the_issue_keys(
     doc = json.loads(out)
     assert code == 0 and list(doc) == [
         "legs", "reached", "success_rate", "collisions", "distance_m", "true_error_m",
-        "localization_error_m", "failures", "wall_s",
+        "localization_error_m", "failures", "wall_s", "collided",
     ]  # fmt: skip
     assert doc["legs"] == 1 and set(doc["localization_error_m"]) == {"p50", "p95", "max"}
     assert "leg 1/1" in caplog.text  # progress goes to the log (stderr)

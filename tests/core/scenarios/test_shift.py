@@ -12,7 +12,7 @@ from core.scenarios.shift import run_shift, shift_goals
 WAREHOUSE = Path(__file__).resolve().parents[3] / "maps" / "warehouse.yaml"
 SHIFT_KEYS = [
     "legs", "reached", "success_rate", "collisions", "distance_m", "true_error_m",
-    "localization_error_m", "failures", "wall_s",
+    "localization_error_m", "failures", "wall_s", "collided",
 ]  # fmt: skip
 
 
@@ -37,6 +37,7 @@ def test_three_leg_shift_on_odometry_and_the_ideal_plant() -> None:
     assert doc["legs"] == 3 and len(result.episode.legs) == 3
     assert set(doc["true_error_m"]) == {"p50", "p95", "max"}
     assert doc["reached"] == 3 - len(doc["failures"])
+    assert len(doc["collided"]) == doc["collisions"] == len(result.episode.contacts)
     # one continuous drive: every leg starts where the one before ended
     legs = result.episode.legs
     assert all(b.t_start_s == a.t_end_s for a, b in zip(legs, legs[1:], strict=False))
@@ -45,6 +46,23 @@ def test_three_leg_shift_on_odometry_and_the_ideal_plant() -> None:
     assert doc["localization_error_m"]["max"] < 0.1
     for f in doc["failures"]:
         assert f["leg"] in (0, 1, 2) and f["goal"] == result.stations[f["leg"]] and f["reason"]
+
+
+def test_each_contact_names_the_leg_under_way_and_its_goal() -> None:
+    from types import SimpleNamespace
+
+    from core.geometry import Pose
+    from core.scenarios.shift import ShiftResult
+
+    legs = (SimpleNamespace(t_start_s=0.0, t_end_s=40.0), SimpleNamespace(t_start_s=40.0,
+            t_end_s=95.5))  # fmt: skip
+    contacts = ((12.34, Pose(3.456, 7.0)), (60.0, Pose(20.0, 1.234)))
+    episode = SimpleNamespace(legs=legs, contacts=contacts)
+    result = ShiftResult(("pickup_1", "dropoff_2"), episode)  # type: ignore[arg-type]
+    assert [result._contact(t, p) for t, p in contacts] == [
+        {"leg": 0, "goal": "pickup_1", "t_s": 12.3, "x_m": 3.46, "y_m": 7.0},
+        {"leg": 1, "goal": "dropoff_2", "t_s": 60.0, "x_m": 20.0, "y_m": 1.23},
+    ]
 
 
 def test_the_kidnap_sets_the_robot_down_with_room_to_brake() -> None:

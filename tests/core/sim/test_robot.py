@@ -16,8 +16,13 @@ def room_with_wall_at_x(x_m: float) -> StaticWorld:
 
 def test_driving_into_a_wall_stops_at_contact_counts_one_collision_and_stalls() -> None:
     robot = SimulatedRobot(room_with_wall_at_x(3.0), start=Pose(1.0, 5.0, 0.0))
-    stalls = [robot.step(DriveCommand(0.3, 0.0)).stalled for _ in range(150)]
+    reports = [robot.step(DriveCommand(0.3, 0.0)) for _ in range(150)]
+    stalls = [r.stalled for r in reports]
     assert robot.collisions.count == 1 and any(stalls)
+    # the contact is logged when and where it began: the first stalled report, at the wall
+    first = next(r for r in reports if r.stalled)
+    assert robot.collisions.times_s == [first.t_s]
+    assert 2.75 < robot.collisions.poses[0].x <= 3.0 - 0.25 + 0.05
     # the footprint (0.25 m radius) never overlaps the wall at x = 3.0
     assert 2.6 < robot.true_pose.x <= 2.75
     for _ in range(30):
