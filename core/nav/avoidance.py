@@ -148,10 +148,12 @@ class _Base:
     def guard_reverse(
         self, cmd: DriveCommand, obs: Observation, sonar: SonarPoses
     ) -> tuple[DriveCommand, bool]:
-        """Stop a reverse command whose arc meets what the strategy knows within its stopping
-        distance, when no sonar looks backwards (the front ring alone cannot see there);
-        and whether it stopped it."""
-        if cmd.v_mps >= 0 or any(p[0] < 0 for p in sonar):
+        """Stop a reverse command whose arc meets what the strategy knows (the map, the marked
+        echoes) within its stopping distance, and say whether it stopped it. Whatever sonars
+        look backwards: the front ring alone cannot see there, and the rear ring misses a wall
+        met at a grazing angle (the 200-leg shift backed into a mapped wall at 0.6 m/s with all
+        16 sonars)."""
+        if cmd.v_mps >= 0:
             return cmd, False
         reach = stopping_distance_m(-cmd.v_mps, self.model.accel_mps2)
         reach += self.config.speed_limits.margin_m + 0.05
