@@ -180,13 +180,16 @@ class LostSpell:
         limits: SpeedLimits,
         turn_rad: float,
         turn_rate_radps: float,
+        why: str | None = None,
     ) -> str | None:
         """Note a new spell (``None`` if one is under way) and begin the turn on the spot
-        unless ``turn_rad`` is 0; the ``lost`` event's text."""
+        unless ``turn_rad`` is 0; the ``lost`` event's text (``why``: the navigator's own
+        reason, when the localizer did not say ``lost``)."""
         if self.since_s is not None:
             return None
         self.since_s = estimate.t_s
-        detail = f"localization lost (score {estimate.score:.2f}): robot stopped"
+        said = why if why is not None else f"score {estimate.score:.2f}"
+        detail = f"localization lost ({said}): robot stopped"
         if turn_rad > 0:
             self.turn = LostTurn(model, odom, limits, turn_rad, turn_rate_radps)
             detail += f"; {self.turn.describe()}"

@@ -27,6 +27,7 @@ import numpy as np
 from core.errors import CargaError, PlanningError
 from core.geometry import Pose
 from core.localization.base import PoseEstimate, PoseSpread
+from core.maps.grid import OCCUPIED
 from core.messages import DriveCommand, Observation
 from core.nav.arrival import Arrival
 from core.nav.config import (
@@ -246,6 +247,20 @@ class Navigator(NavigatorParts):
         except CargaError as err:
             return err
 
+    def _judged(self, estimate: PoseEstimate) -> PoseEstimate:
+        """The localizer's estimate, ``lost`` whatever it says if its pose lies in a mapped
+        obstacle: the robot cannot stand inside a wall, so the estimate is wrong (a cloud that
+        settled on a look-alike beside the truth), and planning from it would only fail. The
+        robot then stops and searches like any lost robot, and waits for a pose off the
+        obstacles that the localizer calls ``localized``, or for an operator's."""
+        p = estimate.pose
+        if estimate.status == "lost" or not self.grid.contains(p.x, p.y):
+            return estimate
+        ix, iy = self.grid.world_to_cell(p.x, p.y)
+        if self.grid.cells[iy, ix] != OCCUPIED:
+            return estimate
+        return replace(estimate, status="lost", score=0.0)
+
     @property
     def lost_turn(self) -> LostTurn | None:
         """A lost robot's turn on the spot, while it lasts."""
@@ -259,8 +274,12 @@ class Navigator(NavigatorParts):
         c = self.config
         active = self.status in ACTIVE
         turn_rad = c.lost_turn_rad if active else 0.0
+        why = None
+        if self.localizer.estimate.status != "lost":  # the localizer's pose is inside the map's
+            p = estimate.pose
+            why = f"the localized pose ({p.x:.2f}, {p.y:.2f}) lies inside a mapped obstacle"
         detail = self.lost.begin(
-            estimate, odom, self.model, c.speed_limits, turn_rad, c.lost_turn_rate_radps
+            estimate, odom, self.model, c.speed_limits, turn_rad, c.lost_turn_rate_radps, why
         )
         if detail is not None:
             self._event("lost", detail)
@@ -304,7 +323,7 @@ class Navigator(NavigatorParts):
 
     def _cycle(self, obs: Observation) -> DriveCommand:
         odom, obs = obs, self.localizer.locate(obs)
-        estimate = self.localizer.estimate
+        estimate = self._judged(self.localizer.estimate)
         self._localization = estimate
         dt = self.cycle_s if self._last is None else max(0.0, obs.t_s - self._last.t_s)
         self._last = obs

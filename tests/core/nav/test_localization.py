@@ -226,3 +226,44 @@ def test_deferred_relocalization_leaves_a_request_from_the_estimate() -> None:
     drive(nav, robot, 41)
     here = nav.state().pose
     assert nav.status == "planning" and nav.pending is not None and nav.pending.start == here
+
+
+class WalledLocalizer(ScriptedLocalizer):
+    """A :class:`ScriptedLocalizer` that says ``localized`` at a pose inside the room's south
+    wall on the calls of ``inside_calls``: a cloud settled beside the truth, where the robot
+    cannot be."""
+
+    def __init__(self, inside_calls: range) -> None:
+        super().__init__()
+        self.inside_calls = inside_calls
+
+    @property
+    def estimate(self) -> PoseEstimate:
+        e = super().estimate
+        if self.calls - 1 in self.inside_calls:
+            return replace(e, pose=Pose(e.pose.x, 0.02, e.pose.theta))  # in row 0, the wall
+        return e
+
+    def locate(self, obs: Observation) -> Observation:
+        out = super().locate(obs)
+        return replace(out, pose=self.estimate.pose)
+
+
+def test_a_localized_pose_inside_a_mapped_obstacle_counts_as_lost() -> None:
+    # planning from inside the wall would fail (the start is occupied) and the mission with
+    # it; the robot instead stops as a lost one, says why, and drives on once the pose is
+    # off the wall again
+    nav, robot = setup(WalledLocalizer(inside_calls=range(30, 130)), lost_turn_rad=0.0)
+    drive(nav, robot, 30)
+    nav.drain_events()
+    spell = drive(nav, robot, 100)
+    assert all(cmd == DriveCommand() for cmd in spell)
+    state = nav.state()
+    assert state.status == "moving" and state.zone == "lost"
+    events = nav.drain_events()
+    assert [e.kind for e in events] == ["lost"]
+    assert "lies inside a mapped obstacle" in events[0].detail
+    drive(nav, robot, 1)
+    assert [e.kind for e in nav.drain_events()][:2] == ["relocalized", "replanned"]
+    drive(nav, robot, 400)
+    assert nav.status == "arrived", nav.reason
