@@ -27,7 +27,6 @@ import numpy as np
 from core.errors import CargaError, PlanningError
 from core.geometry import Pose
 from core.localization.base import PoseEstimate, PoseSpread
-from core.maps.grid import OCCUPIED
 from core.messages import DriveCommand, Observation
 from core.nav.arrival import Arrival
 from core.nav.config import (
@@ -253,11 +252,10 @@ class Navigator(NavigatorParts):
         settled on a look-alike beside the truth), and planning from it would only fail. The
         robot then stops and searches like any lost robot, and waits for a pose off the
         obstacles that the localizer calls ``localized``, or for an operator's."""
-        p = estimate.pose
-        if estimate.status == "lost" or not self.grid.contains(p.x, p.y):
+        p, grid = estimate.pose, self.grid
+        if estimate.status == "lost" or not grid.contains(p.x, p.y):
             return estimate
-        ix, iy = self.grid.world_to_cell(p.x, p.y)
-        if self.grid.cells[iy, ix] != OCCUPIED:
+        if grid.is_free(p.x, p.y, unknown_is_occupied=False):  # free or unknown, not a wall
             return estimate
         return replace(estimate, status="lost", score=0.0)
 
@@ -274,9 +272,9 @@ class Navigator(NavigatorParts):
         c = self.config
         active = self.status in ACTIVE
         turn_rad = c.lost_turn_rad if active else 0.0
-        why = None
-        if self.localizer.estimate.status != "lost":  # the localizer's pose is inside the map's
-            p = estimate.pose
+        why = None  # the reason is worded once, when the spell begins
+        if self.lost.since_s is None and self.localizer.estimate.status != "lost":
+            p = estimate.pose  # _judged: the localizer's pose lies in a mapped obstacle
             why = f"the localized pose ({p.x:.2f}, {p.y:.2f}) lies inside a mapped obstacle"
         detail = self.lost.begin(
             estimate, odom, self.model, c.speed_limits, turn_rad, c.lost_turn_rate_radps, why

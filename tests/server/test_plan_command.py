@@ -12,16 +12,21 @@ from PIL import Image
 from server.cli import main
 
 
-@pytest.fixture()
-def room_png(tmp_path: Path) -> Path:
-    """A 6 × 4 m room at 0.05 m/pixel with a wall stub in the middle (black = occupied)."""
+def save_room(path: Path, wall_rows: int) -> Path:
+    """A 6 × 4 m room at 0.05 m/pixel (black = occupied) with a wall in the middle from the
+    top down ``wall_rows`` of its 80 pixel rows (image row 0 is the top, high y)."""
     img = np.full((80, 120), 255, dtype=np.uint8)
     img[:2, :] = img[-2:, :] = 0
     img[:, :2] = img[:, -2:] = 0
-    img[:50, 58:62] = 0  # image row 0 is the top (high y): a wall from y = 4 m down to 1.5 m
-    path = tmp_path / "room.png"
+    img[:wall_rows, 58:62] = 0
     Image.fromarray(img).save(path)
     return path
+
+
+@pytest.fixture()
+def room_png(tmp_path: Path) -> Path:
+    """The room with a wall stub from y = 4 m down to 1.5 m."""
+    return save_room(tmp_path / "room.png", 50)
 
 
 def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -82,12 +87,7 @@ def test_outside_the_map_and_inside_the_inflation(
 def test_a_walled_off_goal_is_no_path(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, planner: str
 ) -> None:
-    img = np.full((80, 120), 255, dtype=np.uint8)
-    img[:2, :] = img[-2:, :] = 0
-    img[:, :2] = img[:, -2:] = 0
-    img[:, 58:62] = 0  # the wall runs from floor to ceiling: two rooms without a door
-    png = tmp_path / "two_rooms.png"
-    Image.fromarray(img).save(png)
+    png = save_room(tmp_path / "two_rooms.png", 80)  # wall to wall: two rooms, no door
     code, out, _ = _run(
         capsys, "plan", "--map", str(png), "--resolution", "0.05",
         "--start", "1,2", "--goal", "5,2", "--planner", planner, "--json",

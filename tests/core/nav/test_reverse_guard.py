@@ -26,22 +26,24 @@ def avoidance() -> CostmapAvoidance:
     return CostmapAvoidance(NavigatorConfig(), grid, ObstacleLayer(grid), P3DX)
 
 
-@pytest.mark.parametrize("ring", ["front", "all"])
+@pytest.fixture(params=["front", "all"])
+def sonar(request: pytest.FixtureRequest) -> tuple[tuple[float, float, float], ...]:
+    """The front ring alone, or all 16 sonars (rear ones too)."""
+    return P3DX.front_sonar_poses if request.param == "front" else P3DX.sonar_poses
+
+
 def test_backing_toward_a_mapped_wall_stops_with_or_without_rear_sonars(
-    avoidance: CostmapAvoidance, ring: str
+    avoidance: CostmapAvoidance, sonar: tuple[tuple[float, float, float], ...]
 ) -> None:
-    sonar = P3DX.front_sonar_poses if ring == "front" else P3DX.sonar_poses
     # the footprint's back 0.25 m from the wall; at 0.5 m/s the robot needs ~0.6 m to stop
     obs = Observation(t_s=0.0, pose=Pose(2.0, 2.5, 0.0), v_mps=-0.5)
     cmd, stopped = avoidance.guard_reverse(DriveCommand(-0.5, 0.3), obs, sonar)
     assert stopped and cmd == DriveCommand(0.0, 0.3)  # the turn is left as it was
 
 
-@pytest.mark.parametrize("ring", ["front", "all"])
 def test_backing_in_the_open_and_driving_forward_pass(
-    avoidance: CostmapAvoidance, ring: str
+    avoidance: CostmapAvoidance, sonar: tuple[tuple[float, float, float], ...]
 ) -> None:
-    sonar = P3DX.front_sonar_poses if ring == "front" else P3DX.sonar_poses
     far = Observation(t_s=0.0, pose=Pose(6.0, 2.5, 0.0), v_mps=-0.5)
     assert avoidance.guard_reverse(DriveCommand(-0.5, 0.3), far, sonar) == (
         DriveCommand(-0.5, 0.3), False)  # fmt: skip
