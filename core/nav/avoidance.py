@@ -29,7 +29,16 @@ from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.nav.clock import ClockView, lag_rate, lead_rate
 from core.nav.config import NavigatorConfig
-from core.nav.guards import face_first, reverse_blocked, stopping_distance_m, unexplained
+from core.nav.guards import (
+    FORWARD_CLEARANCE_M,
+    MIN_REVERSE_CLEARANCE_M,
+    REVERSE_CLEARANCE_M,
+    arc_blocked,
+    clearance_kept_m,
+    face_first,
+    stopping_distance_m,
+    unexplained,
+)
 from core.robot import RobotModel, saturate_body
 from core.trajectory import ReferenceSample
 
@@ -148,16 +157,32 @@ class _Base:
     def guard_reverse(
         self, cmd: DriveCommand, obs: Observation, sonar: SonarPoses
     ) -> tuple[DriveCommand, bool]:
-        """Stop a reverse command whose arc meets what the strategy knows (the map, the marked
-        echoes) within its stopping distance, and say whether it stopped it. Whatever sonars
-        look backwards: the front ring alone cannot see there, and the rear ring misses a wall
-        met at a grazing angle (the 200-leg shift backed into a mapped wall at 0.6 m/s with all
-        16 sonars)."""
+        """Stop a reverse command whose arc comes nearer than the reverse clearance to what the
+        strategy knows (the map, the marked echoes) within its stopping distance, and say
+        whether it stopped it. Whatever sonars look backwards: the front ring alone cannot see
+        there, and the rear ring misses a wall met at a grazing angle (the 200-leg shift backed
+        into a mapped wall at 0.6 m/s with all 16 sonars)."""
         if cmd.v_mps >= 0:
             return cmd, False
         reach = stopping_distance_m(-cmd.v_mps, self.model.accel_mps2)
         reach += self.config.speed_limits.margin_m + 0.05
-        if reverse_blocked(self.obstacles(), obs.pose, cmd, reach, self.model.radius_m + 0.02):
+        grid, radius_m = self.obstacles(), self.model.radius_m
+        clearance_m = clearance_kept_m(
+            grid, obs.pose, radius_m, REVERSE_CLEARANCE_M, MIN_REVERSE_CLEARANCE_M
+        )
+        if arc_blocked(grid, obs.pose, cmd, reach, radius_m + clearance_m):
+            return DriveCommand(0.0, cmd.omega_radps), True
+        return cmd, False
+
+    def guard_forward(self, cmd: DriveCommand, obs: Observation) -> tuple[DriveCommand, bool]:
+        """Stop a forward command whose arc meets the map within its stopping distance (a
+        mapped corner the sonars meet at a grazing angle), and say whether it stopped it."""
+        if cmd.v_mps <= 0:
+            return cmd, False
+        reach = stopping_distance_m(cmd.v_mps, self.model.accel_mps2)
+        radius_m = self.model.radius_m
+        clearance_m = clearance_kept_m(self.grid, obs.pose, radius_m, FORWARD_CLEARANCE_M, 0.0)
+        if arc_blocked(self.grid, obs.pose, cmd, reach, radius_m + clearance_m):
             return DriveCommand(0.0, cmd.omega_radps), True
         return cmd, False
 
@@ -169,6 +194,8 @@ class _Base:
         limits = self.config.speed_limits
         limited = limit_speed(cmd, ranges, sonar, limits, moving, self.mapped(obs, sonar))
         guarded, stopped = self.guard_reverse(limited.command, obs, sonar)
+        if not stopped:
+            guarded, stopped = self.guard_forward(guarded, obs)
         return guarded, "stop" if stopped else limited.zone
 
 

@@ -1,7 +1,8 @@
 """Small safety rules of the navigator that do not fit the collision monitor's sonar model.
 
-* Reversing without sonars behind the axle (the thesis' front ring) is checked against what
-  the navigator knows: the map and the echoes it has marked.
+* Reversing is checked against what the navigator knows (the map and the echoes it has
+  marked), with a clearance that covers the localized pose's error: the robot backs blind.
+* Driving forward is checked against the map alone (the sonars' monitor sees the rest).
 * The impedance method reacts to the echoes the map does not explain (an option).
 * An XY PID asked to back toward a target behind it turns to face it instead.
 """
@@ -21,6 +22,22 @@ from core.robot import integrate_arc
 
 #: Reaction time of the drive (one cycle of latency plus the wheel lag) for stopping distances.
 REACTION_S = 0.35
+#: Clearance (m) beyond the footprint that backing keeps from the map and the marked echoes.
+#: The robot backs blind (the front ring sees nothing behind, the rear ring misses a wall met
+#: at a grazing angle) on its localized pose, whose error in the randomized missions is about
+#: 0.09 m at the 95th percentile; with 0.02 m, 6 of the 10 contacts in the first 1,000
+#: missions of ``carga bench missions`` were made backing (session 14).
+REVERSE_CLEARANCE_M = 0.10
+#: The least clearance a reverse keeps where the robot already stands nearer than that (m).
+MIN_REVERSE_CLEARANCE_M = 0.02
+#: Clearance (m) beyond the footprint that driving forward keeps from the *map* (the sonars'
+#: monitor sees what is ahead, but not a mapped corner met at a grazing angle); plans keep
+#: 0.05 m (the inflation), so this only stops a robot that strays from its path toward a wall.
+FORWARD_CLEARANCE_M = 0.02
+#: The step (m) by which :func:`clearance_kept_m` looks for the clearance the robot has.
+CLEARANCE_STEP_M = 0.02
+#: Spacing of the poses checked along an arc (m).
+ARC_STEP_M = 0.05
 
 
 def stopping_distance_m(v_mps: float, accel_mps2: float) -> float:
@@ -29,20 +46,35 @@ def stopping_distance_m(v_mps: float, accel_mps2: float) -> float:
     return v * REACTION_S + v * v / (2.0 * accel_mps2)
 
 
-def reverse_blocked(
+def arc_blocked(
     grid: OccupancyGrid, pose: Pose, cmd: DriveCommand, reach_m: float, radius_m: float
 ) -> bool:
-    """Whether backing along the arc of ``cmd`` (v < 0) for ``reach_m`` meets ``grid`` with a
-    disc of ``radius_m``."""
-    if cmd.v_mps >= 0:
+    """Whether driving along the arc of ``cmd`` (forward or back) for ``reach_m`` meets
+    ``grid`` with a disc of ``radius_m``."""
+    if cmd.v_mps == 0:
         return False
+    sign = 1.0 if cmd.v_mps > 0 else -1.0
     kappa = cmd.omega_radps / cmd.v_mps
-    step = 0.05
-    for k in range(1, math.ceil(reach_m / step) + 1):
-        p = integrate_arc(pose, -1.0, -kappa, k * step)
+    for k in range(1, math.ceil(reach_m / ARC_STEP_M) + 1):
+        p = integrate_arc(pose, sign, sign * kappa, k * ARC_STEP_M)
         if grid.collides_circle(p.x, p.y, radius_m):
             return True
     return False
+
+
+def clearance_kept_m(
+    grid: OccupancyGrid, pose: Pose, radius_m: float, wanted_m: float, floor_m: float
+) -> float:
+    """The clearance beyond a disc of ``radius_m`` that a move from ``pose`` keeps:
+    ``wanted_m``, or, where the robot already stands nearer to ``grid``'s obstacles, about
+    what it has now (in steps of :data:`CLEARANCE_STEP_M`, at least ``floor_m``), so it can
+    still move off along a wall it stands beside, but never closer to it."""
+    top, low = round(wanted_m / CLEARANCE_STEP_M), round(floor_m / CLEARANCE_STEP_M)
+    for k in range(top, low, -1):
+        m = round(k * CLEARANCE_STEP_M, 6)
+        if not grid.collides_circle(pose.x, pose.y, radius_m + m):
+            return m
+    return floor_m
 
 
 def unexplained(

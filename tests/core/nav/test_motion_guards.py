@@ -1,0 +1,126 @@
+"""The motion guards: a robot backing toward what the map holds stops within its stopping
+distance, keeping a clearance that covers its pose's error, whether or not it has rear sonars
+(they miss a wall met at a grazing angle); one driving forward into a mapped wall stops too."""
+
+import math
+
+import numpy as np
+import pytest
+
+from core.avoidance.costmap import ObstacleLayer
+from core.geometry import Pose
+from core.maps.grid import OccupancyGrid
+from core.messages import DriveCommand, Observation
+from core.nav.avoidance import CostmapAvoidance
+from core.nav.config import NavigatorConfig
+from core.nav.guards import (
+    ARC_STEP_M,
+    MIN_REVERSE_CLEARANCE_M,
+    REVERSE_CLEARANCE_M,
+    clearance_kept_m,
+    stopping_distance_m,
+)
+from core.robot import P3DX
+
+
+def room_with_wall_at_x(x_m: float) -> OccupancyGrid:
+    """10 × 5 m at 0.05 m, a wall from x = 0 to ``x_m`` (the rest free)."""
+    occ = np.zeros((100, 200), dtype=bool)
+    occ[:, : round(x_m / 0.05)] = True
+    return OccupancyGrid.from_array(occ, 0.05)
+
+
+@pytest.fixture
+def avoidance() -> CostmapAvoidance:
+    grid = room_with_wall_at_x(1.5)
+    return CostmapAvoidance(NavigatorConfig(), grid, ObstacleLayer(grid), P3DX)
+
+
+@pytest.fixture(params=["front", "all"])
+def sonar(request: pytest.FixtureRequest) -> tuple[tuple[float, float, float], ...]:
+    """The front ring alone, or all 16 sonars (rear ones too)."""
+    return P3DX.front_sonar_poses if request.param == "front" else P3DX.sonar_poses
+
+
+def test_backing_toward_a_mapped_wall_stops_with_or_without_rear_sonars(
+    avoidance: CostmapAvoidance, sonar: tuple[tuple[float, float, float], ...]
+) -> None:
+    # the footprint's back 0.25 m from the wall; at 0.5 m/s the robot needs ~0.6 m to stop
+    obs = Observation(t_s=0.0, pose=Pose(2.0, 2.5, 0.0), v_mps=-0.5)
+    cmd, stopped = avoidance.guard_reverse(DriveCommand(-0.5, 0.3), obs, sonar)
+    assert stopped and cmd == DriveCommand(0.0, 0.3)  # the turn is left as it was
+
+
+def test_backing_in_the_open_and_driving_forward_pass(
+    avoidance: CostmapAvoidance, sonar: tuple[tuple[float, float, float], ...]
+) -> None:
+    far = Observation(t_s=0.0, pose=Pose(6.0, 2.5, 0.0), v_mps=-0.5)
+    assert avoidance.guard_reverse(DriveCommand(-0.5, 0.3), far, sonar) == (
+        DriveCommand(-0.5, 0.3), False)  # fmt: skip
+    near = Observation(t_s=0.0, pose=Pose(2.0, 2.5, 0.0), v_mps=0.3)
+    assert avoidance.guard_reverse(DriveCommand(0.3, 0.0), near, sonar) == (
+        DriveCommand(0.3, 0.0), False)  # fmt: skip
+
+
+def _reach_m(v_mps: float) -> float:
+    """Where the guard's last checked pose lies behind the robot backing at ``v_mps``."""
+    reach = stopping_distance_m(v_mps, P3DX.accel_mps2) + NavigatorConfig().speed_limits.margin_m
+    return math.ceil((reach + 0.05) / ARC_STEP_M) * ARC_STEP_M
+
+
+@pytest.mark.parametrize(("gap_m", "stops"), [(0.06, True), (0.14, False)])
+def test_backing_keeps_the_reverse_clearance_beyond_the_footprint(
+    avoidance: CostmapAvoidance,
+    sonar: tuple[tuple[float, float, float], ...],
+    gap_m: float,
+    stops: bool,
+) -> None:
+    # at the last checked pose the footprint's back is gap_m from the wall (x = 1.5): 0.06 m
+    # passed the old 0.02 m clearance but is within the localization error; 0.14 m is beyond
+    x = 1.5 + P3DX.radius_m + _reach_m(0.1) + gap_m
+    obs = Observation(t_s=0.0, pose=Pose(x, 2.5, 0.0), v_mps=-0.1)
+    assert avoidance.guard_reverse(DriveCommand(-0.1, 0.0), obs, sonar)[1] is stops
+
+
+def test_a_robot_beside_a_wall_may_back_along_it_but_not_toward_it(
+    sonar: tuple[tuple[float, float, float], ...],
+) -> None:
+    occ = np.zeros((100, 200), dtype=bool)
+    occ[:20, :] = True  # a wall along the bottom, y < 1 m
+    grid = OccupancyGrid.from_array(occ, 0.05)
+    guard = CostmapAvoidance(NavigatorConfig(), grid, ObstacleLayer(grid), P3DX)
+    pose = Pose(5.0, 1.0 + P3DX.radius_m + 0.05, 0.0)  # 0.05 m beside it: inside the clearance
+    assert clearance_kept_m(
+        grid, pose, P3DX.radius_m, REVERSE_CLEARANCE_M, MIN_REVERSE_CLEARANCE_M
+    ) == pytest.approx(0.04)
+    obs = Observation(t_s=0.0, pose=pose, v_mps=-0.1)
+    assert guard.guard_reverse(DriveCommand(-0.1, 0.0), obs, sonar) == (
+        DriveCommand(-0.1, 0.0), False)  # fmt: skip
+    # backing while turning so the tail swings toward the wall closes the gap: stopped
+    toward = DriveCommand(-0.1, 0.3)  # backing (v < 0) with ω > 0 heads to -y, to the wall
+    assert guard.guard_reverse(toward, obs, sonar)[1] is True
+
+
+def test_the_reverse_clearance_is_the_full_one_in_the_open(avoidance: CostmapAvoidance) -> None:
+    open_m = clearance_kept_m(
+        avoidance.obstacles(), Pose(6.0, 2.5, 0.0), P3DX.radius_m, REVERSE_CLEARANCE_M, 0.02
+    )
+    assert open_m == pytest.approx(REVERSE_CLEARANCE_M)
+
+
+def test_driving_forward_into_a_mapped_wall_stops_and_along_it_passes() -> None:
+    occ = np.zeros((100, 200), dtype=bool)
+    occ[:, 180:] = True  # a wall at x ≥ 9 m
+    occ[:20, :] = True  # and one along the bottom, y < 1 m
+    grid = OccupancyGrid.from_array(occ, 0.05)
+    guard = CostmapAvoidance(NavigatorConfig(), grid, ObstacleLayer(grid), P3DX)
+    stop_m = stopping_distance_m(0.5, P3DX.accel_mps2)  # 0.59 m at 0.5 m/s
+    wall_front = 9.0 - P3DX.radius_m
+    ahead = Observation(t_s=0.0, pose=Pose(wall_front - stop_m + 0.1, 3.0, 0.0), v_mps=0.5)
+    assert guard.guard_forward(DriveCommand(0.5, 0.2), ahead) == (DriveCommand(0.0, 0.2), True)
+    room = Observation(t_s=0.0, pose=Pose(wall_front - stop_m - 0.2, 3.0, 0.0), v_mps=0.5)
+    assert guard.guard_forward(DriveCommand(0.5, 0.0), room)[1] is False
+    # 0.01 m beside the bottom wall, driving along it: it keeps what it has and passes
+    beside = Observation(t_s=0.0, pose=Pose(5.0, 1.0 + P3DX.radius_m + 0.01, 0.0), v_mps=0.5)
+    assert guard.guard_forward(DriveCommand(0.5, 0.0), beside)[1] is False
+    assert guard.guard_forward(DriveCommand(-0.5, 0.0), ahead)[1] is False  # backing: not its job
