@@ -100,7 +100,11 @@ class ScoutOptions:
         near_drift: the near test's allowance per update (its sum is windowed as the other).
         near_threshold: the near test's sum that redraws the cloud on the near scouts.
         near_share: the share of the cloud redrawn on them (the rest is the cloud resampled:
-            where the near scouts are wrong, the next updates take it back).
+            where the near scouts are wrong, the next updates take it back). Half: in
+            missions 401-1000 of ``carga bench missions`` a redraw fired in 20 of 600, and in
+            about half of them the near scouts were the wrong place (a right cloud 0.07 m off
+            was drawn 0.94 m along an aisle; seed 608); redrawing the whole cloud left nothing
+            to take it back.
     """
 
     count: int = 250
@@ -121,7 +125,7 @@ class ScoutOptions:
     near_rad: float = math.radians(10.0)
     near_drift: float = 1.0
     near_threshold: float = 10.0
-    near_share: float = 1.0
+    near_share: float = 0.5
 
     def __post_init__(self) -> None:
         if self.window < 1:

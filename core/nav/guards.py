@@ -3,6 +3,8 @@
 * Reversing is checked against what the navigator knows (the map and the echoes it has
   marked), with a clearance that covers the localized pose's error: the robot backs blind.
 * Driving forward is checked against the map alone (the sonars' monitor sees the rest).
+* A robot without sonars behind its axle backs only over ground its footprint swept (its
+  odometric trail): behind it may stand what it never saw.
 * The impedance method reacts to the echoes the map does not explain (an option).
 * An XY PID asked to back toward a target behind it turns to face it instead.
 """
@@ -36,6 +38,9 @@ MIN_REVERSE_CLEARANCE_M = 0.02
 FORWARD_CLEARANCE_M = 0.02
 #: The step (m) by which :func:`clearance_kept_m` looks for the clearance the robot has.
 CLEARANCE_STEP_M = 0.02
+#: A reverse arc of a robot without rear sonars may pass this far (m) from its swept trail's
+#: poses (recorded every 2 cm; tracking a back-off leaves a few centimetres of error).
+SWEPT_TOLERANCE_M = 0.06
 #: Spacing of the poses checked along an arc (m).
 ARC_STEP_M = 0.05
 
@@ -46,20 +51,28 @@ def stopping_distance_m(v_mps: float, accel_mps2: float) -> float:
     return v * REACTION_S + v * v / (2.0 * accel_mps2)
 
 
+def arc_poses(pose: Pose, cmd: DriveCommand, reach_m: float) -> list[Pose]:
+    """The poses every :data:`ARC_STEP_M` along the arc of ``cmd`` (forward or back) from
+    ``pose`` to ``reach_m`` and a step beyond (none for a turn on the spot)."""
+    if cmd.v_mps == 0:
+        return []
+    sign = 1.0 if cmd.v_mps > 0 else -1.0
+    kappa = cmd.omega_radps / cmd.v_mps
+    steps = math.ceil(reach_m / ARC_STEP_M)
+    return [integrate_arc(pose, sign, sign * kappa, k * ARC_STEP_M) for k in range(1, steps + 1)]
+
+
 def arc_blocked(
     grid: OccupancyGrid, pose: Pose, cmd: DriveCommand, reach_m: float, radius_m: float
 ) -> bool:
     """Whether driving along the arc of ``cmd`` (forward or back) for ``reach_m`` meets
     ``grid`` with a disc of ``radius_m``."""
-    if cmd.v_mps == 0:
-        return False
-    sign = 1.0 if cmd.v_mps > 0 else -1.0
-    kappa = cmd.omega_radps / cmd.v_mps
-    for k in range(1, math.ceil(reach_m / ARC_STEP_M) + 1):
-        p = integrate_arc(pose, sign, sign * kappa, k * ARC_STEP_M)
-        if grid.collides_circle(p.x, p.y, radius_m):
-            return True
-    return False
+    return any(grid.collides_circle(p.x, p.y, radius_m) for p in arc_poses(pose, cmd, reach_m))
+
+
+def sees_behind(sonar: Sequence[tuple[float, float, float]]) -> bool:
+    """Whether any sonar of ``sonar`` (x, y, θ on the robot) faces backwards (|θ| > 100°)."""
+    return any(abs(wrap_angle(s[2])) > math.radians(100.0) for s in sonar)
 
 
 def clearance_kept_m(

@@ -19,6 +19,7 @@ begins a goal that way.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -39,6 +40,13 @@ from core.nav.config import (
     Status,
 )
 from core.nav.contact import Contact
+from core.nav.guards import (
+    ARC_STEP_M,
+    SWEPT_TOLERANCE_M,
+    arc_poses,
+    sees_behind,
+    stopping_distance_m,
+)
 from core.nav.lost import LostTurn
 from core.nav.parts import ACTIVE, SHRINK_M, NavigatorParts
 from core.nav.paths import round_corners
@@ -48,6 +56,7 @@ from core.nav.recovery import splice as spliced
 from core.nav.replanning import (
     BACK_OFF_M,
     BACK_OFF_SPEED_MPS,
+    BACKING_JUMP_M,
     Action,
     BackOff,
     Brake,
@@ -331,6 +340,7 @@ class Navigator(NavigatorParts):
         if self.lost.since_s is not None:
             self._found(estimate, "localized again")
         self.lost.before = (estimate.pose, odom.pose)
+        self.swept.record(odom.pose)
         sonar = self.sonar_poses(len(obs.sonar_ranges_m))
         self.avoidance.observe(obs, sonar)
         contact = self.contacts.felt(obs, self.config.contact_keep_s)
@@ -346,7 +356,7 @@ class Navigator(NavigatorParts):
             return self._arrive(obs, estimate, dt)
         if self.follower.tracker is not None:
             self.follower.tracker.update(obs.pose.x, obs.pose.y)
-        self.replanning.trail.record(obs.pose)
+        self.replanning.trail.record(odom.pose)
         replanned = self._check_replan(obs)
         if replanned is not None:
             return replanned
@@ -356,10 +366,28 @@ class Navigator(NavigatorParts):
             obs, sonar, self.controller, self.avoidance, self.mode == "goal",
             splice.t_s if splice is not None else None, cap,
         )  # fmt: skip
-        self._zone = zone
+        guarded = self._back_over_swept_ground(cmd, odom, sonar)
+        self._zone = "stop" if guarded is not cmd else zone
+        cmd = guarded
         self.follower.advance(dt * rate, obs.t_s)
         self._watch_progress(obs)
         return cmd if self.status == "moving" else DriveCommand()
+
+    def _back_over_swept_ground(
+        self, cmd: DriveCommand, odom: Observation, sonar: Sequence[tuple[float, float, float]]
+    ) -> DriveCommand:
+        """``cmd``, its reverse stopped (the turn kept) if the robot sees nothing behind it and
+        the stopping arc leaves the ground its footprint swept (see :mod:`core.nav.guards`):
+        in the randomized missions, robots with the front ring alone backed into unmapped
+        boxes they had never seen while the estimate was corrected under them (mission 831)."""
+        if cmd.v_mps >= 0 or sees_behind(sonar):
+            return cmd
+        reach = stopping_distance_m(-cmd.v_mps, self.model.accel_mps2) + ARC_STEP_M
+        arc = arc_poses(odom.pose, cmd, reach)
+        points = np.array([(p.x, p.y) for p in arc], dtype=np.float64).reshape(-1, 2)
+        if self.swept.covers(points, SWEPT_TOLERANCE_M):
+            return cmd
+        return DriveCommand(0.0, cmd.omega_radps)
 
     # -- arrival ----------------------------------------------------------------------
 
@@ -383,6 +411,10 @@ class Navigator(NavigatorParts):
         """The replanning policy's say this cycle (``None``: track the reference)."""
         policy = self.replanning
         if policy.backing:
+            moved_m = self._frame_moved_m(policy.backing_frame, obs.pose)
+            if moved_m > BACKING_JUMP_M:
+                why = f"{policy.backing}; the estimate moved {moved_m:.2f} m while backing off"
+                return self._replan(obs, why)
             ended = self.follower.ended_t is not None
             if policy.backed_off(obs, ended, self.follower.stop_since):
                 return self._replan(obs, policy.backing)
@@ -444,17 +476,27 @@ class Navigator(NavigatorParts):
     def _back_off(self, obs: Observation, reason: str) -> DriveCommand:
         """Reverse slowly along the trail by ``BACK_OFF_M``, then replan (pinned robots)."""
         policy = self.replanning
-        back = policy.trail.back_off(obs.pose, BACK_OFF_M)
+        frame = self._localization.map_from_odom if self._localization is not None else None
+        back = policy.trail.back_off(obs.pose, BACK_OFF_M, frame)
         if back is None:
             return self._replan(obs, reason)
         poses, dist = back
         self._event("blocked", f"{reason}; backing off {dist:.2f} m")
         self.follower.drive_along(poses, max_speed_mps=BACK_OFF_SPEED_MPS)
         policy.clear()
-        policy.backing = reason
+        policy.backing, policy.backing_frame = reason, frame
         if self.controller is not None:
             self.controller.reset(obs.pose)
         return DriveCommand()
+
+    def _frame_moved_m(self, then: Pose | None, pose: Pose) -> float:
+        """How far the localizer's frame correction since ``then`` (a ``map_from_odom``) moved
+        the robot's map ``pose`` (0 without a frame to compare)."""
+        now = self._localization
+        if then is None or now is None:
+            return 0.0
+        before = then.compose(now.map_from_odom.inverse().compose(pose))
+        return math.hypot(before.x - pose.x, before.y - pose.y)
 
     def _replan(self, obs: Observation, reason: str) -> DriveCommand:
         """Plan from where the robot is (it is at rest, or the mission ran out of progress)."""

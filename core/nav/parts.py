@@ -39,6 +39,7 @@ from core.nav.follower import PathFollower
 from core.nav.guards import stopping_distance_m
 from core.nav.lost import LostSpell
 from core.nav.planning import planner_options
+from core.nav.recovery import Trail
 from core.nav.replanning import (
     ReplanningPolicy,
 )
@@ -89,6 +90,9 @@ class NavigatorParts:
         self._localization: PoseEstimate | None = None
         self.lost = LostSpell()
         self.contacts = ContactMemory(grid, model)  # felt obstacles outlive a mission
+        #: where the robot's footprint has been (odometric frame), which a robot without
+        #: sonars behind its axle may back over; it outlives a mission like the ground does
+        self.swept = Trail()
         self._reset_mission("idle", "")
 
     # -- mission control -------------------------------------------------------------

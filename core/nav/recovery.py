@@ -3,6 +3,12 @@
 A robot pinned by an obstacle (the collision monitor holds it, or a plan cannot start where it
 stands) backs off along its own trail, which its footprint swept a moment ago; a replan made
 while moving is spliced onto the stretch of the current path up to its junction.
+
+The trail is kept in the odometric frame, which is continuous, and placed on the map with the
+frame of the moment it is used: recorded in the map frame it jumped wherever the localized
+pose jumped (a relocalization 0.6 m along an aisle), and backing "along" it then drove the
+robot, blind behind, across ground it had never swept (missions 707 and 831 of
+``carga bench missions`` touched unmapped boxes so, at 0.14 m/s).
 """
 
 from __future__ import annotations
@@ -22,26 +28,39 @@ TRAIL_POINTS = 100
 
 
 class Trail:
-    """Recent poses of the robot, oldest first."""
+    """Recent odometric poses of the robot, oldest first."""
 
     def __init__(self) -> None:
         self.poses: list[tuple[float, float, float]] = []
 
     def record(self, pose: Pose) -> None:
-        """Remember the pose if the robot has moved since the last one."""
+        """Remember the odometric pose if the robot has moved since the last one."""
         trail = self.poses
         if not trail or math.dist(trail[-1][:2], (pose.x, pose.y)) >= TRAIL_STEP_M:
             trail.append((pose.x, pose.y, pose.theta))
             if len(trail) > TRAIL_POINTS:
                 del trail[: len(trail) - TRAIL_POINTS]
 
-    def back_off(self, pose: Pose, distance_m: float) -> tuple[NDArray[np.float64], float] | None:
-        """Poses from ``pose`` back along the trail for about ``distance_m``, with the headings
+    def covers(self, points: NDArray[np.float64], tolerance_m: float) -> bool:
+        """Whether every (x, y) of ``points`` lies within ``tolerance_m`` of a recorded pose."""
+        if not self.poses:
+            return False
+        trail = np.asarray(self.poses, dtype=np.float64)[:, :2]
+        d2 = ((points[:, None, :2] - trail[None, :, :]) ** 2).sum(axis=2)
+        return bool((d2.min(axis=1) <= tolerance_m * tolerance_m).all())
+
+    def back_off(
+        self, pose: Pose, distance_m: float, map_from_odom: Pose | None = None
+    ) -> tuple[NDArray[np.float64], float] | None:
+        """Map poses from ``pose`` back along the trail (placed on the map by
+        ``map_from_odom``; ``None``: the identity) for about ``distance_m``, with the headings
         the robot had there (so a reference through them is driven in reverse), and the
         distance; ``None`` if the trail is too short. The stretch backed over is forgotten."""
+        frame = map_from_odom or Pose(0.0, 0.0, 0.0)
         pts, dist, keep = [(pose.x, pose.y, pose.theta)], 0.0, len(self.poses)
         for k in range(len(self.poses) - 1, -1, -1):
-            p = self.poses[k]
+            q = frame.compose(Pose(*self.poses[k]))
+            p = (q.x, q.y, q.theta)
             dist += math.dist(pts[-1][:2], p[:2])
             pts.append(p)
             keep = k

@@ -38,6 +38,9 @@ PIN_S = 120.0
 BACK_OFF_M = 0.3
 #: ... at this speed (m/s).
 BACK_OFF_SPEED_MPS = 0.15
+#: A correction of the localized pose larger than this (m) while backing off ends the back-off:
+#: its path, the trail placed on the map before the correction, no longer lies behind the robot.
+BACKING_JUMP_M = 0.1
 #: A back-off stopped short by an obstacle this long is over.
 BACK_OFF_STUCK_S = 1.0
 
@@ -101,6 +104,8 @@ class ReplanningPolicy:
         self.stalled = 0  # replans since the robot last got closer to the goal
         self.braking = ""  # why the robot is braking for a replan from rest
         self.backing = ""  # why the robot is backing off along its trail before a replan
+        #: the localizer's map_from_odom when the back-off began
+        self.backing_frame: Pose | None = None
         self.splice: Splice | None = None
         self.trail = Trail()
 
@@ -124,7 +129,7 @@ class ReplanningPolicy:
 
     def clear(self) -> None:
         """Forget braking, backing off and the junction (a replan from rest starts)."""
-        self.braking, self.splice, self.backing = "", None, ""
+        self.braking, self.splice, self.backing, self.backing_frame = "", None, "", None
 
     def check_path(
         self, obs: Observation, tracker: PathTracker, shrink_m: float, stop_since: float | None

@@ -206,23 +206,21 @@ def test_a_bad_settle_travel_is_refused_with_the_option_named(value: float) -> N
         MCLOptions(settle_travel_m=value)
 
 
-@pytest.mark.parametrize("settle_gate_m", [0.6, math.inf])
-def test_near_scouts_beyond_the_set_pose_gate_do_not_pull_a_right_estimate_away(
-    settle_gate_m: float,
-) -> None:
+def test_a_right_start_estimate_stays_right_in_an_aisle_with_a_look_alike() -> None:
     # randomized mission 118 (an aisle): the start is set right (0.25 m / 15° spread) and the
-    # cloud settles within 0.2 m while the robot turns on the spot; near scouts 0.7 m along
-    # the aisle, where an unmapped box fits the echoes better, then pass the near test. The
-    # gate keeps the cloud where the set pose, carried on by the odometry, says the robot is;
-    # without it (inf) the cloud is drawn onto the look-alike (measured: 0.70 m at 4.2 s)
+    # cloud settles within 0.2 m while the robot turns; 0.7 m along the aisle an unmapped box
+    # makes a look-alike. Until session 13 the robot backed while turning at the start, the
+    # near scouts passed their test there at 3.9 s and only the set pose's gate kept the cloud
+    # (without it: 0.68-0.80 m off); since session 14 a robot blind behind does not back over
+    # ground it has not swept, and the near test does not fire in these 12 s, gate or none
+    # (the gate itself: the next test)
     from core.nav.config import NavigatorConfig
     from core.scenarios.episode import EpisodeSetup, StepView, run_episode
     from core.scenarios.missions import random_mission
     from core.sim.plant import plant_profile
 
     m = random_mission(118)
-    o = MCLOptions(settle_gate_m=settle_gate_m)
-    mcl = MonteCarloLocalizer(m.grid, P3DX, m.start, options=o, seed=118)
+    mcl = MonteCarloLocalizer(m.grid, P3DX, m.start, seed=118)
     errors: list[tuple[float, float]] = []
 
     def watch(view: StepView) -> None:
@@ -234,10 +232,7 @@ def test_near_scouts_beyond_the_set_pose_gate_do_not_pull_a_right_estimate_away(
     )  # fmt: skip
     run_episode(setup, mcl, watch)
     settled = [e for t, e in errors if t >= 4.2]
-    if math.isfinite(settle_gate_m):
-        assert max(settled) <= 0.2  # measured: 0.10 m at 4.2 s, 0.08 m at 6.3 s
-    else:  # redrawn by the update at 3.9 s, taken by the report after the next
-        assert min(settled) >= 0.5  # measured: 0.68-0.80 m
+    assert max(settled) <= 0.2  # measured: 0.036-0.062 m
 
 
 def test_the_set_pose_gate_follows_the_odometry_and_widens_with_spread_and_travel() -> None:
