@@ -36,6 +36,7 @@ from core.nav.guards import (
     arc_blocked,
     clearance_kept_m,
     face_first,
+    sees_behind,
     stopping_distance_m,
     unexplained,
 )
@@ -189,7 +190,7 @@ class _Base:
     def monitor(
         self, cmd: DriveCommand, obs: Observation, ranges: Sequence[float], sonar: SonarPoses
     ) -> tuple[DriveCommand, str]:
-        """The collision monitor's limit on ``cmd``, then the reverse guard."""
+        """The collision monitor's limit on ``cmd``, then the reverse and forward map guards."""
         moving = (obs.v_mps, obs.omega_radps)
         limits = self.config.speed_limits
         limited = limit_speed(cmd, ranges, sonar, limits, moving, self.mapped(obs, sonar))
@@ -249,7 +250,7 @@ class CostmapAvoidance(_Base):
         ranges: Sequence[float],
         sonar: SonarPoses,
     ) -> tuple[DriveCommand, str]:
-        """The collision monitor's limit and the reverse guard."""
+        """The collision monitor's limit and the map guards."""
         if not ranges:
             return cmd, "clear"
         return self.monitor(cmd, obs, ranges, sonar)
@@ -302,7 +303,7 @@ class ImpedanceAvoidance(_Base):
             v, w = self.impedance.body(cmd.v_mps, cmd.omega_radps)
             cmd = DriveCommand(*saturate_body(v, w, self.model))
         u = self.impedance.last
-        if cmd.v_mps < 0 and u is not None and not any(p[0] < 0 for p in sonar):
+        if cmd.v_mps < 0 and u is not None and not sees_behind(sonar):
             # the XY PID backs toward a target behind it; without rear sonars (and no
             # obstacle memory in this mode) it turns to face where it is told to go first
             cmd = face_first(u, obs.pose.theta)

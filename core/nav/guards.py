@@ -71,8 +71,9 @@ def arc_blocked(
 
 
 def sees_behind(sonar: Sequence[tuple[float, float, float]]) -> bool:
-    """Whether any sonar of ``sonar`` (x, y, θ on the robot) faces backwards (|θ| > 100°)."""
-    return any(abs(wrap_angle(s[2])) > math.radians(100.0) for s in sonar)
+    """Whether any sonar of ``sonar`` (x, y, θ on the robot) sits behind the axle (x < 0): the
+    P3-DX's rear ring; its front ring alone sees nothing behind the robot."""
+    return any(s[0] < 0 for s in sonar)
 
 
 def clearance_kept_m(
@@ -80,8 +81,9 @@ def clearance_kept_m(
 ) -> float:
     """The clearance beyond a disc of ``radius_m`` that a move from ``pose`` keeps:
     ``wanted_m``, or, where the robot already stands nearer to ``grid``'s obstacles, about
-    what it has now (in steps of :data:`CLEARANCE_STEP_M`, at least ``floor_m``), so it can
-    still move off along a wall it stands beside, but never closer to it."""
+    what it has now (rounded down to a step of :data:`CLEARANCE_STEP_M`, at least
+    ``floor_m``), so it can still move off along a wall it stands beside, but not more than a
+    step closer to it."""
     top, low = round(wanted_m / CLEARANCE_STEP_M), round(floor_m / CLEARANCE_STEP_M)
     for k in range(top, low, -1):
         m = round(k * CLEARANCE_STEP_M, 6)

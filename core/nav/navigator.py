@@ -219,6 +219,9 @@ class Navigator(NavigatorParts):
         if self._last is not None:
             self._last = replace(self._last, pose=estimate.pose)
         self.replanning.trail = Trail()
+        # a set pose often follows a carry, which the odometry did not see: the ground swept
+        # before it lies elsewhere
+        self.swept = Trail()
         self.lost.before = None  # a new frame: the operator's word replaces it
         if self.controller is not None:
             self.controller.reset(estimate.pose)

@@ -36,11 +36,15 @@ ROOT = Path(__file__).resolve().parents[3]
 #: 3 and BARN world 12 again in session 6, when an echo nearer than 0.3 m, or than the stopping
 #: distance for a sonar facing the way the robot moves, began to keep its own arc where the
 #: map explains it (mission 3 2.5 s later, its path 0.32 m longer, no replan; world 12 0.1 s
-#: sooner; both ends within 2.3 cm of before).
-BEFORE_COURTYARD_ASTAR = (46.3, 9.3067, 4, 7.8742402568693315, 2.9748429218197994)
-BEFORE_MISSION_3 = (35.3, 10.15719, 0, 9.175743681105475, 2.0746826024696805)
+#: sooner; both ends within 2.3 cm of before). The courtyard, mission 3 and BARN world 0 again
+#: in session 14 (81c18b8), when a robot blind behind stopped backing over ground it had not
+#: swept: it no longer backs while it turns at the start (the courtyard 5.9 s sooner, its path
+#: 0.21 m shorter; mission 3's path 1 mm longer; world 0 0.1 s sooner; every end within 2 cm of
+#: before, still reached, no contact).
+BEFORE_COURTYARD_ASTAR = (40.4, 9.09605, 4, 7.873568236365621, 2.974968917970946)
+BEFORE_MISSION_3 = (35.3, 10.15834, 0, 9.175447554372003, 2.0755918166146756)
 BEFORE_BARN = {12: (28.3, -2.017122371021703, 12.040421499509472),
-               0: (51.1, -2.2243716910917315, 12.01993582176376)}  # fmt: skip
+               0: (51.0, -2.2250602878430303, 12.039856140705052)}  # fmt: skip
 
 
 def test_courtyard_mission_is_the_one_the_old_loop_drove() -> None:
