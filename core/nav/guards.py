@@ -12,7 +12,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,15 +51,16 @@ def stopping_distance_m(v_mps: float, accel_mps2: float) -> float:
     return v * REACTION_S + v * v / (2.0 * accel_mps2)
 
 
-def arc_poses(pose: Pose, cmd: DriveCommand, reach_m: float) -> list[Pose]:
+def arc_poses(pose: Pose, cmd: DriveCommand, reach_m: float) -> Iterator[Pose]:
     """The poses every :data:`ARC_STEP_M` along the arc of ``cmd`` (forward or back) from
-    ``pose`` to ``reach_m`` and a step beyond (none for a turn on the spot)."""
+    ``pose`` to ``reach_m`` and a step beyond (none for a turn on the spot), nearest first and
+    lazily, so a check that meets an obstacle stops there."""
     if cmd.v_mps == 0:
-        return []
+        return
     sign = 1.0 if cmd.v_mps > 0 else -1.0
     kappa = cmd.omega_radps / cmd.v_mps
-    steps = math.ceil(reach_m / ARC_STEP_M)
-    return [integrate_arc(pose, sign, sign * kappa, k * ARC_STEP_M) for k in range(1, steps + 1)]
+    for k in range(1, math.ceil(reach_m / ARC_STEP_M) + 1):
+        yield integrate_arc(pose, sign, sign * kappa, k * ARC_STEP_M)
 
 
 def arc_blocked(
