@@ -25,6 +25,14 @@ from core.nav.lost import LOST_TURN_RATE_RADPS
 from core.robot import P3DX
 from core.trajectory import ReferenceSample
 
+#: Replans in a row without getting closer to the goal before a mission fails with "no way to
+#: the goal". Every detour replans a few times (each obstacle's echoes grow as the robot nears
+#: it), and "closer" is the straight-line distance, which a detour does not shrink: on seeds
+#: 1-1000 of ``carga bench missions`` five reached goals needed 8-10 in a row (with 8 allowed
+#: they failed), so 12 leaves a margin. A goal walled in all round is given up after 116 s
+#: (85 s with 8).
+MAX_REPLANS = 12
+
 Status = Literal["idle", "planning", "moving", "arrived", "failed", "cancelled"]
 Avoidance = Literal["costmap", "impedance", "none"]
 EventKind = Literal[
@@ -59,7 +67,8 @@ class NavigatorConfig:
         lag_hold_m: the reference clock waits while the robot is farther behind than this.
         progress_window_s: the distance to the goal must shrink within this time ...
         progress_min_m: ... by at least this much, or the navigator replans.
-        max_replans: replans in a row without progress toward the goal before it fails.
+        max_replans: replans in a row without progress toward the goal before it fails (see
+            :data:`MAX_REPLANS`).
         block_lookahead_m: echoes block the path only this far ahead (m along the path); far
             sonar echoes are smeared, and a nearer look is cheap since replans keep speed.
         replan_margin_m: live echoes are grown by this much more for replanning than for the
@@ -103,7 +112,7 @@ class NavigatorConfig:
     lag_hold_m: float = 0.35
     progress_window_s: float = 15.0
     progress_min_m: float = 0.15
-    max_replans: int = 8
+    max_replans: int = MAX_REPLANS
     block_lookahead_m: float = 1.5
     replan_margin_m: float = 0.05
     stop_replan_s: float = 2.0

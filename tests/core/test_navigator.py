@@ -5,11 +5,16 @@ import pytest
 
 from core.errors import GoalOccupied
 from core.geometry import Pose
+from core.localization import make_localizer
 from core.maps import OccupancyGrid
 from core.maps.world import Obstacle, World
 from core.messages import DriveCommand, Observation
+from core.nav.config import MAX_REPLANS
 from core.nav.navigator import Navigator, NavigatorConfig, compute_plan
+from core.robot import P3DX
 from core.scenarios.mission import run_mission
+from core.scenarios.missions import random_mission
+from core.sim.plant import plant_profile
 from core.sim.robot import MapWorld, SimulatedRobot
 from core.trajectory import make_shape
 
@@ -70,6 +75,21 @@ def test_walled_in_goal_fails_with_the_reason() -> None:
     )
     assert not result.reached and result.collisions == 0
     assert result.reason.startswith("no way to the goal") and result.time_s < 120.0
+
+
+def test_a_detour_that_replans_more_than_eight_times_in_a_row_still_reaches() -> None:
+    # mission 112 (rooms, the bench's drifting plant and sonar localization): its middle door
+    # is blocked by an unmapped box, the way round goes back west through another door, and
+    # the straight-line distance to the goal does not shrink on the way; with 8 replans in a
+    # row allowed it failed with "no way to the goal" at 108 s, half a metre short of that door
+    m = random_mission(112)
+    cfg = NavigatorConfig(planner="astar")
+    assert cfg.max_replans == MAX_REPLANS > 8
+    r = run_mission(m.grid, m.start, m.goal, cfg, world=m.world, seed=112,
+                    plant=plant_profile("uncalibrated"),
+                    localizer=make_localizer("mcl", m.grid, P3DX, m.start, 112))  # fmt: skip
+    assert r.reached and r.collisions == 0, r.reason
+    assert r.replans > 8
 
 
 def test_a_goal_inside_an_obstacle_is_refused_with_the_planner_error() -> None:
