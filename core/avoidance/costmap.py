@@ -14,6 +14,14 @@ the arc the object lies is uncertain, and that smear grows with range. Evidence 
 first and swings back to it (measured on the mission benchmark: 96 % reached with 30 s,
 fewer with 15 s and with 60 s, where the trail a walking person leaves blocks aisles).
 
+Repeated looks from one place are not independent evidence: a robot that stands before an
+object for seconds would otherwise pile the whole of each echo's arc, 30° wide, up to
+certainty, and close the gap beside the object (mission seeds 77 and 81 of ``carga bench
+missions``: a door beside an unmapped box, given up). A sonar's echo from its current view
+(within ``view_move_m``, ``view_turn_rad`` and ``view_range_m`` of the view's first echo)
+refreshes its arc to what two looks give and no higher; looks from new places add up as
+before, and where their arcs cross is where the object is.
+
 An echo that the static map explains - the map predicts a surface in the cone at about the
 reported range or nearer - marks nothing: the planner already keeps off mapped obstacles, and
 the arc of such an echo would smear phantoms into the free space around them (narrow
@@ -55,6 +63,12 @@ class CostmapOptions:
             the sonar ...
         unpin_beyond_m: ... and sees free at least this far past it (a ray whose echo is
             the pinned obstacle itself, just behind the marked cells, does not).
+        view_move_m, view_turn_rad, view_range_m: a sonar's echo within these of the first
+            echo of its current view (its position, its heading, the range) is the same look
+            again: it refreshes the arc but cannot raise a cell above
+            ``view_cap_logodds`` × the cell's weight on the arc ...
+        view_cap_logodds: ... which is what two looks give the beam's axis, so one viewpoint
+            marks the axis and leaves the rest of the arc to other viewpoints.
     """
 
     mark_range_m: float = 2.0
@@ -69,6 +83,10 @@ class CostmapOptions:
     clamp_logodds: float = 4.0
     unpin_range_m: float = 1.5
     unpin_beyond_m: float = 0.5
+    view_move_m: float = 0.05
+    view_turn_rad: float = math.radians(3.0)
+    view_range_m: float = 0.06
+    view_cap_logodds: float = 1.7
 
     def __post_init__(self) -> None:
         if self.clear_rays < 1:
@@ -116,6 +134,8 @@ class ObstacleLayer:
             else np.zeros(1)
         )
         self.version = 0  # bumps whenever the set of marked cells may have changed
+        #: per sonar, the first echo of its current view: (x, y, heading, range)
+        self._views: dict[int, tuple[float, float, float, float]] = {}
         #: the map's predicted ranges and ray angles at the last update (see expected_ranges)
         self.last_expected: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
@@ -127,6 +147,7 @@ class ObstacleLayer:
         self._row_span[: self.static.shape[0]] = self.static.shape[1]
         self._row_span[self.static.shape[0] :] = 0
         self._pins.clear()
+        self._views.clear()
         self.version += 1
 
     def pin(self, x_m: float, y_m: float, radius_m: float, duration_s: float) -> None:
@@ -264,26 +285,44 @@ class ObstacleLayer:
                       seen_cells, beams, self._unpins)  # fmt: skip
         occ: list[NDArray[np.intp]] = []
         occ_w: list[NDArray[np.float64]] = []
+        occ_c: list[NDArray[np.float64]] = []
         for k in np.flatnonzero(beams[:, 3]):
             ox, oy, heading = beams[k, :3].tolist()
-            cells, weight = self._arc(ox, oy, heading, float(rng[k]))
+            r = float(rng[k])
+            cells, weight = self._arc(ox, oy, heading, r)
             occ.append(cells)
             occ_w.append(weight)
-        occ_cells, occ_add = _NO_CELLS, _NO_EVIDENCE
+            again = self._same_view(int(k), ox, oy, heading, r)
+            occ_c.append(o.view_cap_logodds * weight if again else np.full(weight.shape, np.inf))
+        occ_cells, occ_add, occ_cap = _NO_CELLS, _NO_EVIDENCE, _NO_EVIDENCE
         if occ:
-            idx, w = np.concatenate(occ), np.concatenate(occ_w)
+            idx, w, cap = np.concatenate(occ), np.concatenate(occ_w), np.concatenate(occ_c)
             keep = ~seen[idx]  # seen through in this reading: the arc's obstacle is elsewhere
-            idx, w = idx[keep], w[keep]
+            idx, w, cap = idx[keep], w[keep], cap[keep]
             if idx.size:
                 order = np.argsort(idx, kind="stable")
-                idx, w = idx[order], w[order]
+                idx, w, cap = idx[order], w[order], cap[order]
                 occ_cells, first = np.unique(idx, return_index=True)
                 occ_add = o.occ_logodds * np.maximum.reduceat(w, first)
+                occ_cap = np.maximum.reduceat(cap, first)
         rule = np.array([o.free_logodds, o.clamp_logodds, o.occupied_logodds, t_s])
         pinned = self._pinned_until.reshape(-1)
         if fold(flat, pinned, marked, seen, self._unpins, seen_cells, n_seen, occ_cells,
-                 occ_add, rule, self._row_span):  # fmt: skip
+                 occ_add, occ_cap, rule, self._row_span):  # fmt: skip
             self.version += 1
+
+    def _same_view(self, k: int, x: float, y: float, heading: float, range_m: float) -> bool:
+        """Whether sonar ``k``'s echo is its current view again (see ``view_move_m``); if
+        not, the echo starts a new view."""
+        o, view = self.options, self._views.get(k)
+        if view is not None:
+            vx, vy, vh, vr = view
+            turn = abs(math.remainder(heading - vh, math.tau))
+            if (math.hypot(x - vx, y - vy) <= o.view_move_m and turn <= o.view_turn_rad
+                    and abs(range_m - vr) <= o.view_range_m):  # fmt: skip
+                return True
+        self._views[k] = (x, y, heading, range_m)
+        return False
 
     def _hold_pins(self, t_s: float) -> None:
         """Mark the pinned cells still held at ``t_s``; forget the pins that have run out (a

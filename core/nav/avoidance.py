@@ -81,6 +81,12 @@ class AvoidanceStrategy(Protocol):
         """How fast the reference clock of a planned path runs (1 real time, 0 held)."""
         ...
 
+    def mapped(
+        self, obs: Observation, sonar: SonarPoses
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The map's predicted range per sonar at the robot's pose, and the ray angle."""
+        ...
+
     def reference_rate(
         self,
         sample: ReferenceSample,

@@ -97,8 +97,9 @@ class PathFollower:
                 rate = min(rate, junction_rate(self.ref_t, junction_t_s))
             if abs(sample.v_mps) > cap:
                 rate = min(rate, cap / abs(sample.v_mps))
+        mapped = avoidance.mapped(obs, sonar)[0] if obs.sonar_ranges_m else None
         ranges = self._approach.update(
-            obs.t_s, obs.sonar_ranges_m, sonar, obs.v_mps, obs.omega_radps
+            obs.t_s, obs.sonar_ranges_m, sonar, obs.v_mps, obs.omega_radps, mapped
         )
         if planned:
             factor, blocked_ahead = avoidance.reference_rate(sample, obs, ranges, sonar)

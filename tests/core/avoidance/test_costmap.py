@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from core.avoidance.costmap import ObstacleLayer
+from core.avoidance.costmap import CostmapOptions, ObstacleLayer
 from core.avoidance.pathcheck import first_blocked_index
 from core.geometry import Pose
 from core.maps import OccupancyGrid
@@ -188,3 +188,38 @@ def test_shrunk_echoes_keep_only_the_cells_deeper_inside_than_the_shrink() -> No
     # echoes that cover the whole map have no rim to shrink from: they all stay
     layer._marked = np.ones(EMPTY.shape, dtype=bool)
     assert layer.combined(grow_m=-0.25).occupied().all()
+
+
+def _stare(layer: ObstacleLayer, pose: Pose, sensor: int, range_m: float, n: int) -> None:
+    """``n`` readings 0.1 s apart of one sonar alone (no neighbour clears its arc) from one
+    pose, all the same echo."""
+    t0 = layer._t_s or 0.0
+    for k in range(n):
+        layer.update(t0 + 0.1 * (k + 1), pose, [range_m], [FRONT[sensor]])
+
+
+def test_one_viewpoint_marks_the_beam_axis_however_long_it_looks_not_the_arc() -> None:
+    pose = Pose(2.0, 5.0, 0.0)
+    capped, uncapped = ObstacleLayer(EMPTY), ObstacleLayer(EMPTY, CostmapOptions(
+        view_cap_logodds=math.inf))  # fmt: skip
+    for layer in (capped, uncapped):
+        _stare(layer, pose, 3, 1.5, 50)  # five seconds in front of one object
+    flank = hit_point(pose, 3, 1.5, math.radians(8.0))
+    assert not capped.combined().is_free(*hit_point(pose, 3, 1.5))  # refreshed, still there
+    assert capped.combined().is_free(*flank)
+    assert not uncapped.combined().is_free(*flank)  # each look added to the last
+
+
+def test_a_robot_driving_by_marks_an_object_as_often_as_it_sees_it_from_somewhere_new() -> None:
+    fine = OccupancyGrid.from_array(np.zeros((200, 200), dtype=bool), 0.05)
+    obj = (4.025, 5.275)  # a post (a cell centre), the front sonar 3 (10° left) sees it on the way
+    layers = ObstacleLayer(fine), ObstacleLayer(fine, CostmapOptions(view_cap_logodds=math.inf))
+    sx, sy, sth = FRONT[3]
+    for k in range(30):  # 0.3 m/s: 3 cm a reading, a new view every other reading
+        pose = Pose(2.0 + 0.03 * k, 5.0, 0.0)
+        ox, oy = pose.transform_point(sx, sy)
+        r = math.dist((ox, oy), obj)
+        off = abs(math.remainder(math.atan2(obj[1] - oy, obj[0] - ox) - sth, math.tau))
+        for layer in layers:
+            layer.update(0.1 * k, pose, [r if off <= math.radians(15.0) else math.inf], [FRONT[3]])
+    assert not any(layer.combined().is_free(*obj) for layer in layers)
