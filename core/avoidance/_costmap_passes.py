@@ -109,14 +109,12 @@ def fold(
     n_seen: int,
     occ_cells: NDArray[np.intp],
     occ_add: NDArray[np.float64],
-    occ_cap: NDArray[np.float64],
     rule: NDArray[np.float64],
     row_span: NDArray[np.intp],
 ) -> bool:
     """Add the free evidence to the seen cells (unpinning those in ``unpins``, clearing
     ``seen`` and ``unpins``) and
-    ``occ_add`` to ``occ_cells`` (disjoint from them) but not above ``occ_cap`` (a cell
-    already above its cap keeps its value), clamp, update ``marked`` and widen
+    ``occ_add`` to ``occ_cells`` (disjoint from them), clamp, update ``marked`` and widen
     ``row_span`` (see :func:`fade`) over them; whether any cell's mark changed. ``rule``:
     free log-odds, clamp, occupied threshold, time."""
     free, clamp, occupied, t_s = rule[0], rule[1], rule[2], rule[3]
@@ -142,8 +140,7 @@ def fold(
             changed = True
     for j in range(occ_cells.shape[0]):
         i = occ_cells[j]
-        v = min(logodds[i] + occ_add[j], max(logodds[i], occ_cap[j]))
-        v = min(max(v, -clamp), clamp)
+        v = min(max(logodds[i] + occ_add[j], -clamp), clamp)
         logodds[i] = v
         m = v >= occupied or pinned_until[i] > t_s
         if m != marked[i]:

@@ -4,21 +4,25 @@ The monitor (:mod:`core.avoidance.monitor`) models a world that stands still; th
 each range by how far an approaching obstacle moves while the robot stops.
 
 Per sonar the watch keeps the recent readings of one surface as *compensated* ranges, from
-which the robot's own motion is taken out, and fits their slope over ``window_s``: toward the
-sonar, above ``noise_mps``, it is how fast the surface itself comes nearer. Two ways to take
-the motion out:
+which the robot's own motion is taken out, and fits their slope over :data:`WINDOW_S`: toward
+the sonar, above ``noise_mps``, it is how fast the surface itself comes nearer. The motion is
+taken out with the change a world point on the beam's axis would show: a point S + r·u fixed
+in the world, seen from a sonar at S heading u on a robot driving at (v, ω), changes its range
+at ``ṙ = −v cos θ − ω (S_x sin θ − S_y cos θ)`` (the robot-frame velocity of a world point is
+−v x̂ − ω ẑ × P, taken along u). This uses the odometry alone, so a correction of the
+localized pose moves nothing.
 
-* an echo the map explains (no nearer than its predicted range minus ``explain_tol_m``) is
-  compared with that prediction, ``range − predicted``: the prediction sweeps over the mapped
-  surface exactly as the beam does while the robot turns;
-* any other echo with the change a world point on the beam's axis would show: a point
-  S + r·u fixed in the world, seen from a sonar at S heading u on a robot driving at (v, ω),
-  changes its range at ``ṙ = −v cos θ − ω (S_x sin θ − S_y cos θ)`` (the robot-frame velocity
-  of a world point is −v x̂ − ω ẑ × P, taken along u).
+A turning beam sweeps over a surface, and its nearest echo then changes in a way no single
+point explains. For an echo the map explains (no nearer than its predicted range minus the
+monitor's ``explain_tol_m``) the watch also fits ``range − predicted``, whose prediction
+sweeps over the mapped surface as the beam does, and takes the smaller of the two speeds: a
+person walking in comes nearer in both, a wall swept by a turning beam in one only (and a
+correction of the localized pose, which moves the prediction, in the other only).
 
-A reading that jumps by more than ``same_surface_m`` off its prediction (another surface came
-into the cone), a change of the way it is compared, or no echo, starts a new history. The fit
-over 5-6 readings 0.1 s apart has a noise of about 0.05 m/s for 1-2 cm of range noise.
+A reading off its history's prediction by more than :data:`SAME_SURFACE_M` plus what
+:data:`MAX_APPROACH_MPS` covers in the time since the last one (another surface came into the
+cone), or no echo, starts a new history. A fit over 4-6 readings 0.1 s apart has a noise of
+about 0.05-0.09 m/s for 1-2 cm of range noise.
 
 Until session 15 the watch took one difference per cycle (its noise, about 0.2 m/s, smoothed)
 and nothing at all while the robot turned faster than 0.3 rad/s, since a turning beam sweeps
@@ -42,7 +46,8 @@ from core.avoidance.monitor import SpeedLimits
 WINDOW_S = 0.5
 #: ... and fewer readings of one surface than this give no rate.
 MIN_READINGS = 4
-#: A reading this far (m) off its history's prediction is another surface.
+#: A reading this far (m) off its history's prediction, beyond what an approach at
+#: :data:`MAX_APPROACH_MPS` covers since the last reading, is another surface.
 SAME_SURFACE_M = 0.10
 #: Echoes beyond this (m) are not watched: the monitor's concern is near.
 MAX_RANGE_M = 2.5
@@ -55,6 +60,39 @@ def static_range_rate(sonar: tuple[float, float, float], v_mps: float, omega_rad
     motion (see the module docstring)."""
     sx, sy, th = sonar
     return -v_mps * math.cos(th) - omega_radps * (sx * math.sin(th) - sy * math.cos(th))
+
+
+class _Track:
+    """One sonar's readings of one surface: (t_s, compensated range), and the last reading's
+    time, range and compensation."""
+
+    def __init__(self, t_s: float, r: float, offset: float) -> None:
+        self.points: deque[tuple[float, float]] = deque([(t_s, r - offset)])
+        self.t_s, self.r, self.offset = t_s, r, offset
+
+    def follows(self, t_s: float, r: float, offset: float) -> bool:
+        """Whether a reading at ``t_s`` of range ``r`` compensated by ``offset`` continues
+        this surface (and then take it)."""
+        if not t_s > self.t_s:
+            return False
+        expected = self.r + (offset - self.offset)
+        if abs(r - expected) > SAME_SURFACE_M + MAX_APPROACH_MPS * (t_s - self.t_s):
+            return False
+        self.points.append((t_s, r - offset))
+        self.t_s, self.r, self.offset = t_s, r, offset
+        while self.points[0][0] < t_s - WINDOW_S - 1e-9:
+            self.points.popleft()
+        return True
+
+    def approach_mps(self) -> float:
+        """The least-squares slope of the compensated ranges, toward the sonar (m/s; NaN for
+        too few readings)."""
+        if len(self.points) < MIN_READINGS:
+            return math.nan
+        t = np.array([p[0] for p in self.points])
+        c = np.array([p[1] for p in self.points])
+        t -= t.mean()
+        return -float(t @ (c - c.mean())) / float(t @ t)
 
 
 class ApproachWatch:
@@ -73,10 +111,8 @@ class ApproachWatch:
     def __init__(self, limits: SpeedLimits | None = None, noise_mps: float = 0.15) -> None:
         self.limits = limits or SpeedLimits()
         self.noise_mps = noise_mps
-        # per sonar: (t_s, compensated range) of one surface; its last (t_s, range, offset,
-        # whether it was compared with the map)
-        self._history: dict[int, deque[tuple[float, float]]] = {}
-        self._last: dict[int, tuple[float, float, float, bool]] = {}
+        self._axis: dict[int, _Track] = {}  # per sonar, compensated by the odometry
+        self._map: dict[int, _Track] = {}  # per sonar, against the map's prediction
 
     def update(
         self,
@@ -110,36 +146,28 @@ class ApproachWatch:
         v_mps: float,
         omega_radps: float,
     ) -> float:
-        """Fold sonar ``k``'s reading into its history; its approach speed (m/s, 0: none)."""
+        """Fold sonar ``k``'s reading into its tracks; its approach speed (m/s, 0: none)."""
         if not (math.isfinite(r) and r <= MAX_RANGE_M):
-            self._history.pop(k, None)
-            self._last.pop(k, None)
+            self._axis.pop(k, None)
+            self._map.pop(k, None)
             return 0.0
-        by_map = math.isfinite(mapped) and r >= mapped - self.limits.explain_tol_m
-        hist, last = self._history.get(k), self._last.get(k)
-        offset = mapped if by_map else 0.0
-        if hist is not None and last is not None and t_s > last[0] and last[3] == by_map:
-            if by_map:
-                expected = last[1] + (mapped - last[2])
-            else:
-                offset = last[2] + static_range_rate(sonar, v_mps, omega_radps) * (t_s - last[0])
-                expected = last[1] + (offset - last[2])
-            if abs(r - expected) > SAME_SURFACE_M:
-                hist = None
+        axis = self._axis.get(k)
+        if axis is None:
+            axis = self._axis[k] = _Track(t_s, r, 0.0)
         else:
-            hist = None
-        if hist is None:
-            hist = self._history[k] = deque()
-            if not by_map:
-                offset = 0.0
-        hist.append((t_s, r - offset))
-        self._last[k] = (t_s, r, offset, by_map)
-        while hist[0][0] < t_s - WINDOW_S - 1e-9:
-            hist.popleft()
-        if len(hist) < MIN_READINGS:
+            offset = axis.offset + static_range_rate(sonar, v_mps, omega_radps) * (t_s - axis.t_s)
+            if not axis.follows(t_s, r, offset):
+                axis = self._axis[k] = _Track(t_s, r, 0.0)
+        speed = axis.approach_mps()
+        if math.isfinite(mapped) and r >= mapped - self.limits.explain_tol_m:
+            by_map = self._map.get(k)
+            if by_map is None or not by_map.follows(t_s, r, mapped):
+                by_map = self._map[k] = _Track(t_s, r, mapped)
+            along_map = by_map.approach_mps()
+            if math.isfinite(along_map):  # too few readings yet: the axis alone
+                speed = min(speed, along_map)
+        else:
+            self._map.pop(k, None)
+        if not speed >= self.noise_mps:  # NaN included
             return 0.0
-        t = np.array([h[0] for h in hist])
-        c = np.array([h[1] for h in hist])
-        t -= t.mean()
-        speed = -float(t @ (c - c.mean())) / float(t @ t)
-        return min(speed, MAX_APPROACH_MPS) if speed >= self.noise_mps else 0.0
+        return min(speed, MAX_APPROACH_MPS)

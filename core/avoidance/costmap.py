@@ -294,21 +294,25 @@ class ObstacleLayer:
             occ_w.append(weight)
             again = self._same_view(int(k), ox, oy, heading, r)
             occ_c.append(o.view_cap_logodds * weight if again else np.full(weight.shape, np.inf))
-        occ_cells, occ_add, occ_cap = _NO_CELLS, _NO_EVIDENCE, _NO_EVIDENCE
+        occ_cells, occ_add = _NO_CELLS, _NO_EVIDENCE
         if occ:
             idx, w, cap = np.concatenate(occ), np.concatenate(occ_w), np.concatenate(occ_c)
             keep = ~seen[idx]  # seen through in this reading: the arc's obstacle is elsewhere
             idx, w, cap = idx[keep], w[keep], cap[keep]
             if idx.size:
+                # each beam's own result for a cell (its look added, no higher than its cap
+                # unless the cell is there already), the best of them kept: a capped look and
+                # a new view's weak one must not combine into more than either gives
+                now = flat[idx]
+                after = np.minimum(now + o.occ_logodds * w, np.maximum(now, cap))
                 order = np.argsort(idx, kind="stable")
-                idx, w, cap = idx[order], w[order], cap[order]
+                idx, after, now = idx[order], after[order], now[order]
                 occ_cells, first = np.unique(idx, return_index=True)
-                occ_add = o.occ_logodds * np.maximum.reduceat(w, first)
-                occ_cap = np.maximum.reduceat(cap, first)
+                occ_add = np.maximum.reduceat(after, first) - now[first]
         rule = np.array([o.free_logodds, o.clamp_logodds, o.occupied_logodds, t_s])
         pinned = self._pinned_until.reshape(-1)
         if fold(flat, pinned, marked, seen, self._unpins, seen_cells, n_seen, occ_cells,
-                 occ_add, occ_cap, rule, self._row_span):  # fmt: skip
+                 occ_add, rule, self._row_span):  # fmt: skip
             self.version += 1
 
     def _same_view(self, k: int, x: float, y: float, heading: float, range_m: float) -> bool:

@@ -74,3 +74,38 @@ def test_a_new_surface_in_the_cone_starts_a_new_history() -> None:
         r = 1.5 if i < 5 else 1.1
         seen = watch.update(0.1 * i, [math.inf, math.inf, math.inf, r], FRONT, 0.0, 0.0)
         assert seen[3] == r
+
+
+def test_a_fast_walker_is_seen_too() -> None:
+    # 1.2 m/s toward a robot driving at 0.3 m/s: 15 cm nearer per reading than the robot's
+    # motion explains, more than the jump that starts a new surface (0.10 m) on its own
+    watch, r = ApproachWatch(), 2.0
+    for i in range(8):
+        seen = watch.update(0.1 * i, [math.inf, math.inf, math.inf, r], FRONT, 0.3, 0.0)
+        r -= (0.3 * math.cos(FRONT[3][2]) + 1.2) * 0.1
+    stop_s = 0.35 + 0.3 / 0.3 + 0.3
+    assert math.isclose(seen[3], (r + 0.15) - 1.2 * stop_s, abs_tol=0.02)
+
+
+def test_a_correction_of_the_estimate_is_not_an_approach() -> None:
+    # the robot stands before a mapped wall; the localizer moves its estimate 3 cm a cycle
+    # away from it, so the map's predicted range grows while the echo stays
+    watch = ApproachWatch()
+    for i in range(10):
+        mapped = np.full(len(FRONT), math.inf)
+        mapped[3] = 1.0 + 0.03 * i
+        seen = watch.update(0.1 * i, [math.inf, math.inf, math.inf, 1.0], FRONT, 0.0, 0.0, mapped)
+        assert seen[3] == 1.0
+
+
+def test_an_echo_that_leaves_the_mapped_wall_is_watched_without_a_gap() -> None:
+    # a walker steps off a wall toward the still robot at 0.4 m/s: explained by the map for
+    # its first 0.2 m (the monitor's explain tolerance), then not; the shortening goes on
+    watch, short = ApproachWatch(), []
+    for i in range(12):
+        r = 1.5 - 0.04 * i
+        mapped = np.full(len(FRONT), math.inf)
+        mapped[3] = 1.5
+        seen = watch.update(0.1 * i, [math.inf, math.inf, math.inf, r], FRONT, 0.0, 0.0, mapped)
+        short.append(r - seen[3])
+    assert min(short[4:]) > 0.25  # from the fourth reading on: 0.4 m/s × 0.65 s to stop

@@ -212,8 +212,11 @@ def test_one_viewpoint_marks_the_beam_axis_however_long_it_looks_not_the_arc() -
 
 def test_a_robot_driving_by_marks_an_object_as_often_as_it_sees_it_from_somewhere_new() -> None:
     fine = OccupancyGrid.from_array(np.zeros((200, 200), dtype=bool), 0.05)
-    obj = (4.025, 5.275)  # a post (a cell centre), the front sonar 3 (10° left) sees it on the way
-    layers = ObstacleLayer(fine), ObstacleLayer(fine, CostmapOptions(view_cap_logodds=math.inf))
+    obj = (4.025, 5.275)  # a post (a cell centre), the front sonar 3 (10° left) sees it
+    # marked only past three looks' evidence: what one view gives (two looks) is not enough
+    strict = CostmapOptions(occupied_logodds=2.6)
+    layers = ObstacleLayer(fine, strict), ObstacleLayer(fine, CostmapOptions(
+        occupied_logodds=2.6, view_cap_logodds=math.inf))  # fmt: skip
     sx, sy, sth = FRONT[3]
     for k in range(30):  # 0.3 m/s: 3 cm a reading, a new view every other reading
         pose = Pose(2.0 + 0.03 * k, 5.0, 0.0)
@@ -223,3 +226,15 @@ def test_a_robot_driving_by_marks_an_object_as_often_as_it_sees_it_from_somewher
         for layer in layers:
             layer.update(0.1 * k, pose, [r if off <= math.radians(15.0) else math.inf], [FRONT[3]])
     assert not any(layer.combined().is_free(*obj) for layer in layers)
+
+
+def test_a_capped_look_and_a_new_views_weak_one_do_not_add_up() -> None:
+    # sonar 3 stares at a steady echo (its looks capped); the neighbouring sonar 4, whose
+    # echo flickers by 7 cm, is a new view every reading and reaches the same cells weakly
+    fine = OccupancyGrid.from_array(np.zeros((200, 200), dtype=bool), 0.05)
+    layer, pose = ObstacleLayer(fine), Pose(2.0, 5.0, 0.0)
+    for i in range(60):
+        layer.update(0.1 * (i + 1), pose, [1.5, 1.5 if i % 2 == 0 else 1.57], [FRONT[3], FRONT[4]])
+    grid = layer.combined()
+    assert not grid.is_free(*hit_point(pose, 3, 1.5))
+    assert grid.is_free(*hit_point(pose, 3, 1.5, math.radians(-8.0)))  # 3.99 when they added
