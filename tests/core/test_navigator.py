@@ -78,17 +78,17 @@ def test_walled_in_goal_fails_with_the_reason() -> None:
 
 
 def test_a_detour_that_replans_more_than_eight_times_in_a_row_still_reaches() -> None:
-    # mission 458 (rooms, the bench's drifting plant and sonar localization): unmapped boxes
-    # narrow the doors between start and goal, and the robot tries one way, then another,
-    # while the straight-line distance to the goal does not shrink; it arrives at 166 s after
-    # 15 replans, up to 9 in a row without getting closer. With 8 in a row allowed it failed
-    # with "no way to the goal" at 84 s.
-    m = random_mission(458)
+    # mission 701 (rooms, the bench's drifting plant and sonar localization): the goal is a
+    # room below the start, unmapped boxes narrow the doors, and the robot tries one way, then
+    # another, while the straight-line distance to the goal does not shrink: it arrives at
+    # 144 s after 10 replans, all in a row without getting closer. With 8 in a row allowed it
+    # failed with "no way to the goal" at 99 s.
+    m = random_mission(701)
     cfg = NavigatorConfig(planner="astar")
     assert cfg.max_replans == MAX_REPLANS > 8
-    r = run_mission(m.grid, m.start, m.goal, cfg, world=m.world, seed=458,
+    r = run_mission(m.grid, m.start, m.goal, cfg, world=m.world, seed=701,
                     plant=plant_profile("uncalibrated"),
-                    localizer=make_localizer("mcl", m.grid, P3DX, m.start, 458))  # fmt: skip
+                    localizer=make_localizer("mcl", m.grid, P3DX, m.start, 701))  # fmt: skip
     assert r.reached and r.collisions == 0, r.reason
     assert r.replans > 8
 

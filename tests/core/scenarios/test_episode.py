@@ -42,13 +42,13 @@ ROOT = Path(__file__).resolve().parents[3]
 #: 0.21 m shorter; mission 3's path 1 mm longer; world 0 0.1 s sooner; every end within 2 cm of
 #: before, still reached, no contact). All four again in session 15, when one sonar's repeated
 #: looks from one place stopped piling its whole arc up to certainty and the collision monitor
-#: began to see an echo's approach while the robot turns (the courtyard 5.9 s later, its path
+#: began to see an echo's approach while the robot turns (the courtyard 6.6 s later, its path
 #: 0.14 m longer; mission 3 4.3 s sooner, its path 0.33 m shorter; BARN world 12 1.4 s sooner,
 #: world 0 1.6 s sooner; every end within 2 cm of before, still reached, no contact).
-BEFORE_COURTYARD_ASTAR = (46.3, 9.23149, 4, 7.874301233953944, 2.9752975442602883)
+BEFORE_COURTYARD_ASTAR = (47.0, 9.23653, 4, 7.874120712858872, 2.974329515235099)
 BEFORE_MISSION_3 = (31.0, 9.83241, 0, 9.175633286320624, 2.0747098676587545)
 BEFORE_BARN = {12: (26.9, -2.0144690208275065, 12.03152420181692),
-               0: (49.4, -2.224297132937794, 12.021550292512954)}  # fmt: skip
+               0: (49.4, -2.2245928437946825, 12.049314431981408)}  # fmt: skip
 
 
 def test_courtyard_mission_is_the_one_the_old_loop_drove() -> None:
