@@ -29,8 +29,8 @@ from core.trajectory import ReferenceSample
 #: the goal". Every detour replans a few times (each obstacle's echoes grow as the robot nears
 #: it), and "closer" is the straight-line distance, which a detour does not shrink: on seeds
 #: 1-1000 of ``carga bench missions`` five reached goals needed 8-10 in a row (with 8 allowed
-#: they failed), so 12 leaves a margin. A goal walled in all round is given up after 116 s
-#: (85 s with 8).
+#: they failed), so 12 leaves a margin. A goal walled in all round is given up after 45 s
+#: (the test's box; 116 s against 85 s with 8 before the costmap's view cap marked it faster).
 MAX_REPLANS = 12
 
 Status = Literal["idle", "planning", "moving", "arrived", "failed", "cancelled"]
