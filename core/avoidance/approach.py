@@ -87,12 +87,19 @@ class _Track:
     def approach_mps(self) -> float:
         """The least-squares slope of the compensated ranges, toward the sonar (m/s; NaN for
         too few readings)."""
-        if len(self.points) < MIN_READINGS:
+        n = len(self.points)
+        if n < MIN_READINGS:
             return math.nan
-        t = np.array([p[0] for p in self.points])
-        c = np.array([p[1] for p in self.points])
-        t -= t.mean()
-        return -float(t @ (c - c.mean())) / float(t @ t)
+        # a handful of points per sonar and cycle, on the control loop: plain floats (numpy
+        # arrays cost ten times as much at this size)
+        t_mean = sum(p[0] for p in self.points) / n
+        c_mean = sum(p[1] for p in self.points) / n
+        stt = sct = 0.0
+        for t, c in self.points:
+            dt = t - t_mean
+            stt += dt * dt
+            sct += dt * (c - c_mean)
+        return -sct / stt
 
 
 class ApproachWatch:
