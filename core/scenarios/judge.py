@@ -114,6 +114,24 @@ def error_summary(values_m: Sequence[float]) -> dict[str, Any]:
     }
 
 
+#: An estimate farther than this from the true position faults the localization: twice the
+#: station tolerance, so that an estimate off by that much cannot place the robot at a station
+#: (the tracking and the avoidance then work on a pose the sonars contradict).
+LOCALIZATION_FAULT_M = 0.3
+
+
+def failure_cause(max_localization_error_m: float, lost_s: float) -> str:
+    """Why a failed goal most likely failed: ``localization`` when the estimate strayed more
+    than :data:`LOCALIZATION_FAULT_M` from the truth or the robot stood lost, else
+    ``navigation`` (the robot knew where it was and still did not get there). A heuristic for
+    sorting the failures of a benchmark, not a proof: a navigation failure that ends in a
+    crowd may lose the estimate too."""
+    strayed = math.isfinite(max_localization_error_m) and (
+        max_localization_error_m > LOCALIZATION_FAULT_M
+    )
+    return "localization" if strayed or lost_s > 0 else "navigation"
+
+
 def json_number(value: float, digits: int = 3) -> float | None:
     """``value`` rounded for JSON; NaN and infinities (which JSON lacks) become None."""
     return round(value, digits) if math.isfinite(value) else None

@@ -24,6 +24,12 @@ from core.scenarios.judge import StationTolerance, json_number
 from core.sim.plant import PlantOptions
 from core.sim.sonar import SonarOptions
 
+#: Robot time into a mission at which the start's cloud is judged settled: the filter starts
+#: from the start pose with the operator's spread (0.25 m, 15°) and converges during the first
+#: turn on the spot and metre of driving, within 2-6 s in the randomized missions; a cloud
+#: that settled on a wrong pose is still off at this time.
+SETTLE_CHECK_S = 10.0
+
 
 @dataclass(frozen=True)
 class MissionResult:
@@ -50,6 +56,10 @@ class MissionResult:
         nav_status: what the navigator said at the end (``arrived`` even when the truth
             says the goal was missed).
         est_path: (n, 3) the localized poses.
+        max_localization_error_m: the estimate's largest distance to the true position.
+        settle_error_m: the estimate to the true position :data:`SETTLE_CHECK_S` into the
+            mission (at the end of a shorter one): how well the start's cloud settled.
+        lost_s: robot time the localizer said ``lost``.
     """
 
     reached: bool
@@ -72,6 +82,9 @@ class MissionResult:
     localization_error_m: float = math.nan
     nav_status: str = ""
     est_path: NDArray[np.float64] | None = field(repr=False, default=None)
+    max_localization_error_m: float = math.nan
+    settle_error_m: float = math.nan
+    lost_s: float = 0.0
 
     def summary(self) -> dict[str, Any]:
         """The JSON fields of ``carga mission --json``."""
@@ -79,6 +92,8 @@ class MissionResult:
             "true_error_m": self.true_error_m,
             "true_heading_error_rad": self.true_heading_error_rad,
             "localization_error_m": self.localization_error_m,
+            "max_localization_error_m": self.max_localization_error_m,
+            "settle_error_m": self.settle_error_m,
         }
         return {
             "reached": self.reached,
@@ -90,6 +105,7 @@ class MissionResult:
             "max_track_error_m": round(self.max_track_error_m, 3),
             "replans": self.replans,
             **{k: json_number(v) for k, v in truth.items()},
+            "lost_s": round(self.lost_s, 1),
         }
 
 
@@ -97,6 +113,10 @@ def mission_result(episode: EpisodeResult) -> MissionResult:
     """The first goal of an episode as a mission."""
     leg = episode.legs[0]
     tp = episode.true_path
+    errors, t_s = episode.localization_error_m, episode.t_s
+    settle_k = min(int(np.searchsorted(t_s, SETTLE_CHECK_S)), len(t_s) - 1)
+    cycle_s = np.diff(t_s, prepend=t_s[0]) if len(t_s) else np.zeros(0)
+    lost = np.array([s == "lost" for s in episode.status], dtype=bool)
     return MissionResult(
         reached=leg.verdict.reached,
         reason=leg.verdict.reason,
@@ -118,6 +138,9 @@ def mission_result(episode: EpisodeResult) -> MissionResult:
         localization_error_m=leg.localization_error_m,
         nav_status=leg.nav_status,
         est_path=episode.est_path,
+        max_localization_error_m=float(errors.max()) if len(errors) else math.nan,
+        settle_error_m=float(errors[settle_k]) if len(errors) else math.nan,
+        lost_s=float(cycle_s[lost].sum()),
     )
 
 

@@ -9,6 +9,7 @@ Other benchmarks join as further sub-commands: add a ``_register_<name>(sub)`` h
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 from collections.abc import Callable, Iterable
@@ -21,8 +22,8 @@ from core.errors import InvalidOption
 from core.nav.navigator import NavigatorConfig
 from core.planning import PLANNERS
 from core.scenarios.barn import PUBLIC_TEST_WORLDS, BarnRun, load_course, run_course
-from core.scenarios.judge import error_summary
-from core.scenarios.mission import run_mission
+from core.scenarios.judge import LOCALIZATION_FAULT_M, error_summary, failure_cause
+from core.scenarios.mission import SETTLE_CHECK_S, run_mission
 from core.scenarios.missions import random_mission
 from core.sim.plant import plant_profile
 from server.commands._io import add_json_flag, emit_json, log
@@ -117,6 +118,18 @@ def _truth_fields(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _failure(row: dict[str, Any]) -> dict[str, Any]:
+    """A failed mission's entry: why, how far the estimate strayed, how long it was lost."""
+    strayed = row["max_localization_error_m"]
+    return {
+        "seed": row["seed"],
+        "reason": row["reason"],
+        "cause": failure_cause(math.nan if strayed is None else strayed, row["lost_s"]),
+        "max_localization_error_m": strayed,
+        "lost_s": row["lost_s"],
+    }
+
+
 def run_missions(args: argparse.Namespace) -> int:
     """Run the missions, print the summary."""
     if args.n < 1:
@@ -133,8 +146,16 @@ def run_missions(args: argparse.Namespace) -> int:
         "mean_time_s": round(sum(r["time_s"] for r in reached) / len(reached), 2)
         if reached
         else None,
-        "failures": [{"seed": r["seed"], "reason": r["reason"]} for r in rows if not r["reached"]],
+        "failures": [_failure(r) for r in rows if not r["reached"]],
         **_truth_fields(rows),
+        "settle_error_m": error_summary([r["settle_error_m"] for r in rows]),
+        "settled_off": [
+            r["seed"] for r in rows if (r["settle_error_m"] or 0.0) > LOCALIZATION_FAULT_M
+        ],
+    }
+    out["failure_causes"] = {
+        cause: sum(f["cause"] == cause for f in out["failures"])
+        for cause in ("localization", "navigation")
     }
     log.info("%d missions in %.1f s wall", args.n, time.perf_counter() - t0)
     if args.json:
@@ -151,8 +172,14 @@ def run_missions(args: argparse.Namespace) -> int:
     for kind, rs in sorted(by_kind.items()):
         ok = sum(r["reached"] for r in rs)
         print(f"  {kind:8s} {ok}/{len(rs)} reached, {sum(r['collisions'] for r in rs)} collisions")
+    causes = out["failure_causes"]
+    print(
+        f"  failures: {causes['localization']} with the estimate astray or lost, "
+        f"{causes['navigation']} navigation; start cloud off > {LOCALIZATION_FAULT_M} m at "
+        f"{SETTLE_CHECK_S:.0f} s in {len(out['settled_off'])}"
+    )
     for f in out["failures"]:
-        print(f"  seed {f['seed']}: {f['reason']}")
+        print(f"  seed {f['seed']} ({f['cause']}): {f['reason']}")
     return 0
 
 

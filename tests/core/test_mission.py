@@ -13,7 +13,7 @@ MAPS = Path(__file__).resolve().parents[2] / "maps"
 SUMMARY_KEYS = [
     "reached", "reason", "time_s", "path_length_m", "collisions", "min_clearance_m",
     "max_track_error_m", "replans", "true_error_m", "true_heading_error_rad",
-    "localization_error_m",
+    "localization_error_m", "max_localization_error_m", "settle_error_m", "lost_s",
 ]  # fmt: skip
 #: Position only: the navigator does not turn to a goal's heading (yet), and this test is
 #: about getting there past the unmapped obstacles.

@@ -15,7 +15,7 @@ MAPS = Path(__file__).resolve().parents[2] / "maps"
 MISSION_KEYS = [
     "reached", "reason", "time_s", "path_length_m", "collisions", "min_clearance_m",
     "max_track_error_m", "replans", "true_error_m", "true_heading_error_rad",
-    "localization_error_m",
+    "localization_error_m", "max_localization_error_m", "settle_error_m", "lost_s",
 ]  # fmt: skip
 
 
@@ -59,13 +59,32 @@ def test_bench_missions_json(capsys: pytest.CaptureFixture[str]) -> None:
     doc = json.loads(out)
     assert code == 0 and list(doc) == [
         "n", "success_rate", "collisions", "collided", "mean_time_s", "failures",
-        "true_error_m", "localization_error_m",
+        "true_error_m", "localization_error_m", "settle_error_m", "settled_off",
+        "failure_causes",
     ]  # fmt: skip
     # seeds 3 and 4 are reached on the truth without a contact (deterministic for the seeds)
     assert doc["n"] == 2 and doc["success_rate"] == 1.0 and doc["failures"] == []
+    assert doc["failure_causes"] == {"localization": 0, "navigation": 0}
+    assert doc["settled_off"] == [] and doc["settle_error_m"]["max"] <= 0.3
     assert doc["collisions"] == 0 and doc["collided"] == []
     assert set(doc["true_error_m"]) == {"p50", "p95", "max"}
     assert 0.0 < doc["true_error_m"]["max"] <= 0.15  # within the station tolerance
+
+
+def test_bench_missions_sorts_a_failure_whose_start_cloud_settled_off_as_localization(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # seed 22 (measured at 9ca1ea4): the start's cloud settles 0.45 m off within 5 s among
+    # the clutter and the robot ends 0.17 m from its station while the navigator says arrived
+    code, out, _ = _run(capsys, "bench", "missions", "--n", "1", "--seed", "22", "--workers",
+                        "1", "--json")  # fmt: skip
+    doc = json.loads(out)
+    assert code == 0 and doc["success_rate"] == 0.0 and doc["settled_off"] == [22]
+    (failure,) = doc["failures"]
+    assert failure["seed"] == 22 and "said arrived" in failure["reason"]
+    assert failure["cause"] == "localization" and failure["lost_s"] == 0.0
+    assert 0.3 < failure["max_localization_error_m"] < 0.6
+    assert doc["failure_causes"] == {"localization": 1, "navigation": 0}
 
 
 def test_bench_barn_json_on_one_world(capsys: pytest.CaptureFixture[str]) -> None:

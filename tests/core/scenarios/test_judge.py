@@ -10,8 +10,14 @@ from core.geometry import Pose
 from core.localization.base import OdometryLocalizer
 from core.maps import load_map
 from core.messages import Observation
-from core.scenarios.judge import StationTolerance, error_summary, judge
-from core.scenarios.mission import run_mission
+from core.scenarios.judge import (
+    LOCALIZATION_FAULT_M,
+    StationTolerance,
+    error_summary,
+    failure_cause,
+    judge,
+)
+from core.scenarios.mission import SETTLE_CHECK_S, run_mission
 
 MAPS = Path(__file__).resolve().parents[3] / "maps"
 
@@ -78,3 +84,41 @@ def test_a_mission_whose_localizer_lies_is_failed_on_the_truth() -> None:
     assert "the navigator said arrived but the robot is 0.9" in r.reason
     assert r.true_error_m == pytest.approx(0.9, abs=0.15)
     assert r.localization_error_m == pytest.approx(0.9, abs=0.01)
+    # the localization's health, for sorting a benchmark's failures: off by 0.9 m all along
+    assert r.max_localization_error_m == pytest.approx(0.9, abs=0.01)
+    assert r.settle_error_m == pytest.approx(0.9, abs=0.01) and r.lost_s == 0.0
+    assert failure_cause(r.max_localization_error_m, r.lost_s) == "localization"
+
+
+class LostAfter(OdometryLocalizer):
+    """Dead reckoning (exact on the ideal plant) that says ``lost`` from ``t_s`` on."""
+
+    def __init__(self, t_s: float) -> None:
+        super().__init__(Pose(1.0, 3.05, 0.0), anchor_on_first_report=True)
+        self.lost_from_s = t_s
+
+    @property
+    def estimate(self):  # type: ignore[no-untyped-def]
+        e = super().estimate
+        return replace(e, status="lost") if e.t_s >= self.lost_from_s else e
+
+
+def test_a_mission_lost_from_3_s_counts_its_lost_time_and_is_a_localization_failure() -> None:
+    grid = load_map(MAPS / "courtyard.yaml")
+    r = run_mission(grid, Pose(1.0, 3.05, 0.0), Pose(4.0, 3.05, math.nan), seed=1,
+                    localizer=LostAfter(3.0), time_limit_s=20.0)  # fmt: skip
+    assert not r.reached and "time limit" in r.reason
+    # lost from 3 s to the 20 s limit, one 0.1 s cycle either side; the estimate never strayed
+    # (it is exact standing, and about 0.05 m behind while driving: one cycle at 0.5 m/s)
+    assert r.lost_s == pytest.approx(17.0, abs=0.15)
+    assert r.max_localization_error_m < 0.1 and SETTLE_CHECK_S < r.time_s
+    assert r.settle_error_m < 0.001  # at 10 s it stands, stopped by the lost verdict
+    assert failure_cause(r.max_localization_error_m, r.lost_s) == "localization"
+
+
+def test_a_failure_with_the_estimate_within_the_fault_distance_is_navigation() -> None:
+    assert failure_cause(0.15, 0.0) == "navigation"
+    assert failure_cause(LOCALIZATION_FAULT_M, 0.0) == "navigation"  # the bound itself
+    assert failure_cause(LOCALIZATION_FAULT_M + 0.001, 0.0) == "localization"
+    assert failure_cause(0.05, 0.1) == "localization"  # lost for a cycle
+    assert failure_cause(math.nan, 0.0) == "navigation"  # no estimate recorded
