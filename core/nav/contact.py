@@ -12,12 +12,12 @@ backs off along its trail and replans with those cells occupied; a contact is ke
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from core.geometry import Pose
+from core.geometry import Pose, angle_diff
 from core.maps.grid import OCCUPIED, OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.robot import RobotModel
@@ -39,6 +39,11 @@ SIDE_M = 0.15
 #: A stall this soon after a contact is the same push (the wheels' lag carries the robot on
 #: into it for a cycle or two after the stop), not a new contact.
 SAME_PUSH_S = 0.5
+#: A robot the collision monitor held for ``stop_replan_s`` within this distance (m) ...
+REPEAT_STOP_M = 0.4
+#: ... and this heading (rad) of where it was held before, facing the same way, meets the same
+#: obstacle again: the plan runs through a gap the monitor will not let it pass.
+REPEAT_STOP_RAD = math.radians(45.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,10 +62,13 @@ class Contact:
     t_s: float
     until_s: float
     cells: NDArray[np.intp]
+    felt: bool = True
 
     @property
     def detail(self) -> str:
         """The operator's line for it."""
+        if not self.felt:
+            return f"held twice by an obstacle ahead at ({self.x_m:.2f}, {self.y_m:.2f})"
         return f"contact ahead at ({self.x_m:.2f}, {self.y_m:.2f})"
 
 
@@ -78,6 +86,8 @@ class ContactMemory:
         self._sent = DriveCommand()  # the latest command the navigator sent
         self._still_since: float | None = None  # commanded but not moving since (robot time)
         self.now_s = 0.0  # robot time of the latest report
+        #: (robot time, map pose) where the collision monitor held the robot (see stopped())
+        self.stops: list[tuple[float, Pose]] = []
 
     def sent(self, cmd: DriveCommand) -> None:
         """Note the command sent this cycle (the next report says what came of it)."""
@@ -106,6 +116,31 @@ class ContactMemory:
         self.contacts.append(contact)
         return contact
 
+    def stopped(self, obs: Observation, keep_s: float) -> Contact | None:
+        """The collision monitor held the robot at ``obs.pose`` (``stop_replan_s`` standing
+        before an echo): a :class:`Contact` (not felt) when it was held within
+        ``REPEAT_STOP_M`` and ``REPEAT_STOP_RAD`` of here in the last ``keep_s``, else ``None``.
+
+        A plan through a gap that the monitor's stop distance does not let the robot pass
+        (an unmapped box half across a door) is planned again and again: the echoes marked
+        on the obstacle layer leave the gap just wide enough for the planner's inflation.
+        Held twice at the same place, the way ahead is marked closed like a contact and the
+        next plans go round it, or find no way."""
+        p = obs.pose
+        self.stops = [(t, q) for t, q in self.stops if obs.t_s - t < keep_s]
+        again = any(
+            math.hypot(q.x - p.x, q.y - p.y) <= REPEAT_STOP_M
+            and abs(angle_diff(q.theta, p.theta)) <= REPEAT_STOP_RAD
+            for _, q in self.stops
+        )
+        self.stops.append((obs.t_s, p))
+        if not again:
+            return None
+        self.stops = []  # the next hold starts a new count
+        contact = replace(self._record(obs, 1.0, keep_s), felt=False)
+        self.contacts.append(contact)
+        return contact
+
     def _record(self, obs: Observation, sign: float, keep_s: float) -> Contact:
         """The contact of a robot at ``obs.pose`` driving forward (``sign`` 1) or back (-1)."""
         p, r, g = obs.pose, self.model.radius_m, self.grid
@@ -130,21 +165,28 @@ class ContactMemory:
         self.contacts = [c for c in self.contacts if c.until_s > t_s]
         return self.contacts
 
+    def holding(self, t_s: float | None = None) -> bool:
+        """Whether a repeated hold (:meth:`stopped`) is marked at ``t_s`` (``None``: now)."""
+        return any(not c.felt for c in self.active(self.now_s if t_s is None else t_s))
+
     def mark(
         self,
         grid: OccupancyGrid,
         t_s: float | None = None,
         clear_of: Pose | None = None,
         clear_m: float = 0.0,
+        holds: bool = True,
     ) -> OccupancyGrid:
         """``grid`` (the navigation map's shape) with the contacts active at ``t_s`` (``None``:
-        the latest report's time) occupied, except within ``clear_m`` of ``clear_of``.
+        the latest report's time) occupied, except within ``clear_m`` of ``clear_of``; with
+        ``holds`` false only the felt ones (not the repeated holds of :meth:`stopped`).
 
         The plan's start is kept clear that way: where the robot stands now is free by
         definition, and a contact felt there (one it did not back off from, e.g. while it
         turned at a station) must not make every plan from there fail as a start in an
         obstacle."""
-        contacts = self.active(self.now_s if t_s is None else t_s)
+        now_s = self.now_s if t_s is None else t_s
+        contacts = [c for c in self.active(now_s) if c.felt or holds]
         if not contacts:
             return grid
         cells = grid.cells.copy()

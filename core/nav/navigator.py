@@ -48,7 +48,7 @@ from core.nav.guards import (
     stopping_distance_m,
 )
 from core.nav.lost import LostTurn
-from core.nav.parts import ACTIVE, SHRINK_M, NavigatorParts
+from core.nav.parts import ACTIVE, SHRINK_M, SHRUNK_FALLBACKS, NavigatorParts
 from core.nav.paths import round_corners
 from core.nav.planning import carve, compute_plan
 from core.nav.recovery import Trail
@@ -163,7 +163,7 @@ class Navigator(NavigatorParts):
             start_heading_rad=here if v0 == 0.0 and math.isfinite(here) else None,
         )
         # planned through shrunk echoes: check it against them too, or it is blocked at once
-        self._shrink_m = SHRINK_M if result.stats.get("fallback") == 1 else 0.0
+        self._shrink_m = SHRINK_M if result.stats.get("fallback") in SHRUNK_FALLBACKS else 0.0
         self.status = "moving"
         self.arrival = None
         self.replanning.braking = ""
@@ -437,6 +437,9 @@ class Navigator(NavigatorParts):
         if isinstance(action, Replan):
             return self._replan(obs, action.reason)
         if isinstance(action, BackOff):
+            held = self.contacts.stopped(obs, self.config.contact_keep_s)
+            if held is not None:
+                self._event("blocked", f"{held.detail}: the way ahead is marked closed")
             return self._back_off(obs, action.reason)
         return self._replan_ahead(action)
 

@@ -49,6 +49,9 @@ from core.trajectory import Reference
 ACTIVE: frozenset[str] = frozenset({"planning", "moving"})
 #: The last-resort plan shrinks the echoes by this (see compute_plan).
 SHRINK_M = 0.1
+#: The fallback grids (``ReplanRequest.fallback_grids``) whose echoes are shrunk by SHRINK_M:
+#: the relaxed pair is (as seen, shrunk), with the repeated holds and then without them.
+SHRUNK_FALLBACKS = frozenset({1, 3})
 #: A controller whose correction dies out with the reference's speed (a ``gain_speed_floor_mps``
 #: parameter: Kanayama's laws) corrects in a mission as if the reference moved this fast.
 GAIN_FLOOR_MPS = 0.15
@@ -188,14 +191,19 @@ class NavigatorParts:
         c, avoid = self.config, self.avoidance
         if not math.isfinite(goal.theta):
             goal = Pose(goal.x, goal.y, math.atan2(goal.y - start.y, goal.x - start.x))
-        # what the robot ran into unseen is on every grid, except where the plan starts
+        # what the robot ran into unseen is on every grid, except where the plan starts; where
+        # the monitor held it twice too, but last the fallbacks try such a gap again (it may be
+        # the only way; before the holds closed it the robot sometimes got through)
         clear_m = c.inflate_m + c.clearance_m + self.grid.resolution_m
 
-        def felt(grid: OccupancyGrid) -> OccupancyGrid:
-            return self.contacts.mark(grid, clear_of=start, clear_m=clear_m)
+        def felt(grid: OccupancyGrid, holds: bool = True) -> OccupancyGrid:
+            return self.contacts.mark(grid, clear_of=start, clear_m=clear_m, holds=holds)
 
         grid = felt(avoid.obstacles(c.replan_margin_m))
-        fallbacks = (felt(avoid.obstacles()), felt(avoid.obstacles(-SHRINK_M)))
+        relaxed = (avoid.obstacles(), avoid.obstacles(-SHRINK_M))
+        fallbacks = tuple(felt(g) for g in relaxed)
+        if self.contacts.holding():
+            fallbacks += tuple(felt(g, holds=False) for g in relaxed)
         options = planner_options(c)
         return ReplanRequest(
             grid, start, goal, c.planner, options, reason, c.clearance_m,

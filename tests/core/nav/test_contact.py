@@ -7,12 +7,23 @@ import numpy as np
 import pytest
 
 from core.geometry import Pose
+from core.localization.registry import make_localizer
 from core.maps.grid import OCCUPIED, OccupancyGrid
 from core.maps.world import Obstacle, World
 from core.messages import DriveCommand, Observation
-from core.nav.contact import DEPTH_M, OVERLAP_M, SIDE_M, STILL_S, ContactMemory
+from core.nav.contact import (
+    DEPTH_M,
+    OVERLAP_M,
+    REPEAT_STOP_M,
+    SIDE_M,
+    STILL_S,
+    ContactMemory,
+)
 from core.nav.navigator import Navigator, NavigatorConfig
 from core.robot import P3DX
+from core.scenarios.mission import run_mission
+from core.scenarios.missions import random_mission
+from core.sim.plant import plant_profile
 from core.sim.robot import MapWorld, SimulatedRobot
 from core.sim.sonar import SONAR_MIN_VISIBLE_HEIGHT_M
 
@@ -153,3 +164,65 @@ def test_without_stall_bits_a_robot_that_does_not_move_although_driven_is_a_cont
 def test_the_keep_time_is_checked() -> None:
     with pytest.raises(ValueError, match="contact_keep_s"):
         NavigatorConfig(contact_keep_s=0.0)
+
+
+def test_held_twice_at_the_same_place_the_way_ahead_is_marked_closed() -> None:
+    grid = corridor()
+    memory = ContactMemory(grid, P3DX)
+    first = Pose(5.5, 2.0, 0.0)
+    assert memory.stopped(Observation(10.0, first), keep_s=30.0) is None  # once: no mark
+    assert memory.mark(grid, 10.0) is grid
+    again = Pose(5.7, 2.1, math.radians(20.0))  # backed off, planned the same gap, held again
+    held = memory.stopped(Observation(25.0, again), keep_s=30.0)
+    assert held is not None and not held.felt and "held twice" in held.detail
+    assert held.x_m == pytest.approx(again.x + P3DX.radius_m * math.cos(again.theta))
+    marked = (memory.mark(grid, 25.0).cells == OCCUPIED) & (grid.cells != OCCUPIED)
+    ys, xs = np.nonzero(marked)
+    cx, cy = (xs + 0.5) * grid.resolution_m, (ys + 0.5) * grid.resolution_m
+    along = (cx - again.x) * math.cos(again.theta) + (cy - again.y) * math.sin(again.theta)
+    assert along.min() >= P3DX.radius_m - OVERLAP_M - 1e-9  # ahead of the footprint only
+    assert along.max() <= P3DX.radius_m + DEPTH_M + 1e-9
+    assert not memory.mark(grid, 55.1).cells[1:-1, 1:-1].any()  # forgotten like a contact
+
+
+@pytest.mark.parametrize(
+    "second, t_s",
+    [
+        (Pose(5.5 + REPEAT_STOP_M + 0.05, 2.0, 0.0), 20.0),  # held farther on: another place
+        (Pose(5.5, 2.0, math.radians(90.0)), 20.0),  # facing another way: another obstacle
+        (Pose(5.5, 2.0, 0.0), 41.0),  # the first hold is older than the keep time
+    ],
+)
+def test_holds_at_other_places_headings_or_times_mark_nothing(second: Pose, t_s: float) -> None:
+    memory = ContactMemory(corridor(), P3DX)
+    assert memory.stopped(Observation(10.0, Pose(5.5, 2.0, 0.0)), keep_s=30.0) is None
+    assert memory.stopped(Observation(t_s, second), keep_s=30.0) is None
+    assert memory.contacts == []
+
+
+def test_a_door_half_closed_by_an_unmapped_box_is_given_up_for_the_other_door() -> None:
+    # randomized mission 81 (rooms): a box stands half across the door the plans go through,
+    # the monitor holds the robot in it; measured at e3dd773, before this rule: held and
+    # backed off again and again (11 times from 64 s on), then "no way to the goal" at 171 s
+    m = random_mission(81)
+    localizer = make_localizer("mcl", m.grid, P3DX, m.start, 81)  # as `carga bench missions`
+    r = run_mission(m.grid, m.start, m.goal, NavigatorConfig(planner="astar"), world=m.world,
+                    plant=plant_profile("uncalibrated"), seed=81, localizer=localizer)  # fmt: skip
+    closed = [d for _, kind, d in r.events if kind == "blocked" and "marked closed" in d]
+    assert closed and r.reached and r.collisions == 0
+
+
+def test_a_hold_closes_the_preferred_grids_and_the_last_fallbacks_try_the_gap_again() -> None:
+    grid = corridor()
+    nav = Navigator(grid, P3DX, NavigatorConfig(), 0.1)
+    start, goal = Pose(2.0, 2.0, 0.0), Pose(10.0, 2.0, 0.0)
+    assert len(nav.plan_request(start, goal).fallback_grids) == 2  # no hold: as seen, shrunk
+    held = Pose(5.5, 2.0, 0.0)
+    assert nav.contacts.stopped(Observation(10.0, held), keep_s=30.0) is None
+    hold = nav.contacts.stopped(Observation(20.0, held), keep_s=30.0)
+    assert hold is not None
+    request = nav.plan_request(start, goal)
+    iy, ix = hold.cells[:, 0], hold.cells[:, 1]
+    closed = [bool((g.cells[iy, ix] == OCCUPIED).all()) for g in request.fallback_grids]
+    assert (request.grid.cells[iy, ix] == OCCUPIED).all()
+    assert closed == [True, True, False, False]
