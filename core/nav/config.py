@@ -178,7 +178,9 @@ class ReplanRequest:
     """A plan the navigator needs, to be computed off the control loop.
 
     ``clearance_m`` is the extra inflation tried first and ``fallback_grids`` the last resorts,
-    in order (the echoes not grown, then shrunk; see :func:`core.nav.navigator.compute_plan`).
+    in order (the echoes not grown, then shrunk; while a repeated hold is marked, the same two
+    again without it: :data:`core.nav.parts.SHRUNK_FALLBACKS`; see
+    :func:`core.nav.planning.compute_plan`).
     """
 
     grid: OccupancyGrid

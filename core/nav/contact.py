@@ -7,6 +7,12 @@ the drive is commanded. Like Nav2's bumper/collision handling, the navigator the
 pushing, marks a box of cells just ahead of the footprint in the direction it was driving,
 backs off along its trail and replans with those cells occupied; a contact is kept for
 ``NavigatorConfig.contact_keep_s`` and then forgotten (the thing may have been moved).
+
+A *hold* is marked the same way: the collision monitor stopped the robot twice at the same
+place, facing the same way (:meth:`ContactMemory.stopped`), so a plan through there is held
+again; the plans go round it, and only the last fallbacks try the gap again. A person who
+stood twice in the same doorway closes it the same way, for the keep time (a detour, not a
+failure: those fallbacks still find the gap).
 """
 
 from __future__ import annotations
@@ -48,13 +54,15 @@ REPEAT_STOP_RAD = math.radians(45.0)
 
 @dataclass(frozen=True, slots=True)
 class Contact:
-    """One felt obstacle: where the footprint touched it and the cells marked for it.
+    """One felt obstacle (or hold): where the footprint touched it and the cells marked for it.
 
     Args:
         x_m, y_m: the touch point (the footprint's front, or rear when reversing), map frame.
         t_s: robot time of the contact.
         until_s: robot time it is forgotten.
         cells: (N, 2) int (iy, ix) indices of the marked cells on the navigation grid.
+        felt: a contact (a stall); ``False``: a repeated hold of the collision monitor (see
+            :meth:`ContactMemory.stopped`), which the last fallback plans leave out.
     """
 
     x_m: float
@@ -109,7 +117,8 @@ class ContactMemory:
         still = self._still_since is not None and obs.t_s - self._still_since >= STILL_S
         if not (obs.stalled or still):
             return None
-        if self.contacts and obs.t_s - self.contacts[-1].t_s < SAME_PUSH_S:
+        felt = [c for c in self.contacts if c.felt]
+        if felt and obs.t_s - felt[-1].t_s < SAME_PUSH_S:
             return None
         self._still_since, self._sent = None, DriveCommand()
         contact = self._record(obs, math.copysign(1.0, v), keep_s)
@@ -125,7 +134,9 @@ class ContactMemory:
         (an unmapped box half across a door) is planned again and again: the echoes marked
         on the obstacle layer leave the gap just wide enough for the planner's inflation.
         Held twice at the same place, the way ahead is marked closed like a contact and the
-        next plans go round it, or find no way."""
+        next plans go round it (the last fallbacks leave it out). The band lies ahead of the
+        robot (the monitor holds it driving forward), and only a robot that then backs off
+        plans clear of it: a plan's start keeps its surroundings free (:meth:`mark`)."""
         p = obs.pose
         self.stops = [(t, q) for t, q in self.stops if obs.t_s - t < keep_s]
         again = any(
@@ -140,6 +151,11 @@ class ContactMemory:
         contact = replace(self._record(obs, 1.0, keep_s), felt=False)
         self.contacts.append(contact)
         return contact
+
+    def forget_stops(self) -> None:
+        """Forget the single holds counted so far (after a set pose their poses lie in another
+        frame); marked holds stay until their keep time, like contacts."""
+        self.stops = []
 
     def _record(self, obs: Observation, sign: float, keep_s: float) -> Contact:
         """The contact of a robot at ``obs.pose`` driving forward (``sign`` 1) or back (-1)."""

@@ -222,6 +222,7 @@ class Navigator(NavigatorParts):
         # a set pose often follows a carry, which the odometry did not see: the ground swept
         # before it lies elsewhere
         self.swept = Trail()
+        self.contacts.forget_stops()
         self.lost.before = None  # a new frame: the operator's word replaces it
         if self.controller is not None:
             self.controller.reset(estimate.pose)

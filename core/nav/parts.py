@@ -51,7 +51,7 @@ ACTIVE: frozenset[str] = frozenset({"planning", "moving"})
 SHRINK_M = 0.1
 #: The fallback grids (``ReplanRequest.fallback_grids``) whose echoes are shrunk by SHRINK_M:
 #: the relaxed pair is (as seen, shrunk), with the repeated holds and then without them.
-SHRUNK_FALLBACKS = frozenset({1, 3})
+SHRUNK_FALLBACKS: frozenset[int] = frozenset({1, 3})
 #: A controller whose correction dies out with the reference's speed (a ``gain_speed_floor_mps``
 #: parameter: Kanayama's laws) corrects in a mission as if the reference moved this fast.
 GAIN_FLOOR_MPS = 0.15

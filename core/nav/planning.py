@@ -79,7 +79,8 @@ def compute_plan(request: ReplanRequest) -> PlanResult:
     """Plan a request with the plain inflation and with the preferred extra clearance, and
     take the roomier path unless it is much longer (``DETOUR_FACTOR``); last, on the fallback
     grids (the echoes not grown for hysteresis; then shrunk, since a sonar echo looks wider
-    than its object until seen up close: the robot goes to look, the monitor keeps it safe);
+    than its object until seen up close: the robot goes to look, the monitor keeps it safe;
+    while a repeated hold is marked, the same two again without it, last);
     such a plan says so in ``stats["fallback"]`` (its index). A start or goal inside the
     inflation (but not in an obstacle) gets a way out carved (see :func:`carve`)."""
     inflate = float(request.options.get("inflate_m", 0.0))

@@ -102,9 +102,10 @@ def judge(
     return Verdict(False, reason, dxy, dth)
 
 
-def error_summary(values_m: Sequence[float]) -> dict[str, Any]:
-    """``{"p50", "p95", "max"}`` of errors in metres, rounded to the millimetre (None if empty)."""
-    v = np.asarray([x for x in values_m if math.isfinite(x)], dtype=np.float64)
+def error_summary(values_m: Sequence[float | None]) -> dict[str, Any]:
+    """``{"p50", "p95", "max"}`` of errors in metres, rounded to the millimetre (None if empty);
+    NaN and None (a JSON summary's NaN) are left out."""
+    v = np.asarray([x for x in values_m if x is not None and math.isfinite(x)], dtype=np.float64)
     if len(v) == 0:
         return {"p50": None, "p95": None, "max": None}
     return {
@@ -122,7 +123,7 @@ LOCALIZATION_FAULT_M = 0.3
 
 def failure_cause(max_localization_error_m: float, lost_s: float) -> str:
     """Why a failed goal most likely failed: ``localization`` when the estimate strayed more
-    than :data:`LOCALIZATION_FAULT_M` from the truth or the robot stood lost, else
+    than :data:`LOCALIZATION_FAULT_M` from the truth or the localizer said ``lost``, else
     ``navigation`` (the robot knew where it was and still did not get there). A heuristic for
     sorting the failures of a benchmark, not a proof: a navigation failure that ends in a
     crowd may lose the estimate too."""

@@ -112,9 +112,7 @@ def _truth_fields(rows: list[dict[str, Any]]) -> dict[str, Any]:
     arrived = [r["true_error_m"] for r in rows if r["nav_status"] == "arrived"]
     return {
         "true_error_m": error_summary(arrived),
-        "localization_error_m": error_summary(
-            [r["localization_error_m"] for r in rows if r["localization_error_m"] is not None]
-        ),
+        "localization_error_m": error_summary([r["localization_error_m"] for r in rows]),
     }
 
 

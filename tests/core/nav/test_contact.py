@@ -208,8 +208,15 @@ def test_a_door_half_closed_by_an_unmapped_box_is_given_up_for_the_other_door() 
     localizer = make_localizer("mcl", m.grid, P3DX, m.start, 81)  # as `carga bench missions`
     r = run_mission(m.grid, m.start, m.goal, NavigatorConfig(planner="astar"), world=m.world,
                     plant=plant_profile("uncalibrated"), seed=81, localizer=localizer)  # fmt: skip
-    closed = [d for _, kind, d in r.events if kind == "blocked" and "marked closed" in d]
+    closed = [t for t, kind, d in r.events if kind == "blocked" and "marked closed" in d]
     assert closed and r.reached and r.collisions == 0
+    # after the hold the robot backs off, plans round once (a longer way) and is never held
+    # in the gap again: the one "stopped by" after it is the back-off's replan, saying why
+    after = [(kind, d) for t, kind, d in r.events if t > closed[0]]
+    assert [d for kind, d in after if d.startswith("stopped by")] == [
+        "stopped by an obstacle for 2 s"
+    ]
+    assert [kind for kind, _ in after].count("replanned") == 1
 
 
 def test_a_hold_closes_the_preferred_grids_and_the_last_fallbacks_try_the_gap_again() -> None:

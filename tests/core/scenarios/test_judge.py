@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from core.geometry import Pose
-from core.localization.base import OdometryLocalizer
+from core.localization.base import OdometryLocalizer, PoseEstimate
 from core.maps import load_map
 from core.messages import Observation
 from core.scenarios.judge import (
@@ -59,6 +59,8 @@ def test_error_summary_percentiles() -> None:
     s = error_summary([0.1 * k for k in range(1, 11)])  # 0.1 … 1.0
     assert s == {"p50": 0.55, "p95": 0.955, "max": 1.0}
     assert error_summary([]) == {"p50": None, "p95": None, "max": None}
+    # a JSON summary's NaN (None) and a NaN are left out
+    assert error_summary([0.2, None, math.nan, 0.4]) == {"p50": 0.3, "p95": 0.39, "max": 0.4}
 
 
 class LyingLocalizer(OdometryLocalizer):
@@ -98,7 +100,7 @@ class LostAfter(OdometryLocalizer):
         self.lost_from_s = t_s
 
     @property
-    def estimate(self):  # type: ignore[no-untyped-def]
+    def estimate(self) -> PoseEstimate:
         e = super().estimate
         return replace(e, status="lost") if e.t_s >= self.lost_from_s else e
 
