@@ -334,6 +334,7 @@ class Navigator(NavigatorParts):
 
     def _cycle(self, obs: Observation) -> DriveCommand:
         odom, obs = obs, self.localizer.locate(obs)
+        self.contacts.now_s = obs.t_s  # a lost robot's cycles age the contacts too
         estimate = self._judged(self.localizer.estimate)
         self._localization = estimate
         dt = self.cycle_s if self._last is None else max(0.0, obs.t_s - self._last.t_s)

@@ -2,11 +2,13 @@
 the contact for ``contact_keep_s`` and drives round it (:mod:`core.nav.contact`)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from core.geometry import Pose
+from core.localization.base import OdometryLocalizer, PoseEstimate
 from core.localization.registry import make_localizer
 from core.maps.grid import OCCUPIED, OccupancyGrid
 from core.maps.world import Obstacle, World
@@ -233,3 +235,25 @@ def test_a_hold_closes_the_preferred_grids_and_the_last_fallbacks_try_the_gap_ag
     closed = [bool((g.cells[iy, ix] == OCCUPIED).all()) for g in request.fallback_grids]
     assert (request.grid.cells[iy, ix] == OCCUPIED).all()
     assert closed == [True, True, False, False]
+
+
+class _Lost(OdometryLocalizer):
+    """Dead reckoning that says ``lost`` (the navigator stands and waits)."""
+
+    @property
+    def estimate(self) -> PoseEstimate:
+        return replace(super().estimate, status="lost")
+
+
+def test_contacts_age_while_the_robot_stands_lost() -> None:
+    grid = corridor()
+    nav = Navigator(grid, P3DX, NavigatorConfig(contact_keep_s=30.0), 0.1, _Lost(START))
+    nav.contacts.sent(DriveCommand(0.3, 0.0))
+    assert nav.contacts.felt(Observation(1.0, Pose(5.5, 2.0, 0.0), stalled=True), 30.0)
+    away = Pose(2.0, 2.0, 0.0)
+    added = (nav.plan_request(away, GOAL).grid.cells == OCCUPIED) & (grid.cells != OCCUPIED)
+    assert added.any()  # kept at 1 s
+    for k in range(10, 41):  # lost from 1 s to 40 s: no contact check ran in those cycles
+        nav.step(Observation(float(k), START))
+    added = (nav.plan_request(away, GOAL).grid.cells == OCCUPIED) & (grid.cells != OCCUPIED)
+    assert not added.any()  # forgotten at 31 s, although the robot never drove since
