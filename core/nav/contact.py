@@ -18,7 +18,7 @@ failure: those fallbacks still find the gap).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -148,7 +148,7 @@ class ContactMemory:
         if not again:
             return None
         self.stops = []  # the next hold starts a new count
-        contact = replace(self._record(obs, 1.0, keep_s), felt=False)
+        contact = self._record(obs, 1.0, keep_s, felt=False)
         self.contacts.append(contact)
         return contact
 
@@ -157,8 +157,9 @@ class ContactMemory:
         frame); marked holds stay until their keep time, like contacts."""
         self.stops = []
 
-    def _record(self, obs: Observation, sign: float, keep_s: float) -> Contact:
-        """The contact of a robot at ``obs.pose`` driving forward (``sign`` 1) or back (-1)."""
+    def _record(self, obs: Observation, sign: float, keep_s: float, felt: bool = True) -> Contact:
+        """The contact (``felt``; else a hold) of a robot at ``obs.pose`` driving forward
+        (``sign`` 1) or back (-1)."""
         p, r, g = obs.pose, self.model.radius_m, self.grid
         ux, uy = sign * math.cos(p.theta), sign * math.sin(p.theta)
         near, far, half = r - OVERLAP_M, r + DEPTH_M, r + SIDE_M
@@ -174,7 +175,7 @@ class ContactMemory:
         along, across = cx * ux + cy * uy, -cx * uy + cy * ux
         inside = (along >= near) & (along <= far) & (np.abs(across) <= half)
         cells = np.stack([iy[inside], ix[inside]], axis=1).astype(np.intp)
-        return Contact(p.x + r * ux, p.y + r * uy, obs.t_s, obs.t_s + keep_s, cells)
+        return Contact(p.x + r * ux, p.y + r * uy, obs.t_s, obs.t_s + keep_s, cells, felt)
 
     def active(self, t_s: float) -> list[Contact]:
         """The contacts not yet forgotten at robot time ``t_s`` (older ones are dropped)."""
