@@ -373,11 +373,25 @@ class MonteCarloLocalizer:
         log_w = self._log_weights(self._field.score(np.concatenate([poses, near]), beams), sets)
         n_far = poses.shape[0]
         sc.near_update(near, log_w[n_far:], near_moved.shape[0], self._mean_ref, rng)
-        verdict = sc.update(poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng)
         settling = self._settle_travel_m <= o.settle_travel_m
+        drove_m = math.hypot(odom.x - ref.x, odom.y - ref.y)
+        if not settling and self._settle_travel_m - drove_m <= o.settle_travel_m:
+            sc.restart_near()  # the settling metres end here: the later test sums what follows
+        count_near = settling or drove_m >= o.doubt_min_travel_m
+        verdict = sc.update(
+            poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng, count_near
+        )
         if verdict.near_fix and settling and sc.near_poses.shape[0]:
             x, y = sc.near_poses[:, :2].mean(axis=0)  # within the set pose's gate only
             if self._set.admits(float(x), float(y), odom, o.settle_gate_m, self._settle_travel_m):
+                return self._redraw_near(cloud, weights)
+        elif verdict.near_fix and not settling and self._tracker.status == "localized":
+            # later in a drive the place beside the estimate may be a look-alike beside a
+            # carried robot's stale estimate: no longer sure, and drawn on it only if near
+            self._tracker.declare_doubt()
+            x, y = sc.near_poses[:, :2].mean(axis=0)
+            est = self._mean_ref
+            if math.hypot(float(x) - est.x, float(y) - est.y) <= o.settle_gate_m:
                 return self._redraw_near(cloud, weights)
         if not verdict.kidnapped:
             return cloud, weights

@@ -61,6 +61,18 @@ class MCLOptions:
             widened with the travel since (a redraw farther off moves the estimate away from
             what the operator said: in an aisle, onto the look-alike a few tens of centimetres
             along it, where an unmapped box fits the echoes better than the truth does).
+        doubt_min_travel_m: after the settling metres, the near scouts' test still runs, its
+            sum started again where they end: when it fires on a ``localized`` filter, the
+            verdict becomes ``uncertain`` and suspect (the place beside the estimate may be a
+            look-alike beside a carried robot's stale estimate, and only the relocalization
+            streak makes it ``localized`` again), and the cloud is drawn on the near scouts as
+            while settling if their mean lies within ``settle_gate_m`` of the estimate
+            (``carga bench missions`` seed 763: a redraw 1.1 m and 25° off, onto a wrong
+            place). Only updates with at least this odometric travel count toward that test:
+            turning on the spot, one set of echoes repeated at every 5° pulled a right cloud
+            onto a wrong place (missions seeds 64 and 148, at a goal and at a turn).
+            Measured: the 3 m kidnaps of ``carga bench shift --kidnap-at-s 60`` (seeds 1-12)
+            left ``localized`` within 10 s in 11 of 12 instead of 7.
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
         frame_step_rad: the same for the heading.
         frame_jump_m: a correction larger than this is taken at once (a relocalization).
@@ -87,6 +99,7 @@ class MCLOptions:
     mode_radius_m: float = 0.5
     settle_travel_m: float = 5.0
     settle_gate_m: float = 0.6
+    doubt_min_travel_m: float = 0.1
     readings_per_update: int = 2
     readings_exponent: float = 0.5
     inside_log_penalty: float = -8.0
@@ -130,6 +143,7 @@ class MCLOptions:
             "frame_step_m",
             "frame_step_rad",
             "settle_travel_m",
+            "doubt_min_travel_m",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

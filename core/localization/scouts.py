@@ -39,10 +39,16 @@ the cloud is drawn again on them. Measured in ``carga bench missions``: from a 0
 start spread the cloud of seed 161 settled 0.67 m off within two updates, where the map
 explained the readings 2-3 units better than at the truth; once the robot drove, the truth
 explained them 3 units better an update, but no particle was left there, only near scouts.
-Later in a drive the redraw is off: after a carry, a look-alike beside the stale estimate also
-explains the readings better than the cloud (warehouse kidnap, seed 3: the redraw settled
+Later in a drive the same test (its sum started again) makes the verdict ``uncertain`` and
+suspect besides the redraw: after a carry, a look-alike beside the stale estimate also
+explains the readings better than the cloud (warehouse kidnap, seed 3: a plain redraw settled
 there, 0.7 m from the stale estimate and 3 m from the truth, and the kidnap went unseen for
-two minutes), and the kidnap test is the one to answer.
+two minutes), while the far scouts, which compare themselves with the best place near the
+estimate, find no better one: in the carries of ``carga bench shift --kidnap-at-s 60`` into a
+look-alike aisle the near scouts explained an update's readings 6-8 units better than the
+stale cloud, and the far scouts no better than the near ones. That later test leaves out the
+updates turning on the spot and redraws only onto near scouts close to the estimate (see
+:attr:`core.localization.mcl_options.MCLOptions.doubt_min_travel_m`).
 
 When the kidnap test fires, the scouts' heaviest cluster is where the robot probably is; when
 another distinct cluster holds a comparable share of their weight (look-alike aisles) the
@@ -206,6 +212,11 @@ class ScoutSet:
         self.near_cusum = 0.0
         self._near_steps: deque[float] = deque(maxlen=self.options.window)
 
+    def restart_near(self) -> None:
+        """Start the near test's sum again (keeping the scouts)."""
+        self._near_steps.clear()
+        self.near_cusum = 0.0
+
     def fresh(self, estimate: Pose, rng: np.random.Generator) -> NDArray[np.float64]:
         """The fresh uniform poses to add at this update (score them with the kept ones)."""
         o = self.options
@@ -263,6 +274,7 @@ class ScoutSet:
         estimate: Pose,
         evidence: tuple[float, float],
         rng: np.random.Generator,
+        count_near: bool = True,
     ) -> ScoutVerdict:
         """Fold one update in and test.
 
@@ -277,6 +289,8 @@ class ScoutSet:
                 likelihood of this update (:meth:`near_update`) stands for the estimate
                 instead when it is the higher.
             rng: the filter's random draws (the resampling).
+            count_near: whether this update counts in the near test (``False``: it neither
+                adds to the near sum nor starts it again, and the near test does not fire).
         """
         o = self.options
         nearby, self.nearby = self.nearby, -math.inf  # this update's; the next brings its own
@@ -297,7 +311,7 @@ class ScoutSet:
         winners, ambiguous = np.zeros((0, 3)), False
         if kidnapped:
             winners, ambiguous = self._winners(poses, weights)
-        near_fix = self._near_test(nearby, evidence) and not kidnapped
+        near_fix = count_near and self._near_test(nearby, evidence) and not kidnapped
         self.poses = self._resampled(poses, weights, o.count, rng)
         return ScoutVerdict(self.cusum, kidnapped, ambiguous, winners, near_fix)
 

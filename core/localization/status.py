@@ -176,6 +176,16 @@ class StatusTracker:
         self.doubtful_updates = self.poor_updates = 0
         self._extend_streak(False, 0.0, 0.0)
 
+    def declare_doubt(self) -> None:
+        """A place beside the estimate explains the readings decisively better than the cloud
+        (the near scouts' test, after the settling metres): a ``localized`` filter becomes
+        ``uncertain`` and suspect, so only the relocalization streak makes it ``localized``
+        again (the cloud drawn on that place may sit on a look-alike)."""
+        if self.status == "localized":
+            self.status, self.suspect = "uncertain", True
+            self.doubtful_updates = 0
+            self._extend_streak(False, 0.0, 0.0)  # the streak starts after the doubt
+
     def update(
         self,
         std_xy_m: float,

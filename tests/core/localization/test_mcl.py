@@ -52,19 +52,53 @@ def test_a_confident_cloud_half_a_metre_off_is_drawn_onto_the_near_scouts(
     settle_travel_m: float,
 ) -> None:
     # an operator's set pose 0.5 m off with a small spread: no particle near the truth. The
-    # near scouts explain the readings better update after update and, within the first
-    # metres, the cloud is drawn on them; without that (0 m) it stays off
+    # near scouts explain the readings better update after update and the cloud is drawn on
+    # them. Within the first metres after the set pose it stays localized; later (0 m of
+    # settling) the place beside the estimate may be a look-alike beside a carried robot's
+    # stale estimate, so the verdict turns uncertain until the relocalization streak holds
     grid, world = load("courtyard", with_world=False)
     wrong = COURTYARD_START.compose(Pose(0.4, 0.3, 0.0))
     o = MCLOptions(initial_spread=PoseSpread(0.03, math.radians(2.0)),
                    settle_travel_m=settle_travel_m)  # fmt: skip
     mcl = MonteCarloLocalizer(grid, P3DX, wrong, options=o, seed=0)
-    errors = drive(world, COURTYARD_START, COURTYARD_LOOP, mcl, 200).errors_m()
+    trace = drive(world, COURTYARD_START, COURTYARD_LOOP, mcl, 400)
+    errors = trace.errors_m()
     assert errors[0] >= 0.45
+    assert max(errors[60:]) <= 0.10  # on the truth within 6 s (measured: 1.9 s)
+    statuses = [e.status for e in trace.estimates[60:]]
     if settle_travel_m:
-        assert max(errors[60:]) <= 0.10  # on the truth within 6 s (measured: 1.9 s)
+        assert set(statuses) == {"localized"}
     else:
-        assert min(errors[60:120]) >= 0.3  # measured: 0.4-0.5 m off over those 6 s
+        assert statuses[:60].count("uncertain") == 60  # doubted from 2 s (measured: to 14.5 s)
+        assert statuses[-100:] == ["localized"] * 100
+
+
+@pytest.mark.parametrize("doubt_min_travel_m", [0.1, 0.0])
+def test_turning_on_the_spot_raises_no_doubt(doubt_min_travel_m: float) -> None:
+    # after the settling metres, a cloud 0.5 m off on a robot that only turns: the updates do
+    # not count toward the near test (one set of echoes repeated at every 5° pulled right
+    # clouds onto wrong places in the missions), so the filter keeps its verdict and its
+    # offset; counting them (0 m) doubts the cloud and draws it on the near scouts
+    grid, world = load("courtyard", with_world=False)
+    wrong = COURTYARD_START.compose(Pose(0.4, 0.3, 0.0))
+    o = MCLOptions(initial_spread=PoseSpread(0.03, math.radians(2.0)), settle_travel_m=0.0,
+                   doubt_min_travel_m=doubt_min_travel_m)  # fmt: skip
+    mcl = MonteCarloLocalizer(grid, P3DX, wrong, options=o, seed=0)
+    robot = SimulatedRobot(
+        world, COURTYARD_START, P3DX, NOISY_PLANT,
+        SonarOptions(poses=P3DX.sonar_poses), seed=1,
+    )  # fmt: skip
+    statuses, errors = [], []
+    for _ in range(300):  # 30 s at 0.5 rad/s: more than two turns
+        mcl.locate(robot.step(DriveCommand(0.0, 0.5)))
+        statuses.append(mcl.estimate.status)
+        errors.append(mcl.estimate.pose.distance_to(robot.true_pose))
+    if doubt_min_travel_m:
+        assert statuses[10:] == ["localized"] * 290
+        assert min(errors) >= 0.4  # measured: 0.47-0.5 m
+    else:
+        assert statuses[-100:] == ["uncertain"] * 100
+        assert max(errors[100:]) <= 0.05  # measured: 0.02 m
 
 
 def test_unmapped_obstacles_do_not_drag_the_estimate() -> None:

@@ -102,17 +102,23 @@ def test_the_window_forgets_old_gains_but_keeps_a_fresh_run() -> None:
 
 
 def _near_feed(
-    scouts: ScoutSet, near_ll: float, cloud_ll: float, n: int, short: float = 0.0
+    scouts: ScoutSet,
+    near_ll: float,
+    cloud_ll: float,
+    n: int,
+    short: float = 0.0,
+    counted: list[bool] | None = None,
 ) -> list[ScoutVerdict]:
     """``n`` updates in which the near scouts score ``near_ll``, far ones -20, the cloud
-    ``cloud_ll``."""
+    ``cloud_ll``; ``counted[k]``: whether update k counts in the near test (default all)."""
     beside, far = _cluster(ESTIMATE.x + 0.4, ESTIMATE.y), _cluster(5.0, 5.0)
     rng = np.random.default_rng(0)
     out = []
-    for _ in range(n):
+    for k in range(n):
         scouts.near_update(beside, np.full(len(beside), near_ll), 0, ESTIMATE, rng)
+        count = True if counted is None else counted[k]
         out.append(scouts.update(far, np.full(len(far), -20.0), 0, ESTIMATE,
-                                 (cloud_ll, short), rng))  # fmt: skip
+                                 (cloud_ll, short), rng, count))  # fmt: skip
     return out
 
 
@@ -122,6 +128,24 @@ def test_near_scouts_that_explain_the_readings_better_ask_for_a_redraw() -> None
     verdicts = _near_feed(_scouts(), -3.0, -6.0, 10)
     assert [v.near_fix for v in verdicts] == [False] * 4 + [True] + [False] * 4 + [True]
     assert not any(v.kidnapped for v in verdicts)
+
+
+def test_updates_that_do_not_count_neither_add_to_the_near_sum_nor_restart_it() -> None:
+    # as above (+2 per counted update, 10 to fire), with five uncounted updates (turning on
+    # the spot) after the fourth: they do not fire, and the fifth counted update still does
+    counted = [True] * 4 + [False] * 5 + [True]
+    verdicts = _near_feed(_scouts(), -3.0, -6.0, 10, counted=counted)
+    assert [v.near_fix for v in verdicts] == [False] * 9 + [True]
+
+
+def test_a_restarted_near_test_sums_only_what_follows() -> None:
+    # where the settling metres end the sum starts again: four updates (+8) before the
+    # restart do not count toward the five that fire after it
+    scouts = _scouts()
+    before = _near_feed(scouts, -3.0, -6.0, 4)
+    scouts.restart_near()
+    after = _near_feed(scouts, -3.0, -6.0, 5)
+    assert [v.near_fix for v in before + after] == [False] * 8 + [True]
 
 
 def test_near_scouts_that_tie_with_the_cloud_or_a_crowd_ask_for_nothing() -> None:
@@ -201,20 +225,27 @@ class _CountingLocalizer(MonteCarloLocalizer):
         return out
 
 
-def test_a_carried_robot_is_lost_within_twenty_updates() -> None:
+def test_a_carried_robot_leaves_localized_within_ten_seconds_and_is_then_found() -> None:
     grid, world = load("warehouse", with_world=True)
     mcl = _CountingLocalizer(grid, P3DX, WAREHOUSE_START, seed=0)
     kidnap = 600  # on the east aisle, heading north: carried 3 m further up it
     trace = drive(
-        world, WAREHOUSE_START, WAREHOUSE_LOOP, mcl, kidnap + 150, kidnap_at=kidnap,
+        world, WAREHOUSE_START, WAREHOUSE_LOOP, mcl, kidnap + 700, kidnap_at=kidnap,
         kidnap_shift_m=(0.0, 3.0),
     )  # fmt: skip
-    assert trace.estimates[kidnap - 1].status == "localized"
-    lost = next(i for i in range(kidnap, len(trace.estimates))
-                if trace.estimates[i].status == "lost")  # fmt: skip
-    # measured: 15 updates (3 m along the aisle it was carried up, which looks alike)
-    assert mcl.updates_seen[lost] - mcl.updates_seen[kidnap - 1] <= 20
-    assert lost - kidnap <= 100  # and within 10 s (0.1 s per report)
+    statuses = [e.status for e in trace.estimates]
+    assert statuses[kidnap - 1] == "localized"
+    left = next(i for i in range(kidnap, len(statuses)) if statuses[i] != "localized")
+    lost = next(i for i in range(kidnap, len(statuses)) if statuses[i] == "lost")
+    # measured: uncertain after 12 updates, 4.9 s (the place beside the stale estimate explains
+    # the readings better than the cloud: the near scouts' later test), before the strict
+    # score's 15 updates; lost 6.4 s after the carry; on the truth (within 0.2 m) from 14 s
+    # and localized again from 25 s
+    assert mcl.updates_seen[left] - mcl.updates_seen[kidnap - 1] <= 14
+    assert left - kidnap <= 100  # within 10 s (0.1 s per report)
+    assert lost - kidnap <= 100
+    assert statuses[-300:] == ["localized"] * 300
+    assert max(trace.errors_m()[-300:]) <= 0.3
 
 
 def test_unmapped_boxes_beside_the_loop_flag_no_kidnap() -> None:

@@ -88,3 +88,25 @@ def test_only_a_lost_suspect_filter_is_searching() -> None:
     spread = StatusTracker(o, status="uncertain")
     spread.update(o.lost_std_xy_m + 0.5, TIGHT_THETA_RAD, 0.9, 0.2)
     assert (spread.status, spread.searching) == ("lost", True)
+
+
+def test_a_doubt_makes_a_localized_filter_uncertain_until_the_streak_holds() -> None:
+    """The near scouts' later test: ``uncertain`` and suspect, so tight clouds and high scores
+    are not enough to be ``localized`` again; the streak is."""
+    o = StatusOptions()
+    tracker = _localized(o)
+    tracker.declare_doubt()
+    assert (tracker.status, tracker.suspect, tracker.searching) == ("uncertain", True, False)
+    travel_m = o.relocalize_travel_m / o.relocalize_updates + 0.01
+    verdicts = [
+        tracker.update(TIGHT_XY_M, TIGHT_THETA_RAD, 0.95, travel_m, strict_score=0.95)
+        for _ in range(o.relocalize_updates)
+    ]
+    assert verdicts == ["uncertain"] * (o.relocalize_updates - 1) + ["localized"]
+    assert not tracker.suspect
+
+
+def test_a_doubt_leaves_a_filter_that_is_not_localized_as_it_is() -> None:
+    tracker = StatusTracker(StatusOptions(), status="lost")
+    tracker.declare_doubt()
+    assert (tracker.status, tracker.suspect) == ("lost", False)
