@@ -24,7 +24,9 @@ evidence against the cloud's; when a place nearby explains the readings decisive
 the robot is ``lost`` (the navigator stops) and the cloud is drawn again on that place (on
 every place the scouts hold when look-alikes tie). In the first metres after a set pose, near
 scouts that keep explaining the readings better than the cloud draw it onto them instead (a
-rough start pose's cloud that settled on a look-alike beside the truth). The scouts draw from
+rough start pose's cloud that settled on a look-alike beside the truth); later the same test
+draws the cloud on them and makes a ``localized`` filter ``uncertain``: the place beside the
+estimate may be a look-alike beside a carried robot's stale estimate. The scouts draw from
 their own random stream, so a filter they never alarm makes the same estimates as one without
 them. Their step of an update waits for :meth:`MonteCarloLocalizer.refine`, which the
 console's loop calls once the tick's command is out and its telemetry queued (the scouts are
@@ -213,9 +215,11 @@ class MonteCarloLocalizer:
         self._tracker.reset("localized" if tight else "uncertain")
         self._scouts.reset()
         self._score = math.nan
-        #: odometric travel since this set pose (the near scouts may redraw the cloud only
+        #: odometric travel since this set pose (the near scouts redraw the cloud freely only
         #: while it is short: see :meth:`_scout`)
         self._settle_travel_m = 0.0
+        #: the near test's sum has not yet been started again after the settling metres
+        self._settling_near = True
         #: the set pose and the odometric pose it was set at (``None``: the first report's)
         at = self._odom if self._odom_ref is not None else None
         self._set = SetPosePrior(pose.wrapped(), s, at)
@@ -361,8 +365,10 @@ class MonteCarloLocalizer:
     def _scout(
         self, step: _ScoutStep, cloud: NDArray[np.float64], weights: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Move and weigh the scouts, test them against the estimate; on a kidnap the robot is
-        ``lost`` and the cloud is drawn again around the winning scouts (the cloud returned)."""
+        """Move and weigh the scouts, test them against the estimate (the cloud returned): on a
+        kidnap the robot is ``lost`` and the cloud is drawn again around the winning scouts;
+        when the near scouts explain the readings better, the cloud is drawn on them (in the
+        settling metres) or the filter is doubted (later)."""
         ref, odom, beams, sets, evidence = step
         sc, o = self._scouts, self.options
         rng = self._scout_rng
@@ -375,8 +381,9 @@ class MonteCarloLocalizer:
         sc.near_update(near, log_w[n_far:], near_moved.shape[0], self._mean_ref, rng)
         settling = self._settle_travel_m <= o.settle_travel_m
         drove_m = math.hypot(odom.x - ref.x, odom.y - ref.y)
-        if not settling and self._settle_travel_m - drove_m <= o.settle_travel_m:
-            sc.restart_near()  # the settling metres end here: the later test sums what follows
+        if self._settling_near and not settling:
+            sc.restart_near()  # the settling metres have ended: the later test sums what follows
+            self._settling_near = False
         count_near = settling or drove_m >= o.doubt_min_travel_m
         verdict = sc.update(
             poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng, count_near
@@ -387,11 +394,9 @@ class MonteCarloLocalizer:
                 return self._redraw_near(cloud, weights)
         elif verdict.near_fix and not settling and self._tracker.status == "localized":
             # later in a drive the place beside the estimate may be a look-alike beside a
-            # carried robot's stale estimate: no longer sure, and drawn on it only if near
+            # carried robot's stale estimate: drawn on it, but no longer sure
             self._tracker.declare_doubt()
-            x, y = sc.near_poses[:, :2].mean(axis=0)
-            est = self._mean_ref
-            if math.hypot(float(x) - est.x, float(y) - est.y) <= o.settle_gate_m:
+            if sc.near_poses.shape[0]:
                 return self._redraw_near(cloud, weights)
         if not verdict.kidnapped:
             return cloud, weights

@@ -55,7 +55,7 @@ class MCLOptions:
             them until the robot has driven this far (a rough start pose's cloud may settle on
             a look-alike beside the truth; later, a place beside the estimate that explains
             the readings better is as likely a look-alike beside a carried robot's stale
-            estimate, which the kidnap test is for).
+            estimate: see ``doubt_min_travel_m``).
         settle_gate_m: ... and only onto near scouts whose mean lies within this (or twice the
             set spread) of where the set pose, carried on by the odometry, puts the robot now,
             widened with the travel since (a redraw farther off moves the estimate away from
@@ -66,13 +66,13 @@ class MCLOptions:
             verdict becomes ``uncertain`` and suspect (the place beside the estimate may be a
             look-alike beside a carried robot's stale estimate, and only the relocalization
             streak makes it ``localized`` again), and the cloud is drawn on the near scouts as
-            while settling if their mean lies within ``settle_gate_m`` of the estimate
-            (``carga bench missions`` seed 763: a redraw 1.1 m and 25° off, onto a wrong
-            place). Only updates with at least this odometric travel count toward that test:
-            turning on the spot, one set of echoes repeated at every 5° pulled a right cloud
-            onto a wrong place (missions seeds 64 and 148, at a goal and at a turn).
-            Measured: the 3 m kidnaps of ``carga bench shift --kidnap-at-s 60`` (seeds 1-12)
-            left ``localized`` within 10 s in 11 of 12 instead of 7.
+            while settling (a doubted cloud left where it was widened, was lost, and in the
+            courtyard relocalized 8 m off or turned 180°). Only updates with at least this
+            odometric travel count toward that test: turning on the spot, one set of echoes
+            repeated at every 5° pulled a right cloud onto a wrong place (missions seeds 64
+            and 148, at a goal and at a turn). Measured: the 3 m kidnaps of ``carga bench
+            shift --kidnap-at-s 60`` (seeds 1-12) left ``localized`` within 10 s in 11 of 12
+            instead of 7.
         frame_step_m: the reported pose moves toward the filter's by at most this per report.
         frame_step_rad: the same for the heading.
         frame_jump_m: a correction larger than this is taken at once (a relocalization).

@@ -47,7 +47,7 @@ two minutes), while the far scouts, which compare themselves with the best place
 estimate, find no better one: in the carries of ``carga bench shift --kidnap-at-s 60`` into a
 look-alike aisle the near scouts explained an update's readings 6-8 units better than the
 stale cloud, and the far scouts no better than the near ones. That later test leaves out the
-updates turning on the spot and redraws only onto near scouts close to the estimate (see
+updates turning on the spot, and its sum starts again where the settling metres end (see
 :attr:`core.localization.mcl_options.MCLOptions.doubt_min_travel_m`).
 
 When the kidnap test fires, the scouts' heaviest cluster is where the robot probably is; when
@@ -104,7 +104,8 @@ class ScoutOptions:
             ``far_m`` and ``far_rad``; the rest of that region is the far scouts' mask).
         near_rad: the same for the heading.
         near_drift: the near test's allowance per update (its sum is windowed as the other).
-        near_threshold: the near test's sum that redraws the cloud on the near scouts.
+        near_threshold: the near test's sum that fires it (the filter then redraws the cloud
+            on the near scouts, or doubts its estimate: :meth:`update`'s ``near_fix``).
         near_share: the share of the cloud redrawn on them (the rest is the cloud resampled:
             where the near scouts are wrong, the next updates take it back). Half: in
             missions 401-1000 of ``carga bench missions`` a redraw fired in 20 of 600, and in
@@ -174,7 +175,8 @@ class ScoutVerdict:
         kidnapped: the sum reached the threshold.
         ambiguous: another distinct cluster of scouts holds a comparable weight.
         winners: (K, 3) the scouts of the heaviest cluster (empty unless kidnapped).
-        near_fix: the near test fired (not kidnapped): draw the cloud on the near scouts.
+        near_fix: the near test fired (not kidnapped): the near scouts explain the readings
+            decisively better than the cloud.
     """
 
     cusum: float

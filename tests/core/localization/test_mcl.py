@@ -69,8 +69,25 @@ def test_a_confident_cloud_half_a_metre_off_is_drawn_onto_the_near_scouts(
     if settle_travel_m:
         assert set(statuses) == {"localized"}
     else:
-        assert statuses[:60].count("uncertain") == 60  # doubted from 2 s (measured: to 14.5 s)
+        assert statuses[:60] == ["uncertain"] * 60  # doubted from 2 s (measured: to 14.5 s)
         assert statuses[-100:] == ["localized"] * 100
+
+
+def test_a_doubted_cloud_25_degrees_off_is_drawn_onto_the_near_scouts() -> None:
+    # after the settling metres, a cloud turned 25° from the truth: doubted and drawn on the
+    # near scouts, whatever way they face (a doubted cloud left where it was widened, was lost
+    # and turned 180° in this courtyard)
+    grid, world = load("courtyard", with_world=False)
+    wrong = COURTYARD_START.compose(Pose(0.0, 0.0, math.radians(25.0)))
+    o = MCLOptions(initial_spread=PoseSpread(0.03, math.radians(2.0)), settle_travel_m=0.0)
+    mcl = MonteCarloLocalizer(grid, P3DX, wrong, options=o, seed=0)
+    trace = drive(world, COURTYARD_START, COURTYARD_LOOP, mcl, 300)
+    headings = heading_errors_deg(trace.estimates, trace.truth)
+    assert headings[0] >= 24.0
+    assert max(headings[60:]) <= 5.0  # measured: 1° or less
+    assert max(trace.errors_m()[60:]) <= 0.10
+    assert "uncertain" in [e.status for e in trace.estimates[:60]]
+    assert trace.estimates[-1].status == "localized"
 
 
 @pytest.mark.parametrize("doubt_min_travel_m", [0.1, 0.0])
