@@ -91,13 +91,15 @@ class _ScoutStep(NamedTuple):
     """What the scouts' step of one sensor update needs (see :meth:`MonteCarloLocalizer.refine`).
 
     ``evidence``: the log of the cloud's predictive likelihood of the readings and the share
-    of its echoes that are short (something the map lacks, in front of it)."""
+    of its echoes that are short (something the map lacks, in front of it); ``travel_m``: the
+    update's odometric travel from ``ref`` to ``odom``."""
 
     ref: Pose
     odom: Pose
     beams: NDArray[np.float64]
     sets: int
     evidence: tuple[float, float]
+    travel_m: float
 
 
 class MonteCarloLocalizer:
@@ -344,7 +346,7 @@ class MonteCarloLocalizer:
         if beams is not None and not math.isnan(self._score):
             self._tracker.update(std_xy, std_th, self._score, travel_m, mode, strict)
         if beams is not None and o.scouts.count:
-            self._scouting = _ScoutStep(ref, obs.pose, beams, sets, (predictive, short))
+            self._scouting = _ScoutStep(ref, obs.pose, beams, sets, (predictive, short), travel_m)
         n = cloud.shape[0]
         if inject > 0.0 or effective_sample_size(weights) < o.resample_ess_frac * n:
             cloud = cloud[low_variance_indices(weights, self._rng)]
@@ -369,7 +371,7 @@ class MonteCarloLocalizer:
         kidnap the robot is ``lost`` and the cloud is drawn again around the winning scouts;
         when the near scouts explain the readings better, the cloud is drawn on them (in the
         settling metres) or the filter is doubted (later)."""
-        ref, odom, beams, sets, evidence = step
+        ref, odom, beams, sets, evidence, travel_m = step
         sc, o = self._scouts, self.options
         rng = self._scout_rng
         moved = sample_odometry_motion(sc.poses, ref, odom, o.motion, rng)
@@ -380,11 +382,10 @@ class MonteCarloLocalizer:
         n_far = poses.shape[0]
         sc.near_update(near, log_w[n_far:], near_moved.shape[0], self._mean_ref, rng)
         settling = self._settle_travel_m <= o.settle_travel_m
-        drove_m = math.hypot(odom.x - ref.x, odom.y - ref.y)
         if self._settling_near and not settling:
             sc.restart_near()  # the settling metres have ended: the later test sums what follows
             self._settling_near = False
-        count_near = settling or drove_m >= o.doubt_min_travel_m
+        count_near = settling or travel_m >= o.doubt_min_travel_m
         verdict = sc.update(
             poses, log_w[:n_far], moved.shape[0], self._mean_ref, evidence, rng, count_near
         )
