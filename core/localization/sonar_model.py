@@ -5,7 +5,11 @@ for a sonar's wide beam and for a floor with things the map lacks:
 
 * **hit**: a reading r says some surface lies at r somewhere in the 30° cone, so the beam end
   is placed at r along a few rays across the cone and the best one (nearest to a mapped
-  surface, distance d) counts: ``exp(-d² / 2σ²)``;
+  surface, distance d) counts: ``exp(-d² / 2σ²)``. A ray counts only if it runs clear of
+  the map to nearly r: an echo comes from the first surface a ray meets, and an end point
+  behind a wall explains nothing (a bare likelihood field ignores this and sees through
+  walls: randomized missions 77 and 161 settled 0.65 m off on a pose whose rays ended past
+  the wall their cones met first);
 * **short**: a reading well short of the nearest mapped surface in the cone is an unmapped
   obstacle or a person, as likely from the right pose as from a wrong one, so it earns a
   constant instead of the hit term's near-zero;
@@ -65,6 +69,9 @@ class SonarModelOptions:
             (for the score).
         long_margin_m: an echo this much farther than the nearest mapped surface in its cone
             reads *through* the map (a contradiction: an unmapped object only shortens one).
+        occlusion_tol_m: a ray's end point counts for the hit term only if the ray runs clear
+            of mapped surfaces to this short of the reading (∞: no occlusion check, the bare
+            likelihood field).
     """
 
     max_range_m: float = SONAR_MAX_RANGE_M
@@ -80,6 +87,7 @@ class SonarModelOptions:
     max_dist_m: float = 2.0
     explained_m: float = 0.15
     long_margin_m: float = 0.6
+    occlusion_tol_m: float = 0.15
 
     def __post_init__(self) -> None:
         if self.rays_per_cone < 1 or self.rays_per_cone % 2 == 0:
@@ -99,6 +107,11 @@ class SonarModelOptions:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidParameter(f"sonar model {name} must be a number ≥ 0; got {value}")
+        if not self.occlusion_tol_m >= 0:  # inf: no check
+            raise InvalidParameter(
+                f"sonar model occlusion_tol_m must be ≥ 0 m (inf: no check); got "
+                f"{self.occlusion_tol_m}"
+            )
         if not 0 <= self.cone_rad < math.pi:
             raise InvalidParameter(f"cone_rad must be in [0, π); got {self.cone_rad}")
 
@@ -118,6 +131,7 @@ class SonarModelOptions:
                 self.explained_m,
                 math.tan(0.5 * self.cone_rad),
                 self.long_margin_m,
+                self.occlusion_tol_m,
             ],
             dtype=np.float64,
         )
@@ -221,6 +235,36 @@ def _cone_run(
 
 
 @njit(cache=True)
+def _ray_clear(
+    dist: NDArray[np.float32],
+    ox: float,
+    oy: float,
+    res: float,
+    x: float,
+    y: float,
+    ca: float,
+    sa: float,
+    t_end: float,
+) -> bool:
+    """Whether the ray from (x, y) along (ca, sa) runs to ``t_end`` without entering a mapped
+    cell (sphere tracing on the distance field; off the map counts as clear).
+
+    Not :func:`_cone_run` with no width: that stops within a cell of any surface, and a ray
+    grazing a wall or passing a corner counted as blocked lost 4 of randomized missions 1-200
+    (193 instead of 197)."""
+    t = 0.0
+    while t < t_end:
+        d = _clearance(dist, ox, oy, res, x + t * ca, y + t * sa)
+        if d < 0.0:
+            return True
+        if d < 0.5 * res:
+            return False
+        # the field is measured between cell centres: a surface may be up to a cell nearer
+        t += max(d - res, 0.5 * res)
+    return True
+
+
+@njit(cache=True)
 def _score_beams(
     dist: NDArray[np.float32],
     ox: float,
@@ -241,7 +285,7 @@ def _score_beams(
     direction in the robot frame (rotated per particle: no trigonometry in the loop)."""
     max_range, sigma, z_hit, z_short, z_rand, z_miss = p[0], p[1], p[2], p[3], p[4], p[5]
     ramp, short_margin, max_dist, explained_m, tan_half = p[6], p[7], p[8], p[9], p[10]
-    long_margin = p[11]
+    long_margin, occlusion_tol = p[11], p[12]
     inv_2s2 = 0.5 / (sigma * sigma)
     n_rays = ray_dirs.shape[1]
     axis = n_rays // 2
@@ -261,12 +305,27 @@ def _score_beams(
             axc = c * ray_dirs[b, axis, 0] - s * ray_dirs[b, axis, 1]
             axs = s * ray_dirs[b, axis, 0] + c * ray_dirs[b, axis, 1]
             if r < max_range:
+                # the ray whose end point lies nearest a mapped surface, among those that
+                # reach it (only a ray that reaches its end point can have echoed there):
+                # tried nearest first, so that one march usually settles it
                 best = max_dist
-                for k in range(n_rays):
-                    ca = c * ray_dirs[b, k, 0] - s * ray_dirs[b, k, 1]
-                    sa = s * ray_dirs[b, k, 0] + c * ray_dirs[b, k, 1]
-                    d = _clearance(dist, ox, oy, res, sx + r * ca, sy + r * sa)
-                    best = min(best, max_dist if d < 0.0 else d)
+                tried = 0  # bit k: ray k was blocked
+                while True:
+                    pick, pick_d, pick_ca, pick_sa = -1, max_dist, 0.0, 0.0
+                    for k in range(n_rays):
+                        if tried & (1 << k):
+                            continue
+                        ca = c * ray_dirs[b, k, 0] - s * ray_dirs[b, k, 1]
+                        sa = s * ray_dirs[b, k, 0] + c * ray_dirs[b, k, 1]
+                        d = _clearance(dist, ox, oy, res, sx + r * ca, sy + r * sa)
+                        if d >= 0.0 and d < pick_d:
+                            pick, pick_d, pick_ca, pick_sa = k, d, ca, sa
+                    if pick < 0:
+                        break
+                    if _ray_clear(dist, ox, oy, res, sx, sy, pick_ca, pick_sa, r - occlusion_tol):
+                        best = pick_d
+                        break
+                    tried |= 1 << pick
                 lik = z_hit * math.exp(-best * best * inv_2s2) + z_rand
                 if best <= explained_m:
                     count += 1

@@ -74,16 +74,18 @@ def test_bench_missions_json(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bench_missions_sorts_a_failure_whose_start_cloud_settled_off_as_localization(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    # seed 22 (measured at 9ca1ea4): the start's cloud settles 0.45 m off within 5 s among
-    # the clutter and the robot ends 0.17 m from its station while the navigator says arrived
-    code, out, _ = _run(capsys, "bench", "missions", "--n", "1", "--seed", "22", "--workers",
+    # seed 214 (measured in session 18; seed 22, which settled 0.45 m off before, is reached
+    # since): the start's cloud settles 0.54 m off among the aisles' boxes, the filter later
+    # loses the robot for 3.3 s and relocalizes it 4.4 m off, and the time runs out
+    code, out, _ = _run(capsys, "bench", "missions", "--n", "1", "--seed", "214", "--workers",
                         "1", "--json")  # fmt: skip
     doc = json.loads(out)
-    assert code == 0 and doc["success_rate"] == 0.0 and doc["settled_off"] == [22]
+    assert code == 0 and doc["success_rate"] == 0.0 and doc["settled_off"] == [214]
+    assert 0.4 < doc["settle_error_m"]["max"] < 0.7  # measured: 0.537 m
     (failure,) = doc["failures"]
-    assert failure["seed"] == 22 and "said arrived" in failure["reason"]
-    assert failure["cause"] == "localization" and failure["lost_s"] == 0.0
-    assert 0.3 < failure["max_localization_error_m"] < 0.6
+    assert failure["seed"] == 214 and failure["reason"].startswith("time limit")
+    assert failure["cause"] == "localization" and failure["lost_s"] > 0.0
+    assert 3.0 < failure["max_localization_error_m"] < 6.0  # measured: 4.4 m
     assert doc["failure_causes"] == {"localization": 1, "navigation": 0}
 
 

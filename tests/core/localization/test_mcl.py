@@ -94,8 +94,9 @@ def test_a_doubted_cloud_25_degrees_off_is_drawn_onto_the_near_scouts() -> None:
 def test_turning_on_the_spot_raises_no_doubt(doubt_min_travel_m: float) -> None:
     # after the settling metres, a cloud 0.5 m off on a robot that only turns: the updates do
     # not count toward the near test (one set of echoes repeated at every 5° pulled right
-    # clouds onto wrong places in the missions), so the filter keeps its verdict and its
-    # offset; counting them (0 m) doubts the cloud and draws it on the near scouts
+    # clouds onto wrong places in the missions), so the cloud keeps its offset (its score,
+    # whose echoes end behind walls from there, still makes it uncertain); counting them
+    # (0 m) doubts the cloud and draws it on the near scouts
     grid, world = load("courtyard", with_world=False)
     wrong = COURTYARD_START.compose(Pose(0.4, 0.3, 0.0))
     o = MCLOptions(initial_spread=PoseSpread(0.03, math.radians(2.0)), settle_travel_m=0.0,
@@ -111,8 +112,8 @@ def test_turning_on_the_spot_raises_no_doubt(doubt_min_travel_m: float) -> None:
         statuses.append(mcl.estimate.status)
         errors.append(mcl.estimate.pose.distance_to(robot.true_pose))
     if doubt_min_travel_m:
-        assert statuses[10:] == ["localized"] * 290
-        assert min(errors) >= 0.4  # measured: 0.47-0.5 m
+        assert min(errors) >= 0.4  # measured: 0.41-0.51 m
+        assert statuses[-100:] == ["uncertain"] * 100  # measured: from the 21st report
     else:
         assert statuses[-100:] == ["uncertain"] * 100
         assert max(errors[100:]) <= 0.05  # measured: 0.02 m

@@ -237,14 +237,12 @@ def test_a_carried_robot_leaves_localized_within_ten_seconds_and_is_then_found()
     assert statuses[kidnap - 1] == "localized"
     left = next(i for i in range(kidnap, len(statuses)) if statuses[i] != "localized")
     lost = next(i for i in range(kidnap, len(statuses)) if statuses[i] == "lost")
-    # measured: uncertain after 12 updates, 4.9 s (the place beside the stale estimate explains
-    # the readings better than the cloud: the near scouts' later test), before the strict
-    # score's 15 updates; lost 17.4 s after the carry (driven uncertain on the look-alike the
-    # cloud was drawn on until the kidnap test fired), then on the truth (0.17 m) and
-    # localized again from 30 s
-    assert mcl.updates_seen[left] - mcl.updates_seen[kidnap - 1] <= 14
+    # measured: uncertain after 15 updates, 6.2 s (the strict score: from the stale estimate
+    # echoes end behind walls); lost 6.9 s after the carry (the kidnap test), then on the
+    # truth (0.11 m at 8 s) and localized again
+    assert mcl.updates_seen[left] - mcl.updates_seen[kidnap - 1] <= 16
     assert left - kidnap <= 100  # within 10 s (0.1 s per report)
-    assert lost - kidnap <= 200
+    assert lost - kidnap <= 100
     assert statuses[-300:] == ["localized"] * 300
     assert max(trace.errors_m()[-300:]) <= 0.3
 

@@ -103,6 +103,35 @@ def test_from_a_wrong_pose_echoes_read_through_mapped_walls() -> None:
     assert scores.through[1] >= 3
 
 
+def _walls_behind_walls() -> OccupancyGrid:
+    """A 4 × 3 m room with a one-cell wall at x = 2.0 m and another 0.4 m behind it."""
+    occ = np.zeros((60, 80), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[10:50, 40] = True  # x 2.00-2.05, y 0.5-2.5
+    occ[10:50, 48] = True  # x 2.40-2.45
+    return OccupancyGrid.from_array(occ, RES_M)
+
+
+@pytest.mark.parametrize("occlusion_tol_m", [0.15, math.inf])
+def test_an_echo_ending_behind_a_wall_explains_nothing(occlusion_tol_m: float) -> None:
+    """One beam from 1 m before the first wall, facing it: a reading of 1.4 m ends on the
+    second wall, which every ray of the cone meets only through the first; the bare
+    likelihood field (no occlusion check) counts it as a hit."""
+    model = SonarLikelihoodField(
+        _walls_behind_walls(), SonarModelOptions(occlusion_tol_m=occlusion_tol_m)
+    )
+    pose = np.array([[1.0, 1.5, 0.0]])
+    first, behind = (model.score(pose, np.array([[0.0, 0.0, 0.0, r]])) for r in (1.0, 1.4))
+    assert first.explained[0] == 1
+    if math.isinf(occlusion_tol_m):
+        assert behind.explained[0] == 1
+        assert behind.log_likelihood[0] >= -0.5  # a hit (measured -0.29; z_rand alone: -3.0)
+    else:
+        assert behind.explained[0] == 0
+        o = SonarModelOptions()
+        assert behind.log_likelihood[0] == pytest.approx(math.log(o.z_rand), abs=1e-6)
+
+
 def _beams(ranges: tuple[float, ...]) -> np.ndarray:
     return beams_from_ranges(P3DX.sonar_poses, ranges)
 
@@ -137,3 +166,9 @@ def test_wrong_number_of_ranges_says_what_to_fix() -> None:
 def test_even_ray_count_is_refused() -> None:
     with pytest.raises(InvalidParameter, match="rays_per_cone"):
         SonarModelOptions(rays_per_cone=4)
+
+
+@pytest.mark.parametrize("tol_m", [-0.1, math.nan])
+def test_a_negative_or_missing_occlusion_tolerance_is_refused(tol_m: float) -> None:
+    with pytest.raises(InvalidParameter, match="occlusion_tol_m"):
+        SonarModelOptions(occlusion_tol_m=tol_m)
