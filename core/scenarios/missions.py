@@ -12,7 +12,9 @@ Three kinds of floor, drawn per seed:
 Unmapped obstacles (all at least 0.3 m tall, so the sonars can see them): one placed on the
 path A* plans on the map, in its middle stretch, where the robot meets it head on; one to
 three more anywhere; and, in half of the warehouse bays, a person walking slowly up the
-cross aisle (never through a start or goal). Every obstacle leaves a way through: the goal
+cross aisle (never through a start or goal, nor through an obstacle: the lane moves sideways
+until it clears every one; until session 18 a walker in 52 of seeds 1-1000 walked through a
+box or pillar and stepped out of it beside the robot). Every obstacle leaves a way through: the goal
 stays reachable on the true floor with the navigator's inflation (a draw that breaks this is
 drawn again).
 """
@@ -43,6 +45,11 @@ RESOLUTION_M = 0.05
 SOLVABLE_INFLATE_M = 0.35
 #: Start, goal and every obstacle keep this far apart (m, centre to surface).
 KEEP_CLEAR_M = 0.7
+#: The walker: a person's radius (m), how far it keeps from every obstacle as it walks up its
+#: lane (m, surface to surface), and how far the lane may move sideways to keep that (m).
+WALKER_RADIUS_M = 0.25
+WALKER_CLEAR_M = 0.1
+WALKER_SHIFT_M = 0.5
 
 
 @dataclass(frozen=True)
@@ -264,11 +271,40 @@ def _place(
                 obstacles.append(ob)
                 break
     if lane is not None and rng.random() < 0.5:  # a person walking up the cross aisle
-        x, y0 = lane
-        if all(abs(p.x - x) > 1.5 for p in (start, goal)):
+        lane_x = _walker_x(grid, clear, obstacles, lane)
+        if lane_x is not None and all(abs(p.x - lane_x) > 1.5 for p in (start, goal)):
             speed = float(rng.uniform(0.2, 0.4))
             walker = Obstacle(
-                "walker", "circle", x, y0, 1.7, radius_m=0.25, velocity_mps=(0.0, speed)
+                "walker",
+                "circle",
+                lane_x,
+                lane[1],
+                1.7,
+                radius_m=WALKER_RADIUS_M,
+                velocity_mps=(0.0, speed),
             )
             obstacles.append(walker)
     return obstacles
+
+
+def _walker_x(
+    grid: OccupancyGrid, clear: NDArray[np.float64], obstacles: list[Obstacle], lane: Lane
+) -> float | None:
+    """The x nearest the lane's at which a walker going up it keeps ``WALKER_CLEAR_M`` from
+    every obstacle, mapped (``clear``: the map's distance field) or not; None if there is none
+    within ``WALKER_SHIFT_M``. A person steps round a box; it does not walk through it."""
+    assert lane is not None
+    x0, y0 = lane
+    need_m = WALKER_RADIUS_M + WALKER_CLEAR_M
+    ys = np.arange(y0, grid.shape[0] * RESOLUTION_M - 0.5, RESOLUTION_M)
+    rows = (ys / RESOLUTION_M).astype(np.intp)
+    steps = round(WALKER_SHIFT_M / RESOLUTION_M)
+    for k in sorted(range(-steps, steps + 1), key=lambda k: (abs(k), k)):
+        x = x0 + k * RESOLUTION_M
+        col = int(x / RESOLUTION_M)
+        if not 0 <= col < grid.shape[1] or clear[rows, col].min() < need_m:
+            continue
+        if all(o.distance_to(x, float(y)) >= WALKER_CLEAR_M + WALKER_RADIUS_M
+               for o in obstacles for y in ys):  # fmt: skip
+            return x
+    return None
