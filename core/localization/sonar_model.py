@@ -43,6 +43,8 @@ from core.maps.grid import OccupancyGrid
 SONAR_MAX_RANGE_M = 5.0
 #: The beam's full opening angle: Stage ``p3dxsonar`` and SONARNL ``SonarAperture``, 30°.
 SONAR_CONE_RAD = math.radians(30.0)
+#: The kernel marks a cone's blocked rays in the bits of one 64-bit integer.
+MAX_RAYS_PER_CONE = 63
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,8 +92,11 @@ class SonarModelOptions:
     occlusion_tol_m: float = 0.15
 
     def __post_init__(self) -> None:
-        if self.rays_per_cone < 1 or self.rays_per_cone % 2 == 0:
-            raise InvalidParameter(f"rays_per_cone must be odd and ≥ 1; got {self.rays_per_cone}")
+        if not 1 <= self.rays_per_cone <= MAX_RAYS_PER_CONE or self.rays_per_cone % 2 == 0:
+            raise InvalidParameter(
+                f"rays_per_cone must be odd and in [1, {MAX_RAYS_PER_CONE}]; got "
+                f"{self.rays_per_cone}"
+            )
         for name in ("max_range_m", "sigma_hit_m", "z_rand", "max_dist_m", "explained_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -247,7 +252,10 @@ def _ray_clear(
     t_end: float,
 ) -> bool:
     """Whether the ray from (x, y) along (ca, sa) runs to ``t_end`` without entering a mapped
-    cell (sphere tracing on the distance field; off the map counts as clear).
+    cell (sphere tracing on the distance field; off the map counts as clear). Near a surface
+    it steps half a cell, so it may clip a corner by less than a cell, or slip between the
+    cells of a diagonal wall that touch only at their corners (the maps here draw walls
+    4-connected; an image map may not).
 
     Not :func:`_cone_run` with no width: that stops within a cell of any surface, and a ray
     grazing a wall or passing a corner counted as blocked lost 4 of randomized missions 1-200
@@ -259,7 +267,7 @@ def _ray_clear(
             return True
         if d < 0.5 * res:
             return False
-        # the field is measured between cell centres: a surface may be up to a cell nearer
+        # the field is measured between cell centres: a cell's edge lies nearer than d
         t += max(d - res, 0.5 * res)
     return True
 

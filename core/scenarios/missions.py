@@ -302,7 +302,8 @@ def _walker_x(
     for k in sorted(range(-steps, steps + 1), key=lambda k: (abs(k), k)):
         x = x0 + k * RESOLUTION_M
         col = int(x / RESOLUTION_M)
-        if not 0 <= col < grid.shape[1] or clear[rows, col].min() < need_m:
+        # the field runs between cell centres: a cell more keeps the margin from cell edges
+        if not 0 <= col < grid.shape[1] or clear[rows, col].min() < need_m + RESOLUTION_M:
             continue
         if all(o.distance_to(x, float(y)) >= WALKER_CLEAR_M + WALKER_RADIUS_M
                for o in obstacles for y in ys):  # fmt: skip

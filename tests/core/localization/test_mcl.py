@@ -112,8 +112,11 @@ def test_turning_on_the_spot_raises_no_doubt(doubt_min_travel_m: float) -> None:
         statuses.append(mcl.estimate.status)
         errors.append(mcl.estimate.pose.distance_to(robot.true_pose))
     if doubt_min_travel_m:
+        # measured: localized for 20 reports (counted, the doubt fired at the 10th), then
+        # uncertain from the score, after which no doubt can fire either way
+        assert statuses[:20] == ["localized"] * 20
         assert min(errors) >= 0.4  # measured: 0.41-0.51 m
-        assert statuses[-100:] == ["uncertain"] * 100  # measured: from the 21st report
+        assert statuses[-100:] == ["uncertain"] * 100
     else:
         assert statuses[-100:] == ["uncertain"] * 100
         assert max(errors[100:]) <= 0.05  # measured: 0.02 m

@@ -132,6 +132,19 @@ def test_an_echo_ending_behind_a_wall_explains_nothing(occlusion_tol_m: float) -
         assert behind.log_likelihood[0] == pytest.approx(math.log(o.z_rand), abs=1e-6)
 
 
+def test_a_blocked_ray_gives_way_to_a_clear_one_of_the_same_cone() -> None:
+    """A stub of wall 0.5 m ahead blocks the cone's middle rays (the nearest end points, on the
+    wall behind it) but not its edge rays, whose end points lie 5 cm from that wall."""
+    occ = np.zeros((60, 80), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[28:32, 30] = True  # x 1.50-1.55, y 1.4-1.6
+    occ[10:50, 48] = True  # x 2.40-2.45
+    model = SonarLikelihoodField(OccupancyGrid.from_array(occ, RES_M))
+    scores = model.score(np.array([[1.0, 1.5, 0.0]]), np.array([[0.0, 0.0, 0.0, 1.4]]))
+    assert scores.explained[0] == 1
+    assert scores.log_likelihood[0] >= -0.5  # a hit (z_rand alone: -3.0)
+
+
 def _beams(ranges: tuple[float, ...]) -> np.ndarray:
     return beams_from_ranges(P3DX.sonar_poses, ranges)
 
@@ -166,6 +179,11 @@ def test_wrong_number_of_ranges_says_what_to_fix() -> None:
 def test_even_ray_count_is_refused() -> None:
     with pytest.raises(InvalidParameter, match="rays_per_cone"):
         SonarModelOptions(rays_per_cone=4)
+
+
+def test_more_rays_than_the_kernel_can_mark_are_refused() -> None:
+    with pytest.raises(InvalidParameter, match="rays_per_cone"):
+        SonarModelOptions(rays_per_cone=65)
 
 
 @pytest.mark.parametrize("tol_m", [-0.1, math.nan])
