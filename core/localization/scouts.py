@@ -324,14 +324,12 @@ class ScoutSet:
         o = self.options
         cloud_log_lik, short_share = evidence
         if nearby == -math.inf or short_share > o.max_short_share:
-            self._near_steps.clear()
-            self.near_cusum = 0.0
+            self.restart_near()
             return False
         self.near_cusum = _windowed_sum(self._near_steps, nearby - cloud_log_lik - o.near_drift)
         if self.near_cusum < o.near_threshold:
             return False
-        self.near_cusum = 0.0
-        self._near_steps.clear()
+        self.restart_near()
         return True
 
     def _fresh_count(self, have: int, total: int) -> int:

@@ -182,8 +182,7 @@ class StatusTracker:
         ``uncertain`` and suspect, so only the relocalization streak makes it ``localized``
         again (the cloud drawn on that place may sit on a look-alike)."""
         if self.status == "localized":
-            self.status, self.suspect = "uncertain", True
-            self.doubtful_updates = 0
+            self._doubt()
             self._extend_streak(False, 0.0, 0.0)  # the streak starts after the doubt
 
     def update(
@@ -245,8 +244,7 @@ class StatusTracker:
                 self.status = "localized" if may_enter else "uncertain"
         elif self.status == "localized":
             if s < o.exit_score or self.doubtful_updates >= o.kidnap_after_updates:
-                self.status, self.suspect = "uncertain", True
-                self.doubtful_updates = 0
+                self._doubt()
             elif loose:
                 self.status = "uncertain"
         elif may_enter:
@@ -254,6 +252,11 @@ class StatusTracker:
         if self.status == "localized":
             self.suspect = False
         return self.status
+
+    def _doubt(self) -> None:
+        """``localized`` → ``uncertain`` and suspect (only the streak makes it ``localized``)."""
+        self.status, self.suspect = "uncertain", True
+        self.doubtful_updates = 0
 
     def _extend_streak(self, good: bool, score: float, travel_m: float) -> None:
         if not good:

@@ -305,7 +305,6 @@ def _walker_x(
         # the field runs between cell centres: a cell more keeps the margin from cell edges
         if not 0 <= col < grid.shape[1] or clear[rows, col].min() < need_m + RESOLUTION_M:
             continue
-        if all(o.distance_to(x, float(y)) >= WALKER_CLEAR_M + WALKER_RADIUS_M
-               for o in obstacles for y in ys):  # fmt: skip
+        if all(o.distance_to(x, float(y)) >= need_m for o in obstacles for y in ys):
             return x
     return None
