@@ -104,10 +104,29 @@ class DrivePredictor:
 
         The horizon is ``len(future)`` cycles; ``future[0]`` is the command about to be sent.
         """
-        state = self.state
+        poses, state = self._run(pose, future)
+        return (poses[-1] if poses else pose), state
+
+    def trace(self, pose: Pose, future: list[tuple[float, float]]) -> list[Pose]:
+        """The pose at the end of each cycle of :meth:`predict`'s horizon."""
+        return self._run(pose, future)[0]
+
+    def _run(
+        self, pose: Pose, future: list[tuple[float, float]]
+    ) -> tuple[list[Pose], DriveState]:
+        state, poses = self.state, []
         queue = list(self.pending) + future
         for target in queue[: len(future)]:
             state, moved, _ = self._cycle(state, target, pose)
             assert moved is not None
             pose = moved
-        return pose, state
+            poses.append(pose)
+        return poses, state
+
+    def start_moving(self, v_mps: float, omega_radps: float, sent: tuple[float, float]) -> None:
+        """Start from a robot measured at (v, ω), set-point and wheels alike, with ``sent``
+        the command in flight (the state of a predictor that did not see the commands)."""
+        left, right = body_to_wheels(v_mps, omega_radps, self.model.track_m)
+        self.state = DriveState(v_mps, omega_radps, left, right)
+        self.pending = deque([sent] * self.latency)
+        self._last_avg = (left, right)

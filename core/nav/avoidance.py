@@ -34,6 +34,7 @@ from core.nav.guards import (
     MIN_REVERSE_CLEARANCE_M,
     REVERSE_CLEARANCE_M,
     arc_blocked,
+    braking_poses,
     clearance_kept_m,
     face_first,
     sees_behind,
@@ -183,7 +184,9 @@ class _Base:
 
     def guard_forward(self, cmd: DriveCommand, obs: Observation) -> tuple[DriveCommand, bool]:
         """Stop a forward command whose arc meets the map within its stopping distance (a
-        mapped corner the sonars meet at a grazing angle), and say whether it stopped it."""
+        mapped corner the sonars meet at a grazing angle), or after which the robot could not
+        brake clear of the map while its turn rate ramps (:func:`braking_poses`), and say
+        whether it stopped it."""
         if cmd.v_mps <= 0:
             return cmd, False
         reach = stopping_distance_m(cmd.v_mps, self.model.accel_mps2)
@@ -191,6 +194,11 @@ class _Base:
         clearance_m = clearance_kept_m(self.grid, obs.pose, radius_m, FORWARD_CLEARANCE_M, 0.0)
         if arc_blocked(self.grid, obs.pose, cmd, reach, radius_m + clearance_m):
             return DriveCommand(0.0, cmd.omega_radps), True
+        if obs.v_mps > 0.0:
+            moving = (obs.v_mps, obs.omega_radps)
+            for p in braking_poses(obs.pose, moving, cmd, self.model):
+                if self.grid.collides_circle(p.x, p.y, radius_m + clearance_m):
+                    return DriveCommand(0.0, cmd.omega_radps), True
         return cmd, False
 
     def monitor(

@@ -2,7 +2,8 @@
 
 * Reversing is checked against what the navigator knows (the map and the echoes it has
   marked), with a clearance that covers the localized pose's error: the robot backs blind.
-* Driving forward is checked against the map alone (the sonars' monitor sees the rest).
+* Driving forward is checked against the map alone (the sonars' monitor sees the rest),
+  along the commanded arc and along the way the robot would brake from its measured motion.
 * A robot without sonars behind its axle backs only over ground its footprint swept (its
   odometric trail): behind it may stand what it never saw.
 * The impedance method reacts to the echoes the map does not explain (an option).
@@ -17,10 +18,11 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from core.control.predict import DrivePredictor
 from core.geometry import Pose, wrap_angle
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand
-from core.robot import integrate_arc
+from core.robot import RobotModel, integrate_arc
 
 #: Reaction time of the drive (one cycle of latency plus the wheel lag) for stopping distances.
 REACTION_S = 0.35
@@ -43,6 +45,11 @@ CLEARANCE_STEP_M = 0.02
 SWEPT_TOLERANCE_M = 0.06
 #: Spacing of the poses checked along an arc (m).
 ARC_STEP_M = 0.05
+#: The drive's command cycle for :func:`braking_poses` (the P3-DX firmware's 100 ms SIP cycle).
+DRIVE_CYCLE_S = 0.1
+#: The wheels' lag time constant for :func:`braking_poses` (s; the thesis identified
+#: 0.23-0.26 s, digest §5).
+DRIVE_LAG_S = 0.25
 
 
 def stopping_distance_m(v_mps: float, accel_mps2: float) -> float:
@@ -61,6 +68,36 @@ def arc_poses(pose: Pose, cmd: DriveCommand, reach_m: float) -> Iterator[Pose]:
     kappa = cmd.omega_radps / cmd.v_mps
     for k in range(1, math.ceil(reach_m / ARC_STEP_M) + 1):
         yield integrate_arc(pose, sign, sign * kappa, k * ARC_STEP_M)
+
+
+def braking_poses(
+    pose: Pose, moving: tuple[float, float], cmd: DriveCommand, model: RobotModel
+) -> list[Pose]:
+    """Where a robot measured at ``moving`` (v, ω) goes when it is sent ``cmd`` for one cycle
+    and then told to stop, keeping the command's turn rate: a pose per cycle in which it
+    moved, through the drive's latency, its acceleration ramps and the wheels' lag, until it
+    stands (turning on the spot moves no disc footprint).
+
+    The commanded arc is not the way the robot drives while its turn rate ramps (1.75 rad/s²
+    on a P3-DX): shift seed 1's leg 108 swung its command from +4 to -1.5 rad/s at 0.6 m/s,
+    and the robot ran the straight stretch between the arcs into a mapped rack.
+
+    The command in flight (the drive's one cycle of latency) is taken to be ``cmd`` too, and
+    the set-point to be the measured motion: on a swing from +1 to -1.5 rad/s at 0.5 m/s the
+    poses come out within 5 cm of the plant's (2.5 mm with the command in flight known).
+    """
+    drive = DrivePredictor(model, DRIVE_CYCLE_S, DRIVE_LAG_S)
+    sent = (cmd.v_mps, cmd.omega_radps)
+    drive.start_moving(moving[0], moving[1], sent)
+    speed = max(abs(moving[0]), abs(cmd.v_mps)) + model.accel_mps2 * DRIVE_CYCLE_S
+    cycles = math.ceil((speed / model.accel_mps2 + 4.0 * DRIVE_LAG_S) / DRIVE_CYCLE_S)
+    poses = drive.trace(pose, [sent] + [(0.0, cmd.omega_radps)] * (drive.latency + cycles))
+    moved, last = [], pose
+    for p in poses:
+        if math.hypot(p.x - last.x, p.y - last.y) > 1e-3:
+            moved.append(p)
+            last = p
+    return moved
 
 
 def arc_blocked(

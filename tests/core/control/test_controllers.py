@@ -140,3 +140,26 @@ def test_every_controller_publishes_described_parameters() -> None:
     for spec in CONTROLLERS.values():
         assert spec.summary and spec.param_specs
         assert all(p.help for p in spec.param_specs)
+
+
+def test_a_predictor_started_from_a_moving_robot_traces_its_braking_path() -> None:
+    """Started from the measured speeds of a robot turning steadily (set-point and wheels
+    settled), the predictor's cycle-by-cycle poses follow the plant through a command that
+    reverses the turn and then a stop, to a centimetre."""
+    plant = DiffDrivePlant()
+    obs = None
+    for _ in range(40):
+        obs = plant.step(DriveCommand(0.5, 1.0))
+    assert obs is not None
+    start = plant.odom_pose
+    pred = DrivePredictor(P3DX, 0.1, lag_s=0.25, latency_cycles=1)
+    pred.start_moving(obs.v_mps, obs.omega_radps, sent=(0.5, 1.0))
+    cmds = [(0.5, -1.5)] + [(0.0, -1.5)] * 30
+    traced = pred.trace(start, cmds)
+    assert len(traced) == len(cmds)
+    worst_m = 0.0
+    for (v, w), p in zip(cmds, traced):
+        plant.step(DriveCommand(v, w))
+        worst_m = max(worst_m, plant.odom_pose.distance_to(p))
+    assert worst_m < 0.01
+    assert traced[-1].distance_to(pred.predict(start, cmds)[0]) == 0.0

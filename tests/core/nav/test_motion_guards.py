@@ -17,6 +17,8 @@ from core.nav.guards import (
     ARC_STEP_M,
     MIN_REVERSE_CLEARANCE_M,
     REVERSE_CLEARANCE_M,
+    arc_blocked,
+    braking_poses,
     clearance_kept_m,
     stopping_distance_m,
 )
@@ -124,3 +126,34 @@ def test_driving_forward_into_a_mapped_wall_stops_and_along_it_passes() -> None:
     beside = Observation(t_s=0.0, pose=Pose(5.0, 1.0 + P3DX.radius_m + 0.01, 0.0), v_mps=0.5)
     assert guard.guard_forward(DriveCommand(0.5, 0.0), beside)[1] is False
     assert guard.guard_forward(DriveCommand(-0.5, 0.0), ahead)[1] is False  # backing: not its job
+
+
+def test_the_braking_path_follows_the_ramping_turn_rate_not_the_commanded_arc() -> None:
+    # turning left at 2 rad/s, told to turn right: the turn rate ramps at 1.75 rad/s², so the
+    # robot keeps curving left while it brakes, away from the arc it is told to drive
+    poses = braking_poses(Pose(0.0, 0.0, 0.0), (0.6, 2.0), DriveCommand(0.6, -1.5), P3DX)
+    assert max(p.y for p in poses) > 0.6  # the commanded arc never leaves y < 0
+    assert min(p.y for p in poses) > 0.0
+    end = poses[-1]
+    # straight on: it stands beyond the guard's stopping distance (which leaves out the
+    # latency cycle and the command's own cycle) and on its line
+    straight = braking_poses(Pose(0.0, 0.0, 0.0), (0.5, 0.0), DriveCommand(0.5, 0.0), P3DX)
+    run_m = straight[-1].x
+    assert stopping_distance_m(0.5, P3DX.accel_mps2) < run_m
+    assert run_m < stopping_distance_m(0.5, P3DX.accel_mps2) + 2 * 0.1 * 0.5
+    assert all(p.y == 0.0 for p in straight)
+    assert math.hypot(end.x - poses[-2].x, end.y - poses[-2].y) < 0.01  # at rest at the end
+
+
+def test_a_turn_that_ramps_into_a_mapped_wall_stops_though_the_commanded_arc_is_clear() -> None:
+    occ = np.zeros((100, 200), dtype=bool)
+    occ[58:, :] = True  # a wall at y ≥ 2.9 m
+    grid = OccupancyGrid.from_array(occ, 0.05)
+    guard = CostmapAvoidance(NavigatorConfig(), grid, ObstacleLayer(grid), P3DX)
+    pose, cmd = Pose(2.0, 2.0, 0.0), DriveCommand(0.6, -1.5)
+    reach_m = stopping_distance_m(0.6, P3DX.accel_mps2)
+    assert not arc_blocked(grid, pose, cmd, reach_m, P3DX.radius_m + 0.02)  # the arc is clear
+    swinging = Observation(t_s=0.0, pose=pose, v_mps=0.6, omega_radps=2.0)
+    assert guard.guard_forward(cmd, swinging) == (DriveCommand(0.0, -1.5), True)
+    turning_right = Observation(t_s=0.0, pose=pose, v_mps=0.6, omega_radps=-1.5)
+    assert guard.guard_forward(cmd, turning_right)[1] is False
