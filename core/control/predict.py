@@ -111,9 +111,7 @@ class DrivePredictor:
         """The pose at the end of each cycle of :meth:`predict`'s horizon."""
         return self._run(pose, future)[0]
 
-    def _run(
-        self, pose: Pose, future: list[tuple[float, float]]
-    ) -> tuple[list[Pose], DriveState]:
+    def _run(self, pose: Pose, future: list[tuple[float, float]]) -> tuple[list[Pose], DriveState]:
         state, poses = self.state, []
         queue = list(self.pending) + future
         for target in queue[: len(future)]:

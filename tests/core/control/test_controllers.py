@@ -158,7 +158,7 @@ def test_a_predictor_started_from_a_moving_robot_traces_its_braking_path() -> No
     traced = pred.trace(start, cmds)
     assert len(traced) == len(cmds)
     worst_m = 0.0
-    for (v, w), p in zip(cmds, traced):
+    for (v, w), p in zip(cmds, traced, strict=True):
         plant.step(DriveCommand(v, w))
         worst_m = max(worst_m, plant.odom_pose.distance_to(p))
     assert worst_m < 0.01
