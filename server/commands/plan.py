@@ -18,6 +18,7 @@ from server.commands._io import (
     pose_or_station_arg,
     resolve_station,
 )
+from server.commands._numba import start_numba_without_scipy_blas
 
 
 def _finite(text: str) -> float:
@@ -106,6 +107,7 @@ def plot_plan(grid: OccupancyGrid, result: PlanResult, inflate_m: float, path: P
 
 def run(args: argparse.Namespace) -> int:
     """Load the map, plan, print the result."""
+    start_numba_without_scipy_blas()  # a plan needs no SciPy (see server.commands._numba)
     grid = load_map(args.map, resolution_m=args.resolution)
     start = resolve_station(args.start, grid, "start")
     goal = resolve_station(args.goal, grid, "goal")

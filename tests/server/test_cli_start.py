@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -55,6 +56,36 @@ def test_an_astar_plan_does_not_import_scipy_ndimage() -> None:
     loaded = _imported_after(f"main({argv!r})", packages_only=False)
     assert "core.planning.jps" in loaded  # the plan was made
     assert "scipy.ndimage" not in loaded
+    # nor scipy.linalg, which numba's BLAS check would import (server.commands._numba)
+    assert "numba.np.arraymath" in loaded  # numba's NumPy layer was loaded ...
+    assert not {"scipy.linalg", "numpy.f2py"} & loaded  # ... without it
+
+
+def test_numba_started_without_scipy_blas_leaves_scipy_importable() -> None:
+    code = (
+        "from server.commands._numba import start_numba_without_scipy_blas as s; "
+        "assert s(); assert not s(); "
+        "import numba.np.arraymath as a; assert a._HAVE_BLAS is False; "
+        "import scipy.linalg.cython_blas"
+    )
+    loaded = _imported_after(code, packages_only=False)
+    assert "scipy.linalg.cython_blas" in loaded
+
+
+def test_a_plan_is_the_same_with_numba_started_without_scipy_blas() -> None:
+    argv = ["plan", "--map", "maps/courtyard.yaml", "--start", "home", "--goal", "goal", "--json"]
+    runs = []
+    for hide in ("", "import scipy.linalg.cython_blas; "):
+        probe = f"{hide}from server.cli import main; main({argv!r})"
+        out = subprocess.run(
+            [sys.executable, "-c", probe], check=True, capture_output=True, text=True,
+            timeout=120, cwd=ROOT,
+        )  # fmt: skip
+        runs.append(json.loads(out.stdout))
+    for run in runs:
+        run.pop("time_s")
+        run["stats"].pop("time_s", None)
+    assert runs[0] == runs[1]
 
 
 def test_the_full_parser_knows_every_command_and_the_lazy_one_names_them_all() -> None:
