@@ -25,6 +25,7 @@ from core.avoidance.costmap import ObstacleLayer
 from core.avoidance.impedance import ImpedanceFilter
 from core.avoidance.monitor import limit_speed
 from core.control.base import Controller
+from core.control.predict import DrivePredictor
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
 from core.nav.clock import ClockView, lag_rate, lead_rate
@@ -35,8 +36,10 @@ from core.nav.guards import (
     REVERSE_CLEARANCE_M,
     arc_blocked,
     braking_poses,
+    braking_reach_m,
     clearance_kept_m,
     face_first,
+    measured_drive,
     sees_behind,
     stopping_distance_m,
     unexplained,
@@ -117,10 +120,18 @@ class _Base:
     replans_when_blocked = False
 
     def __init__(
-        self, config: NavigatorConfig, grid: OccupancyGrid, layer: ObstacleLayer, model: RobotModel
+        self,
+        config: NavigatorConfig,
+        grid: OccupancyGrid,
+        layer: ObstacleLayer,
+        model: RobotModel,
+        drive: DrivePredictor | None = None,
     ) -> None:
         self.config, self.grid, self.layer, self.model = config, grid, layer, model
         self.max_speed_mps = config.max_speed_mps
+        #: the navigator's model of the drive, fed every report and command (None: the
+        #: forward guard starts one from the measured motion each cycle)
+        self.drive = drive
 
     def attach(self, controller: Controller) -> None:
         """Nothing to wire."""
@@ -194,11 +205,16 @@ class _Base:
         clearance_m = clearance_kept_m(self.grid, obs.pose, radius_m, FORWARD_CLEARANCE_M, 0.0)
         if arc_blocked(self.grid, obs.pose, cmd, reach, radius_m + clearance_m):
             return DriveCommand(0.0, cmd.omega_radps), True
-        if obs.v_mps > 0.0:
-            moving = (obs.v_mps, obs.omega_radps)
-            for p in braking_poses(obs.pose, moving, cmd, self.model):
-                if self.grid.collides_circle(p.x, p.y, radius_m + clearance_m):
-                    return DriveCommand(0.0, cmd.omega_radps), True
+        if obs.v_mps <= 0.0:
+            return cmd, False
+        moving = (obs.v_mps, obs.omega_radps)
+        drive = self.drive or measured_drive(moving, cmd, self.model)
+        near_m = radius_m + clearance_m + braking_reach_m(cmd, drive)
+        if not self.grid.collides_circle(obs.pose.x, obs.pose.y, near_m):
+            return cmd, False  # nothing mapped within reach of any way it could brake
+        for p in braking_poses(obs.pose, cmd, drive):
+            if self.grid.collides_circle(p.x, p.y, radius_m + clearance_m):
+                return DriveCommand(0.0, cmd.omega_radps), True
         return cmd, False
 
     def monitor(
@@ -274,9 +290,14 @@ class ImpedanceAvoidance(_Base):
     """The thesis' impedance deflection (see :mod:`core.avoidance.impedance`)."""
 
     def __init__(
-        self, config: NavigatorConfig, grid: OccupancyGrid, layer: ObstacleLayer, model: RobotModel
+        self,
+        config: NavigatorConfig,
+        grid: OccupancyGrid,
+        layer: ObstacleLayer,
+        model: RobotModel,
+        drive: DrivePredictor | None = None,
     ) -> None:
-        super().__init__(config, grid, layer, model)
+        super().__init__(config, grid, layer, model, drive)
         self.impedance = ImpedanceFilter(config.impedance)
         self.max_speed_mps = min(config.max_speed_mps, config.impedance_max_speed_mps)
         self._inside = False  # the controller applies the deflection itself
@@ -335,7 +356,12 @@ STRATEGIES: dict[str, type[_Base]] = {
 
 
 def make_avoidance(
-    config: NavigatorConfig, grid: OccupancyGrid, layer: ObstacleLayer, model: RobotModel
+    config: NavigatorConfig,
+    grid: OccupancyGrid,
+    layer: ObstacleLayer,
+    model: RobotModel,
+    drive: DrivePredictor | None = None,
 ) -> AvoidanceStrategy:
-    """The strategy ``config.avoid`` names, over ``grid`` and ``layer``."""
-    return STRATEGIES[config.avoid](config, grid, layer, model)
+    """The strategy ``config.avoid`` names, over ``grid`` and ``layer`` (``drive``: the
+    navigator's model of the drive, for the forward guard)."""
+    return STRATEGIES[config.avoid](config, grid, layer, model, drive)

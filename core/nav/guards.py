@@ -70,34 +70,61 @@ def arc_poses(pose: Pose, cmd: DriveCommand, reach_m: float) -> Iterator[Pose]:
         yield integrate_arc(pose, sign, sign * kappa, k * ARC_STEP_M)
 
 
-def braking_poses(
-    pose: Pose, moving: tuple[float, float], cmd: DriveCommand, model: RobotModel
-) -> list[Pose]:
-    """Where a robot measured at ``moving`` (v, ω) goes when it is sent ``cmd`` for one cycle
-    and then told to stop, keeping the command's turn rate: a pose per cycle in which it
-    moved, through the drive's latency, its acceleration ramps and the wheels' lag, until it
-    stands (turning on the spot moves no disc footprint).
+def measured_drive(
+    moving: tuple[float, float], cmd: DriveCommand, model: RobotModel
+) -> DrivePredictor:
+    """A model of the drive started from the measured motion ``moving`` (v m/s, ω rad/s), set
+    points and wheels alike, with ``cmd`` taken for the command in flight: for a caller that
+    did not follow the commands sent. While the robot accelerates its set-point runs ahead of
+    the measured speed, so the braking path comes out short (by 14 cm from 0.34 m/s toward
+    0.6 m/s); the navigator keeps a model fed with every report and command instead."""
+    drive = DrivePredictor(model, DRIVE_CYCLE_S, DRIVE_LAG_S)
+    drive.start_moving(moving[0], moving[1], (cmd.v_mps, cmd.omega_radps))
+    return drive
+
+
+def braking_poses(pose: Pose, cmd: DriveCommand, drive: DrivePredictor) -> list[Pose]:
+    """Where the robot goes from ``pose`` when it is sent ``cmd`` for one cycle and then told
+    to stop, keeping the command's turn rate: a pose per cycle after the robot's first
+    :data:`ARC_STEP_M` of travel (as :func:`arc_poses` starts), until it stands, through
+    ``drive``: the command in flight, the acceleration ramps and the wheels' lag.
 
     The commanded arc is not the way the robot drives while its turn rate ramps (1.75 rad/s²
     on a P3-DX): shift seed 1's leg 108 swung its command from +4 to -1.5 rad/s at 0.6 m/s,
-    and the robot ran the straight stretch between the arcs into a mapped rack.
-
-    The command in flight (the drive's one cycle of latency) is taken to be ``cmd`` too, and
-    the set-point to be the measured motion: on a swing from +1 to -1.5 rad/s at 0.5 m/s the
-    poses come out within 5 cm of the plant's (2.5 mm with the command in flight known).
+    and the robot ran the straight stretch between the arcs into a mapped rack. The first few
+    centimetres are left out so that a robot whose disc already touches the map (a pose error
+    beside a wall) may still drive away from it.
     """
-    drive = DrivePredictor(model, DRIVE_CYCLE_S, DRIVE_LAG_S)
-    sent = (cmd.v_mps, cmd.omega_radps)
-    drive.start_moving(moving[0], moving[1], sent)
-    speed = max(abs(moving[0]), abs(cmd.v_mps)) + model.accel_mps2 * DRIVE_CYCLE_S
-    cycles = math.ceil((speed / model.accel_mps2 + 4.0 * DRIVE_LAG_S) / DRIVE_CYCLE_S)
-    poses = drive.trace(pose, [sent] + [(0.0, cmd.omega_radps)] * (drive.latency + cycles))
-    moved, last = [], pose
-    for p in poses:
-        if math.hypot(p.x - last.x, p.y - last.y) > 1e-3:
-            moved.append(p)
-            last = p
-    return moved
+    m = drive.model
+    top_mps = _top_speed_mps(cmd, drive)
+    cycles = drive.latency + 1 + math.ceil((top_mps / m.accel_mps2 + 4.0 * drive.lag_s) / drive.dt)
+    future = [(cmd.v_mps, cmd.omega_radps)] + [(0.0, cmd.omega_radps)] * cycles
+    out, last, travel_m = [], pose, 0.0
+    for p in drive.trace(pose, future):
+        travel_m += math.hypot(p.x - last.x, p.y - last.y)
+        if travel_m >= ARC_STEP_M and p.distance_to(last) > 1e-3:
+            out.append(p)
+        last = p
+    return out
+
+
+def braking_reach_m(cmd: DriveCommand, drive: DrivePredictor) -> float:
+    """A bound (m) on how far the robot's centre travels along :func:`braking_poses`: the
+    set-point ramps toward the command in flight and ``cmd`` for a cycle each, then to 0, and
+    the wheels' first-order lag adds at most the fastest speed × the lag time constant."""
+    top_mps, m = _top_speed_mps(cmd, drive), drive.model
+    ramp_s = (drive.latency + 1) * drive.dt
+    return top_mps * (ramp_s + drive.lag_s) + top_mps * top_mps / (2.0 * m.accel_mps2)
+
+
+def _top_speed_mps(cmd: DriveCommand, drive: DrivePredictor) -> float:
+    """The fastest forward or backward speed the set-point or the wheels reach on the way of
+    :func:`braking_poses`."""
+    s = drive.state
+    now_mps = max(abs(s.v_set), 0.5 * abs(s.left + s.right))
+    wanted_mps = max([abs(cmd.v_mps)] + [abs(v) for v, _ in drive.pending])
+    ramp_mps = (drive.latency + 1) * drive.model.accel_mps2 * drive.dt
+    return max(now_mps, min(wanted_mps, abs(s.v_set) + ramp_mps))
 
 
 def arc_blocked(

@@ -323,8 +323,10 @@ class Navigator(NavigatorParts):
 
     def step(self, obs: Observation) -> DriveCommand:
         """The command for this cycle, given the robot's latest (odometric) report."""
+        self.drive.observe(obs.left_mps, obs.right_mps)
         cmd = self._cycle(obs)
         self.contacts.sent(cmd)  # the next report tells whether it pushed against something
+        self.drive.send(cmd.v_mps, cmd.omega_radps)
         return cmd
 
     def refine(self) -> None:

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from core.avoidance.costmap import ObstacleLayer
 from core.control.base import Controller
+from core.control.predict import DrivePredictor
 from core.control.registry import controller_spec
 from core.geometry import Pose
 from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate
@@ -36,7 +37,7 @@ from core.nav.config import (
 )
 from core.nav.contact import ContactMemory
 from core.nav.follower import PathFollower
-from core.nav.guards import stopping_distance_m
+from core.nav.guards import DRIVE_LAG_S, stopping_distance_m
 from core.nav.lost import LostSpell
 from core.nav.planning import planner_options
 from core.nav.recovery import Trail
@@ -96,6 +97,9 @@ class NavigatorParts:
         #: where the robot's footprint has been (odometric frame), which a robot without
         #: sonars behind its axle may back over; it outlives a mission like the ground does
         self.swept = Trail()
+        #: the drive (set-points, wheels, the command in flight), fed every report and every
+        #: command sent, for the forward guard's braking path; it outlives a mission too
+        self.drive = DrivePredictor(model, cycle_s, DRIVE_LAG_S)
         self._reset_mission("idle", "")
 
     # -- mission control -------------------------------------------------------------
@@ -108,7 +112,9 @@ class NavigatorParts:
         self.goal: Pose | None = None
         self.controller: Controller | None = None
         self.follower = PathFollower(self._planning_model, c.speed_limits)
-        self.avoidance: AvoidanceStrategy = make_avoidance(c, self.grid, self.layer, self.model)
+        self.avoidance: AvoidanceStrategy = make_avoidance(
+            c, self.grid, self.layer, self.model, self.drive
+        )
         self.replanning = ReplanningPolicy(c, self.model, self.grid, self.layer)
         self.goal_checker = GoalChecker(c.goal_tolerance_m, c.goal_heading_tolerance_rad)
         self.arrival: Arrival | None = None  # the final turn, once in position

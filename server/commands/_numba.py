@@ -4,8 +4,8 @@ When numba first dispatches a compiled function (even one loaded from its disk c
 loads its NumPy implementations, and ``numba.np.arraymath`` checks at import whether SciPy's
 BLAS is there by importing ``scipy.linalg.cython_blas``: all of ``scipy.linalg`` and, through
 SciPy's array-API layer, much of NumPy's lazily loaded submodules (``numpy.f2py``,
-``numpy.testing``). On this 2-core host (session 19, eight runs interleaved, load 1.2-1.6) a
-fresh ``carga plan`` on the courtyard took 1.05-1.18 s with the check and 0.89-0.98 s without.
+``numpy.testing``): about 0.15-0.2 s of a fresh ``carga plan`` on this host (the README's
+speed table has the runs).
 
 The check's answer only selects, for ``np.correlate`` and ``np.convolve`` in compiled code, a
 BLAS dot product over a plain loop. carga's kernels call neither (nor anything else BLAS
@@ -28,6 +28,8 @@ def start_numba_without_scipy_blas() -> bool:
 
     A ``None`` in ``sys.modules`` makes that one import fail at once, without importing its
     parent packages; the entry is removed afterwards, so SciPy imports normally from then on.
+    Meanwhile any other thread importing ``scipy.linalg`` would fail too: call it from a
+    single-threaded command, before it starts threads (not from the console's server).
     """
     if "numba.np.arraymath" in sys.modules or _BLAS_MODULE in sys.modules:
         return False

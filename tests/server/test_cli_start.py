@@ -75,17 +75,23 @@ def test_numba_started_without_scipy_blas_leaves_scipy_importable() -> None:
 def test_a_plan_is_the_same_with_numba_started_without_scipy_blas() -> None:
     argv = ["plan", "--map", "maps/courtyard.yaml", "--start", "home", "--goal", "goal", "--json"]
     runs = []
-    for hide in ("", "import scipy.linalg.cython_blas; "):
-        probe = f"{hide}from server.cli import main; main({argv!r})"
+    # as the command runs (BLAS hidden), and with SciPy's BLAS loaded first (nothing to hide)
+    for preload in ("", "import scipy.linalg.cython_blas; "):
+        probe = (
+            f"{preload}from server.cli import main; main({argv!r}); "
+            "import numba.np.arraymath as a; print(a._HAVE_BLAS)"
+        )
         out = subprocess.run(
             [sys.executable, "-c", probe], check=True, capture_output=True, text=True,
             timeout=120, cwd=ROOT,
         )  # fmt: skip
-        runs.append(json.loads(out.stdout))
-    for run in runs:
+        plan_json, have_blas = out.stdout.rsplit("\n", 2)[:2]
+        runs.append((json.loads(plan_json), have_blas))
+    assert [have for _, have in runs] == ["False", "True"]
+    for run, _ in runs:
         run.pop("time_s")
         run["stats"].pop("time_s", None)
-    assert runs[0] == runs[1]
+    assert runs[0][0] == runs[1][0]
 
 
 def test_the_full_parser_knows_every_command_and_the_lazy_one_names_them_all() -> None:

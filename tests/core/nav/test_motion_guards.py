@@ -2,12 +2,14 @@
 distance, keeping a clearance that covers its pose's error, whether or not it has rear sonars
 (they miss a wall met at a grazing angle); one driving forward into a mapped wall stops too."""
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 
 from core.avoidance.costmap import ObstacleLayer
+from core.control.predict import DrivePredictor
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
@@ -15,14 +17,18 @@ from core.nav.avoidance import CostmapAvoidance
 from core.nav.config import NavigatorConfig
 from core.nav.guards import (
     ARC_STEP_M,
+    DRIVE_LAG_S,
     MIN_REVERSE_CLEARANCE_M,
     REVERSE_CLEARANCE_M,
     arc_blocked,
     braking_poses,
+    braking_reach_m,
     clearance_kept_m,
+    measured_drive,
     stopping_distance_m,
 )
 from core.robot import P3DX
+from core.sim.plant import DiffDrivePlant
 
 
 def room_with_wall_at_x(x_m: float) -> OccupancyGrid:
@@ -131,18 +137,43 @@ def test_driving_forward_into_a_mapped_wall_stops_and_along_it_passes() -> None:
 def test_the_braking_path_follows_the_ramping_turn_rate_not_the_commanded_arc() -> None:
     # turning left at 2 rad/s, told to turn right: the turn rate ramps at 1.75 rad/s², so the
     # robot keeps curving left while it brakes, away from the arc it is told to drive
-    poses = braking_poses(Pose(0.0, 0.0, 0.0), (0.6, 2.0), DriveCommand(0.6, -1.5), P3DX)
+    cmd = DriveCommand(0.6, -1.5)
+    poses = braking_poses(Pose(), cmd, measured_drive((0.6, 2.0), cmd, P3DX))
     assert max(p.y for p in poses) > 0.6  # the commanded arc never leaves y < 0
     assert min(p.y for p in poses) > 0.0
-    end = poses[-1]
+    assert poses[-1].distance_to(poses[-2]) < 0.002  # it ends standing
     # straight on: it stands beyond the guard's stopping distance (which leaves out the
     # latency cycle and the command's own cycle) and on its line
-    straight = braking_poses(Pose(0.0, 0.0, 0.0), (0.5, 0.0), DriveCommand(0.5, 0.0), P3DX)
+    ahead = DriveCommand(0.5, 0.0)
+    straight = braking_poses(Pose(), ahead, measured_drive((0.5, 0.0), ahead, P3DX))
     run_m = straight[-1].x
     assert stopping_distance_m(0.5, P3DX.accel_mps2) < run_m
     assert run_m < stopping_distance_m(0.5, P3DX.accel_mps2) + 2 * 0.1 * 0.5
     assert all(p.y == 0.0 for p in straight)
-    assert math.hypot(end.x - poses[-2].x, end.y - poses[-2].y) < 0.01  # at rest at the end
+    assert straight[0].x >= ARC_STEP_M  # the first centimetres are left out
+
+
+def test_the_navigators_drive_model_predicts_the_braking_of_an_accelerating_robot() -> None:
+    # the plant from rest toward 0.6 m/s; at 0.34 m/s its set-point runs ahead of the measured
+    # speed, which a model started from the measurement misses (14 cm short at the end)
+    plant = DiffDrivePlant()
+    drive = DrivePredictor(P3DX, 0.1, DRIVE_LAG_S)
+    cmd = DriveCommand(0.6, 0.3)
+    obs = plant.step(DriveCommand())
+    while obs.v_mps < 0.34:
+        drive.observe(obs.left_mps, obs.right_mps)
+        drive.send(cmd.v_mps, cmd.omega_radps)
+        obs = plant.step(cmd)
+    drive.observe(obs.left_mps, obs.right_mps)
+    start = plant.odom_pose
+    tracked = braking_poses(start, cmd, drive)
+    guessed = braking_poses(start, cmd, measured_drive((obs.v_mps, obs.omega_radps), cmd, P3DX))
+    plant.step(cmd)
+    while plant.step(DriveCommand(0.0, cmd.omega_radps)).v_mps > 1e-4:
+        pass
+    end = plant.odom_pose
+    assert end.distance_to(tracked[-1]) < 0.01
+    assert end.distance_to(guessed[-1]) > 0.1
 
 
 def test_a_turn_that_ramps_into_a_mapped_wall_stops_though_the_commanded_arc_is_clear() -> None:
@@ -157,3 +188,38 @@ def test_a_turn_that_ramps_into_a_mapped_wall_stops_though_the_commanded_arc_is_
     assert guard.guard_forward(cmd, swinging) == (DriveCommand(0.0, -1.5), True)
     turning_right = Observation(t_s=0.0, pose=pose, v_mps=0.6, omega_radps=-1.5)
     assert guard.guard_forward(cmd, turning_right)[1] is False
+
+
+@pytest.mark.parametrize(
+    ("moving", "cmd"),
+    [
+        ((0.6, 2.0), DriveCommand(0.6, -1.5)),
+        ((0.2, 0.0), DriveCommand(1.2, 0.0)),  # accelerating hard for the command's cycle
+        ((1.2, -1.0), DriveCommand(0.01, 1.0)),
+        ((0.05, 0.0), DriveCommand(0.3, 0.5)),
+    ],
+)
+def test_the_braking_reach_bounds_the_braking_path(
+    moving: tuple[float, float], cmd: DriveCommand
+) -> None:
+    drive = measured_drive(moving, cmd, P3DX)
+    drive.send(0.6, 0.0)  # a command in flight other than this one
+    poses = [Pose(), *braking_poses(Pose(), cmd, drive)]
+    travelled_m = sum(a.distance_to(b) for a, b in itertools.pairwise(poses))
+    reach_m = braking_reach_m(cmd, drive)
+    assert travelled_m <= reach_m
+    assert travelled_m > 0.5 * reach_m  # a bound, not a wild one
+
+
+def test_a_robot_touching_a_mapped_wall_may_drive_away_from_it() -> None:
+    occ = np.zeros((100, 200), dtype=bool)
+    occ[:, :40] = True  # a wall at x < 2 m
+    grid = OccupancyGrid.from_array(occ, 0.05)
+    guard = CostmapAvoidance(NavigatorConfig(), grid, ObstacleLayer(grid), P3DX)
+    pose = Pose(2.0 + P3DX.radius_m - 0.03, 2.5, 0.0)  # 3 cm into the wall, facing away
+    assert grid.collides_circle(pose.x, pose.y, P3DX.radius_m)
+    creeping = Observation(t_s=0.0, pose=pose, v_mps=1e-6)
+    assert guard.guard_forward(DriveCommand(0.3, 0.0), creeping)[1] is False
+    # but not along it: its braking path keeps touching the wall
+    along = Observation(t_s=0.0, pose=Pose(pose.x, pose.y, math.pi / 2), v_mps=0.3)
+    assert guard.guard_forward(DriveCommand(0.3, 0.0), along)[1] is True
