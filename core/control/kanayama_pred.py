@@ -22,7 +22,7 @@ from pydantic.dataclasses import dataclass
 
 from core.control.base import Command, ControllerSpec, param
 from core.control.kanayama import KanayamaParams, kanayama_law, posture_error
-from core.control.predict import DrivePredictor
+from core.control.predict import NOMINAL_LAG_S, DrivePredictor
 from core.geometry import Pose
 from core.messages import DriveCommand, Observation
 from core.params import PARAMS_CONFIG
@@ -50,7 +50,7 @@ class KanayamaPredParams:
         ge=0,
     )
     lag_s: float = param(
-        0.25,
+        NOMINAL_LAG_S,
         "wheel lag of the drive model; the thesis identified ~0.25",
         unit="s",
         ge=0,

@@ -18,6 +18,10 @@ from dataclasses import dataclass
 from core.geometry import Pose
 from core.robot import RobotModel, body_to_wheels, integrate_arc_xyt, wheels_to_body
 
+#: The P3-DX wheels' lag time constant (s) that the drive models assume: the thesis
+#: identified 0.23-0.26 s (digest §5).
+NOMINAL_LAG_S = 0.25
+
 
 def _toward(current: float, target: float, step: float) -> float:
     delta = target - current

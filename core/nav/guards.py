@@ -18,7 +18,7 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from core.control.predict import DrivePredictor
+from core.control.predict import NOMINAL_LAG_S, DrivePredictor
 from core.geometry import Pose, wrap_angle
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand
@@ -47,9 +47,6 @@ SWEPT_TOLERANCE_M = 0.06
 ARC_STEP_M = 0.05
 #: The drive's command cycle for :func:`braking_poses` (the P3-DX firmware's 100 ms SIP cycle).
 DRIVE_CYCLE_S = 0.1
-#: The wheels' lag time constant for :func:`braking_poses` (s; the thesis identified
-#: 0.23-0.26 s, digest §5).
-DRIVE_LAG_S = 0.25
 
 
 def stopping_distance_m(v_mps: float, accel_mps2: float) -> float:
@@ -78,7 +75,7 @@ def measured_drive(
     did not follow the commands sent. While the robot accelerates its set-point runs ahead of
     the measured speed, so the braking path comes out short (by 14 cm from 0.34 m/s toward
     0.6 m/s); the navigator keeps a model fed with every report and command instead."""
-    drive = DrivePredictor(model, DRIVE_CYCLE_S, DRIVE_LAG_S)
+    drive = DrivePredictor(model, DRIVE_CYCLE_S, NOMINAL_LAG_S)
     drive.start_moving(moving[0], moving[1], (cmd.v_mps, cmd.omega_radps))
     return drive
 
@@ -101,8 +98,9 @@ def braking_poses(pose: Pose, cmd: DriveCommand, drive: DrivePredictor) -> list[
     future = [(cmd.v_mps, cmd.omega_radps)] + [(0.0, cmd.omega_radps)] * cycles
     out, last, travel_m = [], pose, 0.0
     for p in drive.trace(pose, future):
-        travel_m += math.hypot(p.x - last.x, p.y - last.y)
-        if travel_m >= ARC_STEP_M and p.distance_to(last) > 1e-3:
+        step_m = p.distance_to(last)
+        travel_m += step_m
+        if travel_m >= ARC_STEP_M and step_m > 1e-3:
             out.append(p)
         last = p
     return out

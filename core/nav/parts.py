@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from core.avoidance.costmap import ObstacleLayer
 from core.control.base import Controller
-from core.control.predict import DrivePredictor
+from core.control.predict import NOMINAL_LAG_S, DrivePredictor
 from core.control.registry import controller_spec
 from core.geometry import Pose
 from core.localization.base import Localizer, OdometryLocalizer, PoseEstimate
@@ -37,7 +37,7 @@ from core.nav.config import (
 )
 from core.nav.contact import ContactMemory
 from core.nav.follower import PathFollower
-from core.nav.guards import DRIVE_LAG_S, stopping_distance_m
+from core.nav.guards import stopping_distance_m
 from core.nav.lost import LostSpell
 from core.nav.planning import planner_options
 from core.nav.recovery import Trail
@@ -99,7 +99,7 @@ class NavigatorParts:
         self.swept = Trail()
         #: the drive (set-points, wheels, the command in flight), fed every report and every
         #: command sent, for the forward guard's braking path; it outlives a mission too
-        self.drive = DrivePredictor(model, cycle_s, DRIVE_LAG_S)
+        self.drive = DrivePredictor(model, cycle_s, NOMINAL_LAG_S)
         self._reset_mission("idle", "")
 
     # -- mission control -------------------------------------------------------------

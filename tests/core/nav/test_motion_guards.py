@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from core.avoidance.costmap import ObstacleLayer
-from core.control.predict import DrivePredictor
+from core.control.predict import NOMINAL_LAG_S, DrivePredictor
 from core.geometry import Pose
 from core.maps.grid import OccupancyGrid
 from core.messages import DriveCommand, Observation
@@ -17,7 +17,6 @@ from core.nav.avoidance import CostmapAvoidance
 from core.nav.config import NavigatorConfig
 from core.nav.guards import (
     ARC_STEP_M,
-    DRIVE_LAG_S,
     MIN_REVERSE_CLEARANCE_M,
     REVERSE_CLEARANCE_M,
     arc_blocked,
@@ -157,7 +156,7 @@ def test_the_navigators_drive_model_predicts_the_braking_of_an_accelerating_robo
     # the plant from rest toward 0.6 m/s; at 0.34 m/s its set-point runs ahead of the measured
     # speed, which a model started from the measurement misses (14 cm short at the end)
     plant = DiffDrivePlant()
-    drive = DrivePredictor(P3DX, 0.1, DRIVE_LAG_S)
+    drive = DrivePredictor(P3DX, 0.1, NOMINAL_LAG_S)
     cmd = DriveCommand(0.6, 0.3)
     obs = plant.step(DriveCommand())
     while obs.v_mps < 0.34:
