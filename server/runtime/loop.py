@@ -357,6 +357,7 @@ class Runtime:
 
     def _publish_event(self, kind: str, detail: str, t_s: float | None = None) -> None:
         t = t_s if t_s is not None else (self._obs.t_s if self._obs else 0.0)
+        log.info("event %s at t=%.2f s: %s", kind, t, detail)  # the console's log keeps them
         self.telemetry.publish(to_wire(EventMessage(t, kind, detail)))
 
     def _run_log_failed(self, why: str) -> None:

@@ -194,7 +194,7 @@ class MasterControl:
             start = len(seen)
             left = deadline - time.monotonic()
             if left <= 0:
-                last = json.dumps(seen[-1])[:600] if seen else "none"
+                last = _brief(seen[-1]) if seen else "none"
                 raise TimeoutError(f"no matching {topic} within {timeout_s} s; last: {last}")
             self._changed.clear()
             with contextlib.suppress(TimeoutError):
@@ -358,3 +358,10 @@ def check_stream(received: Received) -> StreamCheck:
         breaks[topic] = sum(1 for a, b in zip(ids, ids[1:], strict=False) if not b > a)
     counts = {t: len(m) for t, m in received.messages.items()}
     return StreamCheck(counts, tuple(failures), breaks)
+
+
+def _brief(message: dict[str, Any], max_chars: int = 1200) -> str:
+    """``message`` as JSON for an error, its errors and information first (the fields that
+    say why an order waits), cut at ``max_chars``."""
+    first = {k: message[k] for k in ("errors", "information") if k in message}
+    return json.dumps({**first, **message})[:max_chars]
