@@ -49,7 +49,7 @@ from core.nav.guards import (
 )
 from core.nav.lost import LostTurn
 from core.nav.parts import ACTIVE, SHRINK_M, SHRUNK_FALLBACKS, NavigatorParts
-from core.nav.paths import round_corners
+from core.nav.paths import ClearTest, round_corners
 from core.nav.planning import carve, compute_plan
 from core.nav.recovery import Trail
 from core.nav.recovery import splice as spliced
@@ -136,6 +136,7 @@ class Navigator(NavigatorParts):
         """
         if self._pending is not None and self._pending.start != start:
             return False
+        request = self._pending if self._pending is not None else self._request
         self._pending = None
         splice, self.replanning.splice = self.replanning.splice, None
         if self.status not in ACTIVE or self.mode != "goal":
@@ -146,7 +147,7 @@ class Navigator(NavigatorParts):
         first = self.reference is None
         poses = np.asarray(result.poses, dtype=np.float64).copy()
         if not result.curved:  # polylines (Hybrid A* and Dubins paths are curves already)
-            poses = round_corners(poses)
+            poses = round_corners(poses, keeps_clear=self._keeps_clear(request, result))
         v0 = 0.0
         tracker = self.follower.tracker
         if splice is not None and splice.junction == start and tracker is not None:
@@ -175,6 +176,26 @@ class Navigator(NavigatorParts):
             kind, f"{result.planner}: {result.length_m:.2f} m in {result.time_s * 1000:.0f} ms"
         )
         return True
+
+    def _keeps_clear(self, request: ReplanRequest | None, result: PlanResult) -> ClearTest | None:
+        """The test a rounded sharp corner must pass: the robot's disc grown by the planning
+        inflation's margin misses the grid the plan was made on (the map and the echoes of
+        ``request``, or the fallback grid it names), so an arc keeps the clearance the plan's
+        own vertices keep. ``None`` (sharp corners stay vertices) while a contact or a
+        repeated hold is remembered: what the sonars missed may reach beyond the marked cells,
+        and an arc cuts toward what the corner bends round."""
+        if self.contacts.active(self.contacts.now_s):
+            return None
+        radius_m = self.config.inflate_m
+        grid = self.grid if request is None else request.grid
+        fallback = result.stats.get("fallback")
+        if request is not None and isinstance(fallback, int):
+            grid = request.fallback_grids[fallback]
+
+        def keeps_clear(x_m: float, y_m: float) -> bool:
+            return not grid.collides_circle(x_m, y_m, radius_m)
+
+        return keeps_clear
 
     def _plan_failed(self, error: CargaError) -> None:
         """A plan for the mission failed: back off, wait and retry, or fail the mission."""

@@ -90,6 +90,8 @@ class NavigatorParts:
         self.localizer: Localizer = localizer if localizer is not None else OdometryLocalizer()
         self.turn_law = TurnLaw.for_robot(model)
         self._pending: ReplanRequest | None = None
+        #: the latest plan request (its grids: the map and echoes), for a plan made inline
+        self._request: ReplanRequest | None = None
         self._events: list[NavEvent] = []
         self._localization: PoseEstimate | None = None
         self.lost = LostSpell()
@@ -211,10 +213,11 @@ class NavigatorParts:
         if self.contacts.holding():
             fallbacks += tuple(felt(g, holds=False) for g in relaxed)
         options = planner_options(c)
-        return ReplanRequest(
+        self._request = ReplanRequest(
             grid, start, goal, c.planner, options, reason, c.clearance_m,
             fallbacks if avoid.replans_when_blocked else (),
         )  # fmt: skip
+        return self._request
 
     def cancel(self, reason: str = "cancelled by the operator") -> None:
         """Stop the mission; the robot is commanded to rest."""

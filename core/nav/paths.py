@@ -9,16 +9,33 @@ Kanayama's does) then settles a few centimetres off the path, toward what the co
 around. Rounding each gentle corner with a circular arc tangent to both segments gives a path
 whose heading is its tangent everywhere. The arc cuts the corner by at most
 ``deviation_m`` (toward the inside of the bend, where the inflation margin absorbs it).
+
+A sharp corner is turned on the spot: the robot brakes to rest, turns and speeds up again,
+seconds per corner on a route through rooms. Given a test of where the robot's disc keeps its
+clearance (``keeps_clear``), such a corner up to :data:`SHARP_TURN_MAX_RAD` is rounded with the
+widest arc of :data:`SHARP_RADII_M` whose every point passes it, so the robot drives through;
+where none passes (an arc cuts toward the obstacle the corner bends around) it stays a vertex.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from core.planning.base import poses_from_points
+
+#: Sharp corners turning by more than this stay vertices (turned on the spot): an arc small
+#: enough for such a turn is slower than the turn (its speed is capped by the curvature step).
+SHARP_TURN_MAX_RAD = math.radians(135.0)
+#: Radii tried for a sharp corner, widest first; under 0.25 m an arc's entry speed (the
+#: heading-lag cap, ≈ 0.6 r m/s) saves little over braking and turning on the spot.
+SHARP_RADII_M = (0.6, 0.45, 0.35, 0.25)
+
+#: Whether a robot centred at (x_m, y_m) keeps its clearance.
+ClearTest = Callable[[float, float], bool]
 
 
 def round_corners(
@@ -26,9 +43,12 @@ def round_corners(
     max_turn_rad: float = 0.5,
     deviation_m: float = 0.02,
     step_m: float = 0.05,
+    keeps_clear: ClearTest | None = None,
 ) -> NDArray[np.float64]:
     """``poses`` (N, 3, forward driving) with each corner turning by less than
-    ``max_turn_rad`` replaced by a tangent arc that stays within ``deviation_m`` of it."""
+    ``max_turn_rad`` replaced by a tangent arc that stays within ``deviation_m`` of it, and,
+    given ``keeps_clear``, each sharper corner up to :data:`SHARP_TURN_MAX_RAD` by the widest
+    arc of :data:`SHARP_RADII_M` that fits its segments and keeps clear everywhere."""
     p = np.asarray(poses, dtype=np.float64)
     keep = np.concatenate(([True], np.hypot(*np.diff(p[:, :2], axis=0).T) > 1e-9))
     pts = p[keep, :2]
@@ -41,20 +61,47 @@ def round_corners(
         u1, u2 = (b - a) / la, (c - b) / lc
         turn = math.atan2(u1[0] * u2[1] - u1[1] * u2[0], float(u1 @ u2))
         half = 0.5 * abs(turn)
-        if half < 1e-6 or abs(turn) >= max_turn_rad:
+        # share each segment with the neighbouring corners
+        fit_m = 0.5 * min(la, lc) / math.tan(half) if half >= 1e-6 else 0.0
+        if half < 1e-6:
             out.append(b)
-            continue
-        radius = deviation_m / (1.0 / math.cos(half) - 1.0)
-        radius = min(radius, 0.5 * min(la, lc) / math.tan(half))  # share each segment
-        t = radius * math.tan(half)
-        start = b - u1 * t
-        side = math.copysign(1.0, turn)
-        centre = start + side * radius * np.array([-u1[1], u1[0]])
-        a0 = math.atan2(start[1] - centre[1], start[0] - centre[0])
-        n = max(2, math.ceil(radius * abs(turn) / step_m) + 1)
-        ang = a0 + np.linspace(0.0, turn, n)
-        out.extend(
-            np.stack([centre[0] + radius * np.cos(ang), centre[1] + radius * np.sin(ang)], 1)
-        )
+        elif abs(turn) < max_turn_rad:
+            radius = min(deviation_m / (1.0 / math.cos(half) - 1.0), fit_m)
+            out.extend(_arc(b, u1, turn, radius, step_m))
+        else:
+            out.extend(_sharp(b, u1, turn, fit_m, step_m, keeps_clear))
     out.append(pts[-1])
     return poses_from_points(np.array(out), float(p[-1, 2]))
+
+
+def _arc(
+    vertex: NDArray[np.float64], u1: NDArray[np.float64], turn: float, radius: float, step_m: float
+) -> NDArray[np.float64]:
+    """Points of the arc of ``radius`` tangent to both segments of a corner at ``vertex``
+    entered along unit ``u1`` and turning by ``turn`` (rad, left positive)."""
+    start = vertex - u1 * radius * math.tan(0.5 * abs(turn))
+    side = math.copysign(1.0, turn)
+    centre = start + side * radius * np.array([-u1[1], u1[0]])
+    a0 = math.atan2(start[1] - centre[1], start[0] - centre[0])
+    n = max(2, math.ceil(radius * abs(turn) / step_m) + 1)
+    ang = a0 + np.linspace(0.0, turn, n)
+    return np.stack([centre[0] + radius * np.cos(ang), centre[1] + radius * np.sin(ang)], 1)
+
+
+def _sharp(
+    vertex: NDArray[np.float64],
+    u1: NDArray[np.float64],
+    turn: float,
+    fit_m: float,
+    step_m: float,
+    keeps_clear: ClearTest | None,
+) -> NDArray[np.float64]:
+    """A sharp corner: the widest arc that fits and keeps clear, or the vertex itself."""
+    if keeps_clear is not None and abs(turn) <= SHARP_TURN_MAX_RAD:
+        for radius in SHARP_RADII_M:
+            if radius > fit_m:
+                continue
+            arc = _arc(vertex, u1, turn, radius, step_m)
+            if all(keeps_clear(float(x), float(y)) for x, y in arc):
+                return arc
+    return vertex[None, :]

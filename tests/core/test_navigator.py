@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -77,20 +78,22 @@ def test_walled_in_goal_fails_with_the_reason() -> None:
     assert result.reason.startswith("no way to the goal") and result.time_s < 120.0
 
 
-def test_a_detour_that_replans_more_than_eight_times_in_a_row_still_reaches() -> None:
-    # mission 701 (rooms, the bench's drifting plant and sonar localization): the goal is a
-    # room below the start, unmapped boxes narrow the doors, and the robot tries one way, then
-    # another, while the straight-line distance to the goal does not shrink: it arrives at
-    # 144 s after 10 replans, all in a row without getting closer. With 8 in a row allowed it
-    # failed with "no way to the goal" at 99 s.
-    m = random_mission(701)
+def test_a_detour_that_replans_eight_times_in_a_row_still_reaches() -> None:
+    # mission 443 (rooms, the bench's drifting plant and sonar localization): unmapped boxes
+    # narrow the way, and the robot replans eight times in a row while the straight-line
+    # distance to the goal does not shrink, then gets through and arrives at 83.8 s (since
+    # session 20's rounded corners; mission 701, this test's before, needed ten then and now
+    # six). Allowed seven in a row, the same mission fails with "no way to the goal".
+    m = random_mission(443)
     cfg = NavigatorConfig(planner="astar")
-    assert cfg.max_replans == MAX_REPLANS > 8
-    r = run_mission(m.grid, m.start, m.goal, cfg, world=m.world, seed=701,
-                    plant=plant_profile("uncalibrated"),
-                    localizer=make_localizer("mcl", m.grid, P3DX, m.start, 701))  # fmt: skip
-    assert r.reached and r.collisions == 0, r.reason
-    assert r.replans > 8
+    assert cfg.max_replans == MAX_REPLANS >= 8
+    for allowed, reached in ((MAX_REPLANS, True), (7, False)):
+        r = run_mission(m.grid, m.start, m.goal, replace(cfg, max_replans=allowed), world=m.world,
+                        seed=443, plant=plant_profile("uncalibrated"),
+                        localizer=make_localizer("mcl", m.grid, P3DX, m.start, 443))  # fmt: skip
+        assert r.reached is reached and r.collisions == 0, (allowed, r.reason)
+        if not reached:
+            assert r.reason.startswith("no way to the goal: 7 replans without getting closer")
 
 
 def test_a_goal_inside_an_obstacle_is_refused_with_the_planner_error() -> None:

@@ -203,24 +203,25 @@ def test_holds_at_other_places_headings_or_times_mark_nothing(second: Pose, t_s:
 
 
 def test_a_gap_the_robot_is_held_in_twice_is_marked_closed_and_planned_round() -> None:
-    # randomized mission 407 (rooms): an unmapped box stands in the door the plans go through,
-    # and the monitor holds the robot beside it; measured in session 18 without this rule: held
-    # and backed off four times, three of them replanning the same 4.73 m way through the gap,
-    # arrived at 48.8 s (44.4 s with it). Mission 81, this test's until session 18, now runs
-    # out of time at a second door after the rule closed the first.
-    m = random_mission(407)
-    localizer = make_localizer("mcl", m.grid, P3DX, m.start, 407)  # as `carga bench missions`
+    # randomized mission 383 (rooms): an unmapped box narrows the way the plans take, and the
+    # monitor holds the robot there at 17.6 s and again at 30.5 s (since session 20's rounded
+    # corners; mission 407, this test's in session 18-19, now passes that box without a hold,
+    # and 81, its test before, reaches). Without the rule each hold replanned the same way.
+    m = random_mission(383)
+    localizer = make_localizer("mcl", m.grid, P3DX, m.start, 383)  # as `carga bench missions`
     r = run_mission(m.grid, m.start, m.goal, NavigatorConfig(planner="astar"), world=m.world,
-                    plant=plant_profile("uncalibrated"), seed=407, localizer=localizer)  # fmt: skip
+                    plant=plant_profile("uncalibrated"), seed=383, localizer=localizer)  # fmt: skip
     closed = [t for t, kind, d in r.events if kind == "blocked" and "marked closed" in d]
     assert len(closed) == 1 and r.reached and r.collisions == 0
-    # after the hold the robot backs off, plans round once (below the box) and is never held
-    # in the gap again: the one "stopped by" after it is the back-off's replan, saying why
+    # after the hold the robot backs off, plans round it and is never held again: the one
+    # "stopped by" after it is the back-off's replan, saying why; what it replans for later
+    # are echoes seen ahead on the new way, not holds
     after = [(kind, d) for t, kind, d in r.events if t > closed[0]]
     assert [d for kind, d in after if d.startswith("stopped by")] == [
         "stopped by an obstacle for 2 s"
     ]
-    assert [kind for kind, _ in after].count("replanned") == 1
+    later = [d for kind, d in after if kind == "blocked" and not d.startswith("stopped by")]
+    assert later and all(d.startswith("an obstacle") and "ahead on the path" in d for d in later)
 
 
 def test_a_hold_closes_the_preferred_grids_and_the_last_fallbacks_try_the_gap_again() -> None:

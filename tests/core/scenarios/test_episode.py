@@ -44,11 +44,15 @@ ROOT = Path(__file__).resolve().parents[3]
 #: looks from one place stopped piling its whole arc up to certainty and the collision monitor
 #: began to see an echo's approach while the robot turns (the courtyard 6.6 s later, its path
 #: 0.14 m longer; mission 3 4.3 s sooner, its path 0.33 m shorter; BARN world 12 1.4 s sooner,
-#: world 0 1.6 s sooner; every end within 2 cm of before, still reached, no contact).
-BEFORE_COURTYARD_ASTAR = (47.0, 9.23653, 4, 7.874120712858872, 2.974329515235099)
-BEFORE_MISSION_3 = (31.0, 9.83241, 0, 9.175633286320624, 2.0747098676587545)
-BEFORE_BARN = {12: (26.9, -2.0144690208275065, 12.03152420181692),
-               0: (49.4, -2.2245928437946825, 12.049314431981408)}  # fmt: skip
+#: world 0 1.6 s sooner; every end within 2 cm of before, still reached, no contact). All four
+#: again in session 20, when sharp polyline corners began to be driven round on an arc that
+#: keeps the plan's clearance instead of being turned on the spot (the courtyard 11.4 s
+#: sooner, its path 0.47 m shorter; mission 3 2.9 s sooner; BARN world 12 4.7 s sooner, world
+#: 0 2.8 s sooner; every end within 2 cm of before, still reached, no contact).
+BEFORE_COURTYARD_ASTAR = (35.6, 8.76197, 4, 7.874965331851639, 2.9744303221680655)
+BEFORE_MISSION_3 = (28.1, 9.8209, 0, 9.175219551432207, 2.0754762279005288)
+BEFORE_BARN = {12: (22.2, -2.0215670595198483, 12.065380541674276),
+               0: (46.6, -2.224188620771935, 12.036093975645986)}  # fmt: skip
 
 
 def test_courtyard_mission_is_the_one_the_old_loop_drove() -> None:
