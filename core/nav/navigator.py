@@ -178,15 +178,18 @@ class Navigator(NavigatorParts):
         return True
 
     def _keeps_clear(self, request: ReplanRequest | None, result: PlanResult) -> ClearTest | None:
-        """The test a rounded sharp corner must pass: the robot's disc grown by the planning
-        inflation's margin misses the grid the plan was made on (the map and the echoes of
-        ``request``, or the fallback grid it names), so an arc keeps the clearance the plan's
-        own vertices keep. ``None`` (sharp corners stay vertices) while a contact or a
-        repeated hold is remembered: what the sonars missed may reach beyond the marked cells,
-        and an arc cuts toward what the corner bends round."""
+        """The test a rounded sharp corner must pass: a disc of the planning inflation
+        (``inflate_m``, the robot's radius and a margin) misses the grid the plan was made on
+        (the map and the echoes of ``request``, or the fallback grid it names), so an arc keeps
+        the clearance every plan keeps (not the extra ``clearance_m`` a roomier plan kept).
+        ``None`` (sharp corners stay vertices) while a contact or a repeated hold is
+        remembered: what the sonars missed may reach beyond the marked cells, and an arc cuts
+        toward what the corner bends round."""
         if self.contacts.active(self.contacts.now_s):
             return None
         radius_m = self.config.inflate_m
+        if request is not None:  # the inflation the plan was made with (an option may set it)
+            radius_m = float(request.options.get("inflate_m", radius_m))
         grid = self.grid if request is None else request.grid
         fallback = result.stats.get("fallback")
         if request is not None and isinstance(fallback, int):

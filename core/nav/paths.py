@@ -34,6 +34,11 @@ SHARP_TURN_MAX_RAD = math.radians(135.0)
 #: heading-lag cap, ≈ 0.6 r m/s) saves little over braking and turning on the spot.
 SHARP_RADII_M = (0.6, 0.45, 0.35, 0.25)
 
+#: Points of a rounded path nearer than this are one (two arcs that meet on a shared leg).
+_SAME_POINT_M = 1e-6
+#: A radius may exceed a corner's share of its legs by this (rounding of the legs' lengths).
+_FIT_TOL_M = 1e-9
+
 #: Whether a robot centred at (x_m, y_m) keeps its clearance.
 ClearTest = Callable[[float, float], bool]
 
@@ -71,7 +76,11 @@ def round_corners(
         else:
             out.extend(_sharp(b, u1, turn, fit_m, step_m, keeps_clear))
     out.append(pts[-1])
-    return poses_from_points(np.array(out), float(p[-1, 2]))
+    path = np.array(out)
+    # two arcs that each take half of the segment between them meet in one point, given twice:
+    # a zero-length step has no heading (a false reverse and two turns on the spot follow)
+    apart = np.concatenate(([True], np.hypot(*np.diff(path, axis=0).T) > _SAME_POINT_M))
+    return poses_from_points(path[apart], float(p[-1, 2]))
 
 
 def _arc(
@@ -99,7 +108,7 @@ def _sharp(
     """A sharp corner: the widest arc that fits and keeps clear, or the vertex itself."""
     if keeps_clear is not None and abs(turn) <= SHARP_TURN_MAX_RAD:
         for radius in SHARP_RADII_M:
-            if radius > fit_m:
+            if radius > fit_m + _FIT_TOL_M:  # a rotated leg of exactly 2 r rounds to 2 r − ε
                 continue
             arc = _arc(vertex, u1, turn, radius, step_m)
             if all(keeps_clear(float(x), float(y)) for x, y in arc):

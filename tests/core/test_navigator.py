@@ -92,7 +92,9 @@ def test_a_detour_that_replans_eight_times_in_a_row_still_reaches() -> None:
                         seed=443, plant=plant_profile("uncalibrated"),
                         localizer=make_localizer("mcl", m.grid, P3DX, m.start, 443))  # fmt: skip
         assert r.reached is reached and r.collisions == 0, (allowed, r.reason)
-        if not reached:
+        if reached:
+            assert r.replans >= 8
+        else:
             assert r.reason.startswith("no way to the goal: 7 replans without getting closer")
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from core.geometry import Pose, wrap_angles
 from core.maps.grid import OccupancyGrid
-from core.nav.navigator import Navigator
+from core.nav.navigator import Navigator, NavigatorConfig
 from core.nav.paths import SHARP_RADII_M, SHARP_TURN_MAX_RAD, round_corners
 from core.planning.base import PlanResult, poses_from_points
 from core.robot import P3DX
@@ -64,6 +64,34 @@ def test_a_sharp_corner_in_the_open_gets_the_widest_arc_and_no_stop() -> None:
     assert rounded.duration_s < plain.duration_s - 1.0
 
 
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_sharp_right_turn_is_rounded_like_a_left_one(side: float) -> None:
+    ell = poses_from_points(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, side * 3.0]]), side * 1.57)
+    out = round_corners(ell, keeps_clear=always)
+    assert corner_radius_m(out, (3.0, 0.0)) == pytest.approx(SHARP_RADII_M[0], abs=0.01)
+    assert np.all(side * out[:, 1] >= -1e-9)  # the arc bends the way the corner turns
+    assert max_step_turn_rad(out) < 0.5
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+@pytest.mark.parametrize("leg_m", [0.5, 0.7, 0.9, 1.2])
+def test_two_arcs_that_meet_on_a_short_leg_give_no_reverse_and_no_stop(
+    leg_m: float, side: float
+) -> None:
+    # a U-turn whose middle leg is exactly twice a radius: each arc takes half of it and the two
+    # meet in one point (given twice, it made a zero-length step whose heading, arctan2(0, 0),
+    # the timing read as a reverse: two turns on the spot and 5 cm backwards), in 12 headings
+    u = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, side * leg_m], [0.0, side * leg_m]])
+    for k in range(12):
+        a = 0.3 + k * math.pi / 6
+        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        out = round_corners(poses_from_points(u @ rot.T, a + math.pi), keeps_clear=always)
+        ref = time_parameterize(out, P3DX, max_speed_mps=0.5)
+        assert np.all(ref.direction > 0) and np.abs(ref.turn).max() < 1e-9, a  # no turn on the spot
+        corner = tuple(rot @ np.array([3.0, 0.0]))
+        assert corner_radius_m(out, corner) == pytest.approx(leg_m / 2, abs=0.01)
+
+
 def test_an_arc_that_would_cut_toward_an_obstacle_is_narrowed_or_not_made() -> None:
     # a block inside the bend, its corner 0.3 m from the vertex along the bisector
     grid = OccupancyGrid.from_array(np.zeros((80, 80), dtype=bool), 0.05, origin_xy=(-0.5, -0.5))
@@ -94,11 +122,15 @@ def test_the_arc_shares_short_segments_with_the_neighbouring_corners() -> None:
 
 
 def test_a_turn_sharper_than_the_limit_stays_a_vertex() -> None:
-    back = math.radians(150.0)
-    pts = np.array([[0.0, 0.0], [3.0, 0.0], [3.0 + 3.0 * math.cos(back), 3.0 * math.sin(back)]])
-    assert back > SHARP_TURN_MAX_RAD
-    out = round_corners(poses_from_points(pts, back), keeps_clear=always)
-    assert len(out) == 3 and tuple(out[1, :2]) == (3.0, 0.0)
+    def corner(turn_rad: float) -> np.ndarray:
+        end = (3.0 + 3.0 * math.cos(turn_rad), 3.0 * math.sin(turn_rad))
+        pts = np.array([[0.0, 0.0], [3.0, 0.0], end])
+        return round_corners(poses_from_points(pts, turn_rad), keeps_clear=always)
+
+    assert math.isclose(SHARP_TURN_MAX_RAD, math.radians(135.0))
+    assert len(corner(math.radians(134.9))) > 3  # rounded, up to the limit
+    back = corner(math.radians(135.1))
+    assert len(back) == 3 and tuple(back[1, :2]) == (3.0, 0.0)
 
 
 def test_gentle_corners_are_rounded_within_two_centimetres_as_before() -> None:
@@ -149,11 +181,24 @@ def test_the_navigator_drives_round_an_open_corner_but_not_into_a_block_inside_i
 def test_a_plan_made_on_a_fallback_grid_is_rounded_against_that_grid() -> None:
     start, plan = _l_plan()
     blocked, clear = _walled(IN_THE_BEND), _walled((9.0, 9.0))
-    for fallback, stops in ((None, 1), (0, 0)):
+    for fallback, stops in ((None, 1), (0, 1), (1, 0)):
         nav = Navigator(clear)
         request = nav.start_goal(Pose(6.0, 6.0, math.pi / 2), start)
-        # the echoes made the request's own grid blocked in the bend; the fallback is clear
-        nav._pending = replace(request, grid=blocked, fallback_grids=(clear,))
+        # the echoes made the request's own grid and its first fallback blocked in the bend;
+        # the second fallback is clear
+        nav._pending = replace(request, grid=blocked, fallback_grids=(blocked, clear))
         stats = {} if fallback is None else {"fallback": fallback}
         nav.accept_plan(replace(plan, stats=stats), start)
         assert _stops(nav) == stops, fallback
+
+
+def test_an_arc_keeps_the_inflation_the_plan_was_made_with() -> None:
+    # a block in the bend 0.64 m from the corner: the arcs keep 0.40 m or more from it, enough
+    # for the default inflation (0.33 m) but not for a plan made with 0.6 m
+    start, plan = _l_plan()
+    grid = _walled((5.35, 2.65))
+    for options, stops in (({}, 0), ({"inflate_m": 0.6}, 1)):
+        nav = Navigator(grid, config=NavigatorConfig(planner="astar", planner_options=options))
+        nav.start_goal(Pose(6.0, 6.0, math.pi / 2), start)
+        nav.accept_plan(plan, start)
+        assert _stops(nav) == stops, options
