@@ -104,3 +104,11 @@ def transform_points(pose: Pose, points_m: ArrayLike) -> NDArray[np.float64]:
     out[:, 0] = pose.x + c * p[:, 0] - s * p[:, 1]
     out[:, 1] = pose.y + s * p[:, 0] + c * p[:, 1]
     return out
+
+
+def apart_from_previous(points: ArrayLike, tol_m: float = 1e-9) -> NDArray[np.bool_]:
+    """Which of ``points`` (N, ≥ 2; x, y first) lie more than ``tol_m`` from the one before
+    (the first always): the mask that drops repeated points from a path."""
+    p = np.asarray(points, dtype=np.float64)
+    step = np.hypot(*np.diff(p[:, :2], axis=0).T)
+    return np.concatenate(([True], step > tol_m))

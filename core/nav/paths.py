@@ -25,6 +25,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from core.geometry import apart_from_previous
 from core.planning.base import poses_from_points
 
 #: Sharp corners turning by more than this stay vertices (turned on the spot): an arc small
@@ -55,8 +56,7 @@ def round_corners(
     given ``keeps_clear``, each sharper corner up to :data:`SHARP_TURN_MAX_RAD` by the widest
     arc of :data:`SHARP_RADII_M` that fits its segments and keeps clear everywhere."""
     p = np.asarray(poses, dtype=np.float64)
-    keep = np.concatenate(([True], np.hypot(*np.diff(p[:, :2], axis=0).T) > 1e-9))
-    pts = p[keep, :2]
+    pts = p[apart_from_previous(p), :2]
     if len(pts) < 3:
         return p.copy()
     out = [pts[0]]
@@ -79,8 +79,7 @@ def round_corners(
     path = np.array(out)
     # two arcs that each take half of the segment between them meet in one point, given twice:
     # a zero-length step has no heading (a false reverse and two turns on the spot follow)
-    apart = np.concatenate(([True], np.hypot(*np.diff(path, axis=0).T) > _SAME_POINT_M))
-    return poses_from_points(path[apart], float(p[-1, 2]))
+    return poses_from_points(path[apart_from_previous(path, _SAME_POINT_M)], float(p[-1, 2]))
 
 
 def _arc(

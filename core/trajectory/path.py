@@ -26,7 +26,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from core.geometry import wrap_angle, wrap_angles
+from core.geometry import apart_from_previous, wrap_angle, wrap_angles
 from core.robot import P3DX, RobotModel
 from core.trajectory.reference import Reference, ReferenceSample
 
@@ -144,8 +144,7 @@ class _KnotLists:
 def _knots(poses: NDArray[np.float64], spacing_m: float) -> tuple[NDArray[np.float64], ...]:
     """Drop repeated points; return vertices, their headings, and per segment the travel
     direction (±1) and the robot heading (tangent, + π when reversing)."""
-    keep = np.concatenate(([True], np.hypot(*np.diff(poses[:, :2], axis=0).T) > 1e-9))
-    p = poses[keep]
+    p = poses[apart_from_previous(poses)]
     d = np.diff(p[:, :2], axis=0)
     tangent = np.arctan2(d[:, 1], d[:, 0])
     # reversing where the pose headings point against the direction of travel
